@@ -1,0 +1,3 @@
+# Google Benchmark executables; each compares against a baseline in the same binary.
+add_executable(bench_models bench_models.cc)
+target_link_libraries(bench_models PRIVATE longhaul_problems benchmark::benchmark)

@@ -1,0 +1,123 @@
+// The truck model of Chapter 2 and its power-input and space-domain forms.
+//
+// A moving mass on an inclined plane driven through one lumped wheel:
+//
+//   (2.1)  F_d − F_r − F_a − m g sin θ = m s̈,
+//          F_r = C_roll m g cos θ,  F_a = ½ C_d ρ_a A_f (v − W)²
+//   (2.2)  τ − F_d r_wheel − J_wheel ω̇ = 0,   ω̇ = s̈ / r_wheel
+//   (2.4)  ṡ = v
+//          v̇ = (τ / r_wheel − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
+//              / (m + J_wheel / r_wheel²)
+//   (4.1)  τ = p r_wheel / v      (wheel power p instead of torque)
+//   (4.2)  v̇ = (p / v − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
+//              / (m + J_wheel / r_wheel²)
+//   (5.1)  dv/ds = v̇ / v
+//   (5.2)  dv/ds = (p / v − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
+//              / ((m + J_wheel / r_wheel²) v)
+//
+// Units: SI. s [m], v [m/s], τ [Nm], p [W], θ [rad] (positive uphill), W [m/s].
+// Every function is templated on the scalar so that the same code serves double, ceres::Jet
+// (autodiff) and any other scalar with the usual arithmetic and cos/sin/sqrt overloads.
+#pragma once
+
+#include <Eigen/Core>
+
+namespace longhaul::models {
+
+// The truck's parameters (Table 6.1 defaults). C_d and A_f enter the model only through their
+// product, so the model carries the drag area CdAf = C_d·A_f (Table 6.1: 0.53 · 9.0 m²).
+template <typename T>
+struct BasicTruckParams {
+  T m = T(35737.0);        // mass [kg]
+  T J_wheel = T(14.0);     // lumped wheel inertia [kg m²]
+  T r_wheel = T(0.49);     // wheel radius [m]
+  T CdAf = T(0.53 * 9.0);  // drag area C_d·A_f [m²]
+  T C_roll = T(4.8e-3);    // rolling resistance coefficient [-]
+  T rho_a = T(1.18);       // air density [kg/m³]
+  T g = T(9.82);           // gravitational acceleration [m/s²]
+  T W = T(5.0);            // wind speed along the direction of travel [m/s]
+
+  // The same parameters in another scalar type (e.g. double → ceres::Jet).
+  template <typename U>
+  BasicTruckParams<U> Cast() const {
+    BasicTruckParams<U> out;
+    out.m = U(m);
+    out.J_wheel = U(J_wheel);
+    out.r_wheel = U(r_wheel);
+    out.CdAf = U(CdAf);
+    out.C_roll = U(C_roll);
+    out.rho_a = U(rho_a);
+    out.g = U(g);
+    out.W = U(W);
+    return out;
+  }
+};
+using TruckParams = BasicTruckParams<double>;
+
+// Table 6.1 values of the two factors of the drag area, for files and reports.
+inline constexpr double kTable61FrontArea = 9.0;   // A_f [m²]
+inline constexpr double kTable61DragCoeff = 0.53;  // C_d [-]
+
+// The truck's position and speed, x = (s, v).
+template <typename T>
+using TruckState = Eigen::Matrix<T, 2, 1>;
+
+// m + J_wheel / r_wheel²: the mass with the wheel's rotating inertia lumped in [kg].
+template <typename T>
+T EquivalentMass(const BasicTruckParams<T>& p) {
+  return p.m + p.J_wheel / (p.r_wheel * p.r_wheel);
+}
+
+// F_r + F_a + m g sin θ of (2.1): every force that opposes the motion [N].
+template <typename T>
+T ResistanceForce(const BasicTruckParams<T>& p, const T& v, const T& theta) {
+  using std::cos;
+  using std::sin;
+  const T relative_air_speed = v - p.W;
+  return p.C_roll * p.m * p.g * cos(theta) +
+         T(0.5) * p.CdAf * p.rho_a * relative_air_speed * relative_air_speed +
+         p.m * p.g * sin(theta);
+}
+
+// v̇ of (2.4) for wheel torque tau [m/s²].
+template <typename T>
+T TruckAcceleration(const BasicTruckParams<T>& p, const T& v, const T& tau, const T& theta) {
+  return (tau / p.r_wheel - ResistanceForce(p, v, theta)) / EquivalentMass(p);
+}
+
+// (2.4): ẋ = (ṡ, v̇) for x = (s, v).
+template <typename T>
+TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x, const T& tau,
+                            const T& theta) {
+  TruckState<T> xdot;
+  xdot(0) = x(1);
+  xdot(1) = TruckAcceleration(p, x(1), tau, theta);
+  return xdot;
+}
+
+// v̇ of (4.2) for wheel power [W]; undefined at v = 0 (callers keep v above a floor).
+template <typename T>
+T TruckAccelerationFromPower(const BasicTruckParams<T>& p, const T& v, const T& power,
+                             const T& theta) {
+  return (power / v - ResistanceForce(p, v, theta)) / EquivalentMass(p);
+}
+
+// (4.1): wheel torque from wheel power, τ = p r_wheel / v [Nm].
+template <typename T>
+T TorqueFromPower(const BasicTruckParams<T>& p, const T& v, const T& power) {
+  return power * p.r_wheel / v;
+}
+
+// (5.2): dv/ds for wheel power [1/s].
+template <typename T>
+T TruckSpeedSlope(const BasicTruckParams<T>& p, const T& v, const T& power, const T& theta) {
+  return TruckAccelerationFromPower(p, v, power, theta) / v;
+}
+
+// The wheel torque that holds speed v on slope θ: v̇ = 0 in (2.4), τ = r_wheel·(F_r + F_a + m g sin θ).
+template <typename T>
+T SteadyStateTorque(const BasicTruckParams<T>& p, const T& v, const T& theta) {
+  return p.r_wheel * ResistanceForce(p, v, theta);
+}
+
+}  // namespace longhaul::models

@@ -1,0 +1,5 @@
+longhaul_add_test(test_cli
+  SOURCES test_cli.cc
+  LIBS longhaul_problems)
+target_compile_definitions(test_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_cli longhaul)
