@@ -1,0 +1,149 @@
+// `longhaul demo`: the whole chain on the embedded default, with a report and figures.
+//
+// For now (issue 2): constructed rich and poor data (Section 6.1) and their figures, like the
+// thesis's Figs. 6.1 and 6.7. Later capabilities add their sections to the same report.
+#include <algorithm>
+#include <cstdint>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "apps/commands.h"
+#include "apps/plot.h"
+#include "problems/atomic_file.h"
+#include "problems/constructed.h"
+#include "problems/errors.h"
+#include "problems/truck_file.h"
+
+namespace longhaul::apps {
+namespace {
+
+struct DemoArguments {
+  std::string out = "demo-output";
+  std::uint64_t seed = 1;
+};
+
+struct DataSection {
+  std::string kind;
+  std::string csv;
+  std::string figure;
+  MeasurementLog log;
+};
+
+PlotFigure DataFigure(const std::string& title, const std::string& csv) {
+  const std::string measured_style = "points pt 7 ps 0.25";
+  PlotFigure figure;
+  figure.title = title;
+  figure.xlabel = "time t [s]";
+  figure.panels = {
+      {"speed v [m/s]",
+       {{csv, "t", "v", "measured", measured_style, "#9ecae1"},
+        {csv, "t", "v_true", "true", "lines lw 2", "#08519c"}}},
+      {"wheel torque tau [Nm]",
+       {{csv, "t", "tau", "measured", measured_style, "#fdae6b"},
+        {csv, "t", "tau_true", "true", "lines lw 2", "#a63603"}}},
+      {"road slope theta [rad]",
+       {{csv, "t", "theta", "measured", measured_style, "#a1d99b"},
+        {csv, "t", "theta_true", "true", "lines lw 2", "#006d2c"}}},
+  };
+  return figure;
+}
+
+std::string DataTable(const std::vector<DataSection>& sections) {
+  const NoiseDeviations table63;
+  std::ostringstream md;
+  md << "| data | rows | duration [s] | true speed range [m/s] | σ_s [m] | σ_v [m/s] | σ_tau [Nm] "
+        "| σ_theta [rad] |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
+  for (const DataSection& section : sections) {
+    const std::vector<double>& v = section.log.Column("v_true");
+    const auto [low, high] = std::minmax_element(v.begin(), v.end());
+    const std::vector<double>& t = section.log.Column("t");
+    md << "| " << section.kind << " | " << section.log.rows() << " | "
+       << FormatNumber(t.back() - t.front()) << " | " << FormatNumber(*low) << " – "
+       << FormatNumber(*high) << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "s"))
+       << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "v")) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "tau")) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "theta")) << " |\n";
+  }
+  md << "| Table 6.3 | | | | " << FormatNumber(table63.s) << " | " << FormatNumber(table63.v)
+     << " | " << FormatNumber(table63.tau) << " | " << FormatNumber(table63.theta) << " |\n";
+  return md.str();
+}
+
+void Run(const DemoArguments& a) {
+  namespace fs = std::filesystem;
+  const fs::path out(a.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out)) {
+    throw InputError(a.out, 0, 0, "cannot create the output folder: " + ec.message());
+  }
+  const TruckFile truck = DefaultTruck();
+
+  std::vector<DataSection> sections;
+  const int steps = 4;
+  int step = 0;
+  for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
+                                   std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
+    Progress("demo", "[" + std::to_string(++step) + "/" + std::to_string(steps) +
+                         "] constructing " + name + " data (Section 6.1, 600 s, Table 6.3 noise)");
+    ConstructOptions options;
+    options.kind = kind;
+    options.seed = a.seed;
+    DataSection section{name, name + ".csv", "fig_" + name + "_data.png",
+                        ConstructData(truck.params, options)};
+    WriteLog(out / section.csv, section.log,
+             {"longhaul demo: constructed " + name + " data, seed " + std::to_string(a.seed)});
+    Progress("demo", "[" + std::to_string(++step) + "/" + std::to_string(steps) + "] drawing " +
+                         section.figure);
+    RenderFigure(DataFigure("Constructed " + name + " data (Section 6.1, cf. Fig. " +
+                                (name == "rich" ? "6.1" : "6.7") + ")",
+                            section.csv),
+                 out / section.figure);
+    sections.push_back(std::move(section));
+  }
+
+  std::ostringstream md;
+  md << "# longhaul demo report\n\n"
+     << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
+     << "`. Every number below is computed by this run; the same seed gives the same files.\n\n"
+     << "## Constructed data (thesis Section 6.1)\n\n"
+     << "The truck model (2.4) with the Table 6.1 constants, forward Euler (2.5) at dt = 0.1 s, "
+        "driven by *rich* inputs (torque and slope that fluctuate enough to excite C_roll, CdAf "
+        "and W) and by *poor* inputs (constant torque and slope at the steady-state speed), with "
+        "the Gaussian sensor noise of Table 6.3. The measured deviations below are the sample "
+        "standard deviations of measured − true over the whole log.\n\n"
+     << DataTable(sections) << "\n";
+  for (const DataSection& section : sections) {
+    md << "### " << section.kind << " data\n\n"
+       << "![" << section.kind << " data](" << section.figure << ")\n\n"
+       << "Data: [`" << section.csv << "`](" << section.csv << "), figure script: `"
+       << fs::path(section.figure).stem().string() << ".gp`.\n\n";
+  }
+  md << "## Files\n\n";
+  for (const DataSection& section : sections) {
+    md << "- `" << section.csv << "`: the " << section.kind
+       << " measurement log (columns t,s,v,tau,theta and their truth)\n"
+       << "- `" << section.figure << "`: speed, torque and slope against time\n";
+  }
+  WriteFileAtomically(out / "report.md", [&](std::ostream& stream) { stream << md.str(); });
+  Progress("demo", "wrote " + (out / "report.md").string());
+}
+
+}  // namespace
+
+void AddDemoCommand(CLI::App& app) {
+  auto arguments = std::make_shared<DemoArguments>();
+  CLI::App* command = app.add_subcommand(
+      "demo", "The whole chain on the embedded default; writes report.md with figures.");
+  command->add_option("--out", arguments->out, "output folder (created if missing)")
+      ->capture_default_str();
+  command->add_option("--seed", arguments->seed, "seed of every random draw")
+      ->capture_default_str();
+  command->callback([arguments] { Run(*arguments); });
+}
+
+}  // namespace longhaul::apps

@@ -1,0 +1,100 @@
+#include "apps/plot.h"
+
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+#include "problems/atomic_file.h"
+
+namespace longhaul::apps {
+namespace {
+
+// Single-quoted for the shell.
+std::string ShellQuote(const std::string& text) {
+  std::string quoted = "'";
+  for (char c : text) {
+    if (c == '\'') {
+      quoted += "'\\''";
+    } else {
+      quoted += c;
+    }
+  }
+  return quoted + "'";
+}
+
+// Double-quoted gnuplot string.
+std::string GnuplotString(const std::string& text) {
+  std::string quoted = "\"";
+  for (char c : text) {
+    if (c == '"' || c == '\\') quoted += '\\';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+std::string ColumnSpec(const std::string& column) {
+  if (!column.empty() && column.front() == '(') return column;
+  return "(column(" + GnuplotString(column) + "))";
+}
+
+}  // namespace
+
+std::string GnuplotScript(const PlotFigure& figure, const std::string& output_name) {
+  std::ostringstream gp;
+  const int panels = static_cast<int>(figure.panels.size());
+  gp << "# Drawn by longhaul; run `gnuplot " << output_name << ".gp` in this folder to redraw.\n"
+     << "set datafile separator ','\n"
+     << "set terminal pngcairo size " << figure.width << ',' << figure.panel_height * panels + 40
+     << " font 'Sans,10'\n"
+     << "set output " << GnuplotString(output_name) << "\n"
+     << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 28\n"
+     << "set multiplot layout " << panels << ",1 title " << GnuplotString(figure.title) << "\n";
+  for (int i = 0; i < panels; ++i) {
+    const PlotPanel& panel = figure.panels[i];
+    gp << "set ylabel " << GnuplotString(panel.ylabel) << "\n";
+    gp << "set xlabel " << (i + 1 == panels ? GnuplotString(figure.xlabel) : "\"\"") << "\n";
+    gp << "plot ";
+    for (std::size_t j = 0; j < panel.series.size(); ++j) {
+      const PlotSeries& s = panel.series[j];
+      if (j > 0) gp << ", \\\n     ";
+      gp << GnuplotString(s.data) << " using " << ColumnSpec(s.x) << ':' << ColumnSpec(s.y)
+         << " with " << s.style;
+      if (!s.color.empty()) gp << " lc rgb " << GnuplotString(s.color);
+      gp << " title " << GnuplotString(s.title);
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  return gp.str();
+}
+
+void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png) {
+  namespace fs = std::filesystem;
+  const fs::path folder = png.has_parent_path() ? png.parent_path() : fs::path(".");
+  const std::string name = png.filename().string();
+  const std::string temporary = "." + name + ".tmp.png";
+  const std::string script_name = png.stem().string() + ".gp";
+  const std::string log_name = png.stem().string() + ".gnuplot.log";
+  WriteFileAtomically(folder / script_name,
+                      [&](std::ostream& out) { out << GnuplotScript(figure, temporary); });
+  const std::string command = "cd " + ShellQuote(folder.string()) + " && gnuplot " +
+                              ShellQuote(script_name) + " > " + ShellQuote(log_name) + " 2>&1";
+  const int status = std::system(command.c_str());
+  std::error_code ec;
+  if (status != 0) {
+    fs::remove(folder / temporary, ec);
+    if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+      throw std::runtime_error(
+          "gnuplot is not installed, so figures cannot be drawn (install the Debian package "
+          "gnuplot-nox, or run scripts/install-deps)");
+    }
+    throw std::runtime_error("gnuplot failed drawing " + png.string() + "; see " +
+                             (folder / log_name).string());
+  }
+  fs::rename(folder / temporary, png, ec);
+  if (ec) throw std::runtime_error("cannot write " + png.string() + ": " + ec.message());
+  fs::remove(folder / log_name, ec);
+}
+
+}  // namespace longhaul::apps

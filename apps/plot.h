@@ -1,0 +1,43 @@
+// Figures drawn by gnuplot from the CSV files a command writes.
+//
+// A figure is a column of panels sharing the x axis; each panel draws series read by column name
+// from CSV files in the figure's folder. The gnuplot script is kept beside the PNG (NAME.gp) so a
+// reader can restyle it; the PNG is drawn beside and renamed, never left partial.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace longhaul::apps {
+
+struct PlotSeries {
+  std::string data;            // CSV file, relative to the figure's folder
+  std::string x;               // column name, or a gnuplot expression in parentheses
+  std::string y;               // column name, or a gnuplot expression in parentheses
+  std::string title;           // legend entry
+  std::string style = "lines";  // gnuplot style: lines, points pt 7 ps 0.3, ...
+  std::string color;           // e.g. "#1f77b4"; empty: gnuplot's default cycle
+};
+
+struct PlotPanel {
+  std::string ylabel;
+  std::vector<PlotSeries> series;
+};
+
+struct PlotFigure {
+  std::string title;
+  std::string xlabel;
+  std::vector<PlotPanel> panels;
+  int width = 1100;         // [px]
+  int panel_height = 280;   // [px]
+};
+
+// Draws `figure` into `png` (its folder must exist and hold the data files). Throws
+// std::runtime_error naming the log file if gnuplot is missing or fails.
+void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png);
+
+// The gnuplot script RenderFigure runs (drawing into `output_name`), for tests and reuse.
+std::string GnuplotScript(const PlotFigure& figure, const std::string& output_name);
+
+}  // namespace longhaul::apps
