@@ -1,0 +1,310 @@
+// Truck parameter files (docs/formats.md, "Truck parameters"): JSON read with nlohmann-json.
+//
+// nlohmann-json gives no positions for the values it parses, so errors about a key are located
+// by a small scan of the text that records where each top-level key starts (it tracks strings,
+// escapes and nesting, so a key of the same name inside "powertrain" is not mistaken for it).
+// Parse errors carry a byte offset, converted here to line and column.
+#include "problems/truck_file.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <optional>
+#include <vector>
+
+#include "problems/atomic_file.h"
+#include "problems/errors.h"
+#include "problems/text_fields.h"
+
+namespace longhaul {
+namespace {
+
+using nlohmann::json;
+
+// The numeric keys, their valid range and what they are, in the order they are written.
+enum class Range { kPositive, kNonNegative, kWind };
+struct NumericKey {
+  const char* name;
+  Range range;
+  const char* meaning;
+};
+constexpr std::array<NumericKey, 10> kNumericKeys = {{
+    {"m", Range::kPositive, "the mass in kg"},
+    {"J_wheel", Range::kNonNegative, "the lumped wheel inertia in kg m^2"},
+    {"r_wheel", Range::kPositive, "the wheel radius in m"},
+    {"A_f", Range::kPositive, "the front area in m^2"},
+    {"C_d", Range::kPositive, "the drag coefficient"},
+    {"CdAf", Range::kPositive, "the drag area C_d*A_f in m^2"},
+    {"C_roll", Range::kNonNegative, "the rolling resistance coefficient"},
+    {"rho_a", Range::kPositive, "the air density in kg/m^3"},
+    {"g", Range::kPositive, "the gravitational acceleration in m/s^2"},
+    {"W", Range::kWind, "the wind speed in m/s"},
+}};
+constexpr double kMaxAbsWind = 50.0;  // |W| [m/s]: a hurricane; anything above is a unit error
+
+std::string AllowedKeys() {
+  std::string allowed;
+  for (const NumericKey& key : kNumericKeys) allowed += std::string(key.name) + ", ";
+  return allowed + "description, powertrain";
+}
+
+// Case-insensitive equality, or a Levenshtein distance of at most 2: a likely typo.
+bool LooksLike(const std::string& typed, const std::string& key) {
+  std::string a = typed;
+  std::string b = key;
+  for (char& c : a) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : b) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (a == b) return true;
+  if (a.size() < 3 || b.size() < 3) return false;  // every short key is close to every other
+  std::vector<std::size_t> previous(b.size() + 1);
+  std::vector<std::size_t> current(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) previous[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    current[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      current[j] = std::min(
+          {previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    }
+    std::swap(previous, current);
+  }
+  return previous[b.size()] <= 2;
+}
+
+// 1-based line and character column of byte `offset` in `text` (UTF-8 continuation bytes and
+// a leading byte order mark do not count as characters).
+struct Position {
+  std::size_t line = 1;
+  std::size_t column = 1;
+};
+Position PositionOf(std::string_view text, std::size_t offset) {
+  offset = std::min(offset, text.size());
+  const std::string_view before = text.substr(0, offset);
+  const std::size_t newline = before.rfind('\n');
+  const std::size_t line_start = newline == std::string_view::npos ? 0 : newline + 1;
+  std::string_view line = text.substr(line_start);
+  if (line_start == 0) line = text::StripByteOrderMark(line);
+  Position position;
+  position.line = 1 + static_cast<std::size_t>(std::count(before.begin(), before.end(), '\n'));
+  position.column =
+      text.data() + offset < line.data() ? 1 : text::ColumnOf(line, text.substr(offset));
+  return position;
+}
+
+// Where each key of the top-level object starts (the offset of its opening quote), in order.
+struct KeyAt {
+  std::string key;
+  std::size_t offset;
+};
+std::vector<KeyAt> TopLevelKeys(std::string_view text) {
+  std::vector<KeyAt> keys;
+  int depth = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') {
+      std::size_t end = i + 1;
+      while (end < text.size() && text[end] != '"') end += text[end] == '\\' ? 2 : 1;
+      if (depth == 1) {
+        std::size_t next = end + 1;
+        while (next < text.size() && std::isspace(static_cast<unsigned char>(text[next]))) ++next;
+        if (next < text.size() && text[next] == ':') {
+          keys.push_back({std::string(text.substr(i + 1, end - i - 1)), i});
+        }
+      }
+      i = end;
+    } else if (c == '{' || c == '[') {
+      ++depth;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return keys;
+}
+
+// The JSON type of a value, for messages.
+std::string Describe(const json& value) {
+  std::string dumped = value.dump();
+  if (dumped.size() > 40) dumped = dumped.substr(0, 37) + "...";
+  return std::string(value.type_name()) + " (" + dumped + ")";
+}
+
+// nlohmann's message without its "[json.exception.parse_error.101] parse error at line L,
+// column C: " prefix, which the InputError's location replaces.
+std::string ParseErrorText(const std::string& what) {
+  std::string text = what;
+  const std::size_t bracket = text.find("] ");
+  if (text.front() == '[' && bracket != std::string::npos) text = text.substr(bracket + 2);
+  const std::size_t colon = text.find(": ");
+  if (text.rfind("parse error", 0) == 0 && colon != std::string::npos) {
+    text = text.substr(colon + 2);
+  }
+  return text;
+}
+
+}  // namespace
+
+TruckFile DefaultTruck() { return TruckFile{}; }
+
+TruckFile ParseTruck(std::string_view file_text, const std::string& source) {
+  const std::string_view body = text::StripByteOrderMark(file_text);
+  const std::size_t first = body.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) {
+    throw InputError(source, 0, 0,
+                     "the file is empty (write a JSON object such as {\"m\": 40000}; {} gives the "
+                     "Table 6.1 truck)");
+  }
+  json document;
+  try {
+    document = json::parse(file_text);
+  } catch (const json::parse_error& error) {
+    // error.byte counts the characters read, the offending one included.
+    const Position at = PositionOf(file_text, error.byte == 0 ? 0 : error.byte - 1);
+    throw InputError(source, at.line, at.column,
+                     "malformed JSON: " + ParseErrorText(error.what()) +
+                         " (a truck file is one JSON object such as {\"m\": 35737, \"C_roll\": "
+                         "0.0048})");
+  } catch (const json::out_of_range& error) {
+    // A number too large for a double ("number overflow parsing '1e999'"): no offset is given,
+    // so the number's text, quoted in the message, is looked up in the file.
+    const std::string what = error.what();
+    const std::size_t open = what.find('\'');
+    const std::size_t close = open == std::string::npos ? open : what.find('\'', open + 1);
+    const std::string number =
+        close == std::string::npos ? "" : what.substr(open + 1, close - open - 1);
+    const std::size_t offset = number.empty() ? std::string_view::npos : file_text.find(number);
+    const Position at =
+        offset == std::string_view::npos ? Position{0, 0} : PositionOf(file_text, offset);
+    throw InputError(
+        source, at.line, at.column,
+        "value is not finite (" + number + " overflows a double); write a finite number");
+  }
+  if (!document.is_object()) {
+    const Position at =
+        PositionOf(file_text, static_cast<std::size_t>(body.data() + first - file_text.data()));
+    throw InputError(source, at.line, at.column,
+                     std::string("the truck file must be a JSON object ({...}), not ") +
+                         Describe(document) + "; e.g. {\"m\": 35737}");
+  }
+
+  const std::vector<KeyAt> keys = TopLevelKeys(file_text);
+  const auto first_offset = [&keys](const std::string& key) {
+    for (const KeyAt& at : keys) {
+      if (at.key == key) return at.offset;
+    }
+    return std::string_view::npos;  // a key written with escapes: not found, reported last
+  };
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (keys[j].key == keys[i].key) {
+        const Position at = PositionOf(file_text, keys[i].offset);
+        throw InputError(source, at.line, at.column,
+                         "key '" + keys[i].key + "' appears twice (line " +
+                             std::to_string(PositionOf(file_text, keys[j].offset).line) +
+                             " too); keep one");
+      }
+    }
+  }
+
+  TruckFile truck;
+  truck.source = source;
+  std::optional<double> drag_area;
+  // The keys in the order of the file, so the first bad one is the one reported.
+  std::vector<std::pair<std::string, const json*>> items;
+  for (const auto& item : document.items()) items.emplace_back(item.key(), &item.value());
+  std::stable_sort(items.begin(), items.end(), [&](const auto& a, const auto& b) {
+    return first_offset(a.first) < first_offset(b.first);
+  });
+  for (const auto& item : items) {
+    const std::string& key = item.first;
+    const json& value = *item.second;
+    const auto fail = [&](const std::string& message) {
+      const std::size_t offset = first_offset(key);
+      const Position at =
+          offset == std::string_view::npos ? Position{0, 0} : PositionOf(file_text, offset);
+      throw InputError(source, at.line, at.column, message);
+    };
+    if (key == "description") {
+      if (!value.is_string()) fail("'description' must be a string, not " + Describe(value));
+      truck.description = value.get<std::string>();
+      continue;
+    }
+    if (key == "powertrain") {
+      if (!value.is_object()) {
+        fail("'powertrain' must be a JSON object ({...}), not " + Describe(value));
+      }
+      truck.powertrain = value;
+      continue;
+    }
+    const auto numeric = std::find_if(kNumericKeys.begin(), kNumericKeys.end(),
+                                      [&](const NumericKey& k) { return key == k.name; });
+    if (numeric == kNumericKeys.end()) {
+      std::string message = "unknown key '" + key + "' (allowed: " + AllowedKeys() + ")";
+      for (const NumericKey& known : kNumericKeys) {
+        if (LooksLike(key, known.name)) {
+          message += "; did you mean '" + std::string(known.name) + "'?";
+          break;
+        }
+      }
+      fail(message);
+    }
+    if (!value.is_number()) {
+      fail("the value of '" + key + "' must be a number, not " + Describe(value));
+    }
+    const double number = value.get<double>();
+    if (!std::isfinite(number)) fail("the value of '" + key + "' is not finite");
+    const std::string shown = "'" + key + "' = " + text::FormatShortest(number);
+    switch (numeric->range) {
+      case Range::kPositive:
+        if (!(number > 0.0)) fail(shown + " must be positive (" + numeric->meaning + ")");
+        break;
+      case Range::kNonNegative:
+        if (number < 0.0) fail(shown + " must not be negative (" + numeric->meaning + ")");
+        break;
+      case Range::kWind:
+        if (std::abs(number) > kMaxAbsWind) {
+          fail(shown + " is out of range (|W| <= 50 m/s; " + numeric->meaning + ")");
+        }
+        break;
+    }
+    if (key == "m") truck.params.m = number;
+    if (key == "J_wheel") truck.params.J_wheel = number;
+    if (key == "r_wheel") truck.params.r_wheel = number;
+    if (key == "A_f") truck.A_f = number;
+    if (key == "C_d") truck.C_d = number;
+    if (key == "CdAf") drag_area = number;
+    if (key == "C_roll") truck.params.C_roll = number;
+    if (key == "rho_a") truck.params.rho_a = number;
+    if (key == "g") truck.params.g = number;
+    if (key == "W") truck.params.W = number;
+  }
+  truck.params.CdAf = drag_area.value_or(truck.C_d * truck.A_f);
+  return truck;
+}
+
+TruckFile ReadTruck(const std::filesystem::path& path) {
+  return ParseTruck(ReadWholeFile(path), path.string());
+}
+
+std::string FormatTruck(const TruckFile& truck) {
+  nlohmann::ordered_json out;
+  if (!truck.description.empty()) out["description"] = truck.description;
+  out["m"] = truck.params.m;
+  out["J_wheel"] = truck.params.J_wheel;
+  out["r_wheel"] = truck.params.r_wheel;
+  out["A_f"] = truck.A_f;
+  out["C_d"] = truck.C_d;
+  out["CdAf"] = truck.params.CdAf;
+  out["C_roll"] = truck.params.C_roll;
+  out["rho_a"] = truck.params.rho_a;
+  out["g"] = truck.params.g;
+  out["W"] = truck.params.W;
+  if (!truck.powertrain.is_null()) out["powertrain"] = truck.powertrain;
+  return out.dump(2) + "\n";
+}
+
+void WriteTruck(const std::filesystem::path& path, const TruckFile& truck) {
+  const std::string text = FormatTruck(truck);
+  WriteFileAtomically(path, [&text](std::ostream& out) { out << text; });
+}
+
+}  // namespace longhaul
