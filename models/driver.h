@@ -9,7 +9,8 @@
 // sat is (4.5) or its smooth form (4.17), see saturation.h.
 //
 // Units: e [m/s]; I [m] for driver #1 (the integrated speed error) and [W] for driver #2 (the
-// integral term itself); K_p [W s/m]; K_i [W/m] (#1) or [W/m] per second (#2); K_b [-]; p [W].
+// integral term itself); K_p [W s/m]; K_i [W/m] (#1) or [W/m] per second (#2); K_b [s] (the
+// back-calculation time constant: (p_sat − p)/K_b is a rate of I [W/s]); p [W].
 #pragma once
 
 #include "models/saturation.h"
@@ -21,7 +22,7 @@ template <typename T>
 struct BasicDriverParams {
   T Kp = T(7.5832e5);      // proportional gain K_p [W s/m]
   T Ki = T(2.6019e5);      // integral gain K_i
-  T Kb = T(1.0);           // back-calculation gain K_b of driver #2 [-]
+  T Kb = T(1.0);           // back-calculation gain K_b of driver #2 [s]
   T pmax = T(3.5e5);       // power limit p_max [W]
   T smoothness = T(5e-6);  // a of the smooth saturation (4.17) [1/W], Fig. 4.6
 
