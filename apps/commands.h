@@ -12,8 +12,8 @@ namespace longhaul::apps {
 void AddConstructCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 
-// A number for messages and file comments, shortest form that reads back (%.10g).
-std::string FormatNumber(double value);
+// A number for messages, reports and file comments with `significant` digits (%g).
+std::string FormatNumber(double value, int significant = 10);
 
 // Progress of long work, one line each on stderr (stdout stays for results).
 void Progress(const std::string& command, const std::string& message);

@@ -62,11 +62,11 @@ std::string DataTable(const std::vector<DataSection>& sections) {
     const auto [low, high] = std::minmax_element(v.begin(), v.end());
     const std::vector<double>& t = section.log.Column("t");
     md << "| " << section.kind << " | " << section.log.rows() << " | "
-       << FormatNumber(t.back() - t.front()) << " | " << FormatNumber(*low) << " – "
-       << FormatNumber(*high) << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "s"))
-       << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "v")) << " | "
-       << FormatNumber(MeasuredNoiseDeviation(section.log, "tau")) << " | "
-       << FormatNumber(MeasuredNoiseDeviation(section.log, "theta")) << " |\n";
+       << FormatNumber(t.back() - t.front()) << " | " << FormatNumber(*low, 4) << " – "
+       << FormatNumber(*high, 4) << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "s"), 4)
+       << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "v"), 4) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "tau"), 4) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "theta"), 4) << " |\n";
   }
   md << "| Table 6.3 | | | | " << FormatNumber(table63.s) << " | " << FormatNumber(table63.v)
      << " | " << FormatNumber(table63.tau) << " | " << FormatNumber(table63.theta) << " |\n";

@@ -14,9 +14,9 @@
 
 namespace longhaul::apps {
 
-std::string FormatNumber(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+std::string FormatNumber(double value, int significant) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.*g", significant, value);
   return buffer;
 }
 
@@ -48,6 +48,18 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   longhaul::apps::AddConstructCommand(app);
   longhaul::apps::AddDemoCommand(app);
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string known;
+    bool found = false;
+    for (const CLI::App* command : app.get_subcommands({})) {
+      found = found || command->get_name() == argv[1];
+      known += (known.empty() ? "" : ", ") + command->get_name();
+    }
+    if (!found) {
+      return Fail(2, std::string("unknown command '") + argv[1] + "' (commands: " + known +
+                         "; see 'longhaul --help')");
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -48,7 +48,7 @@ std::string GnuplotScript(const PlotFigure& figure, const std::string& output_na
      << "set terminal pngcairo size " << figure.width << ',' << figure.panel_height * panels + 40
      << " font 'Sans,10'\n"
      << "set output " << GnuplotString(output_name) << "\n"
-     << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 28\n"
+     << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 18\n"
      << "set multiplot layout " << panels << ",1 title " << GnuplotString(figure.title) << "\n";
   for (int i = 0; i < panels; ++i) {
     const PlotPanel& panel = figure.panels[i];

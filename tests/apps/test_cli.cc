@@ -27,7 +27,7 @@ struct Result {
 };
 
 // Runs `longhaul ARGS` through the shell, capturing stdout and stderr.
-Result Run(const std::string& arguments) {
+Result RunCli(const std::string& arguments) {
   const fs::path err_file = fs::path(::testing::TempDir()) /
                             ("cli_err_" + std::to_string(::getpid()) + ".txt");
   const std::string command =
@@ -61,37 +61,37 @@ void ExpectOneErrorLine(const Result& r, const std::string& fragment) {
 }
 
 TEST(Cli, HelpListsTheCommands) {
-  const Result r = Run("--help");
+  const Result r = RunCli("--help");
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("construct"), std::string::npos);
   EXPECT_NE(r.out.find("demo"), std::string::npos);
-  const Result c = Run("construct --help");
+  const Result c = RunCli("construct --help");
   EXPECT_EQ(c.code, 0);
   EXPECT_NE(c.out.find("--kind"), std::string::npos);
   EXPECT_NE(c.out.find("--seed"), std::string::npos);
 }
 
 TEST(Cli, BadUsageExitsTwoWithOneLine) {
-  Result r = Run("");
+  Result r = RunCli("");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "subcommand");
-  r = Run("frobnicate");
+  r = RunCli("frobnicate");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "frobnicate");
-  r = Run("construct --kind medium --out x.csv");
+  r = RunCli("construct --kind medium --out x.csv");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "medium");
-  r = Run("construct --kind rich");
+  r = RunCli("construct --kind rich");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "--out");
-  r = Run("construct --duration abc --out x.csv");
+  r = RunCli("construct --duration abc --out x.csv");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "abc");
 }
 
 TEST(Cli, DurationShorterThanTwoStepsIsAnOptionError) {
   const fs::path folder = Scratch("short");
-  const Result r = Run("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
+  const Result r = RunCli("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "duration");
   EXPECT_FALSE(fs::exists(folder / "x.csv"));
@@ -101,7 +101,7 @@ TEST(Cli, BadTruckFileExitsOneNamingFileAndLine) {
   const fs::path folder = Scratch("truck");
   const fs::path truck = folder / "truck.json";
   std::ofstream(truck) << "{\n  \"m\": 40000,\n  \"mass\": 3\n}\n";
-  const Result r = Run("construct --truck '" + truck.string() + "' --out '" +
+  const Result r = RunCli("construct --truck '" + truck.string() + "' --out '" +
                        (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, truck.string() + ":3");
@@ -112,7 +112,7 @@ TEST(Cli, BadTruckFileExitsOneNamingFileAndLine) {
 TEST(Cli, UnwritableOutputExitsOneAndLeavesNothing) {
   const fs::path folder = Scratch("unwritable");
   const fs::path out = folder / "missing" / "x.csv";
-  const Result r = Run("construct --out '" + out.string() + "'");
+  const Result r = RunCli("construct --out '" + out.string() + "'");
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, "missing");
   EXPECT_TRUE(fs::is_empty(folder));
@@ -121,9 +121,9 @@ TEST(Cli, UnwritableOutputExitsOneAndLeavesNothing) {
 TEST(Cli, ConstructWritesAValidLogAndIsReproducible) {
   const fs::path folder = Scratch("construct");
   const fs::path a = folder / "a.csv", b = folder / "b.csv", c = folder / "c.csv";
-  ASSERT_EQ(Run("construct --kind poor --duration 60 --seed 5 --out '" + a.string() + "'").code, 0);
-  ASSERT_EQ(Run("construct --kind poor --duration 60 --seed 5 --out '" + b.string() + "'").code, 0);
-  ASSERT_EQ(Run("construct --kind poor --duration 60 --seed 6 --out '" + c.string() + "'").code, 0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + a.string() + "'").code, 0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + b.string() + "'").code, 0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 6 --out '" + c.string() + "'").code, 0);
   EXPECT_EQ(ReadWholeFile(a), ReadWholeFile(b));
   EXPECT_NE(ReadWholeFile(a), ReadWholeFile(c));
   const MeasurementLog log = ReadLog(a, {"t", "s", "v", "tau", "theta", "s_true", "v_true"});
@@ -133,7 +133,7 @@ TEST(Cli, ConstructWritesAValidLogAndIsReproducible) {
 
 TEST(Cli, DemoWritesTheReportAndItsFigures) {
   const fs::path folder = Scratch("demo") / "out";
-  const Result r = Run("demo --out '" + folder.string() + "'");
+  const Result r = RunCli("demo --out '" + folder.string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("[1/4]"), std::string::npos) << "progress lines on stderr";
   const std::string report = ReadWholeFile(folder / "report.md");
