@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/demo.h"
 #include "apps/plot.h"
 #include "problems/atomic_file.h"
 #include "problems/constructed.h"
@@ -73,64 +74,80 @@ std::string DataTable(const std::vector<DataSection>& sections) {
   return md.str();
 }
 
-void Run(const DemoArguments& a) {
-  namespace fs = std::filesystem;
-  const fs::path out(a.out);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec || !fs::is_directory(out)) {
-    throw InputError(a.out, 0, 0, "cannot create the output folder: " + ec.message());
-  }
-  const TruckFile truck = DefaultTruck();
+}  // namespace
 
+std::string DemoConstructedData(const DemoContext& context) {
+  namespace fs = std::filesystem;
   std::vector<DataSection> sections;
-  const int steps = 4;
-  int step = 0;
   for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
                                    std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
-    Progress("demo", "[" + std::to_string(++step) + "/" + std::to_string(steps) +
-                         "] constructing " + name + " data (Section 6.1, 600 s, Table 6.3 noise)");
+    Progress("demo", "constructing " + name + " data (Section 6.1, 600 s, Table 6.3 noise)");
     ConstructOptions options;
     options.kind = kind;
-    options.seed = a.seed;
+    options.seed = context.seed;
     DataSection section{name, name + ".csv", "fig_" + name + "_data.png",
-                        ConstructData(truck.params, options)};
-    WriteLog(out / section.csv, section.log,
-             {"longhaul demo: constructed " + name + " data, seed " + std::to_string(a.seed)});
-    Progress("demo", "[" + std::to_string(++step) + "/" + std::to_string(steps) + "] drawing " +
-                         section.figure);
+                        ConstructData(context.truck.params, options)};
+    WriteLog(context.out / section.csv, section.log,
+             {"longhaul demo: constructed " + name + " data, seed " +
+              std::to_string(context.seed)});
+    Progress("demo", "drawing " + section.figure);
     RenderFigure(DataFigure("Constructed " + name + " data (Section 6.1, cf. Fig. " +
                                 (name == "rich" ? "6.1" : "6.7") + ")",
                             section.csv),
-                 out / section.figure);
+                 context.out / section.figure);
     sections.push_back(std::move(section));
   }
 
   std::ostringstream md;
-  md << "# longhaul demo report\n\n"
-     << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
-     << "`. Every number below is computed by this run; the same seed gives the same files.\n\n"
-     << "## Constructed data (thesis Section 6.1)\n\n"
+  md << "## Constructed data (thesis Section 6.1)\n\n"
      << "The truck model (2.4) with the Table 6.1 constants, forward Euler (2.5) at dt = 0.1 s, "
         "driven by *rich* inputs (torque and slope that fluctuate enough to excite C_roll, CdAf "
         "and W) and by *poor* inputs (constant torque and slope at the steady-state speed), with "
-        "the Gaussian sensor noise of Table 6.3. The measured deviations below are the sample "
-        "standard deviations of measured − true over the whole log.\n\n"
+        "the Gaussian sensor noise of Table 6.3 (both logs draw it from the same seed). The "
+        "measured deviations below are the sample standard deviations of measured − true over "
+        "the whole log.\n\n"
      << DataTable(sections) << "\n";
   for (const DataSection& section : sections) {
     md << "### " << section.kind << " data\n\n"
        << "![" << section.kind << " data](" << section.figure << ")\n\n"
-       << "Data: [`" << section.csv << "`](" << section.csv << "), figure script: `"
+       << "Data: [`" << section.csv << "`](" << section.csv
+       << ") (columns t,s,v,tau,theta and their truth), figure script: `"
        << fs::path(section.figure).stem().string() << ".gp`.\n\n";
   }
-  md << "## Files\n\n";
-  for (const DataSection& section : sections) {
-    md << "- `" << section.csv << "`: the " << section.kind
-       << " measurement log (columns t,s,v,tau,theta and their truth)\n"
-       << "- `" << section.figure << "`: speed, torque and slope against time\n";
+  return md.str();
+}
+
+std::vector<DemoSection> DemoSections() {
+  return {
+      {"constructed data", DemoConstructedData},
+  };
+}
+
+namespace {
+
+void Run(const DemoArguments& a) {
+  namespace fs = std::filesystem;
+  DemoContext context;
+  context.out = a.out;
+  context.seed = a.seed;
+  context.truck = DefaultTruck();
+  std::error_code ec;
+  fs::create_directories(context.out, ec);
+  if (ec || !fs::is_directory(context.out)) {
+    throw InputError(a.out, 0, 0, "cannot create the output folder: " + ec.message());
   }
-  WriteFileAtomically(out / "report.md", [&](std::ostream& stream) { stream << md.str(); });
-  Progress("demo", "wrote " + (out / "report.md").string());
+  const std::vector<DemoSection> sections = DemoSections();
+  std::ostringstream md;
+  md << "# longhaul demo report\n\n"
+     << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
+     << "`. Every number below is computed by this run; the same seed gives the same files.\n\n";
+  for (std::size_t i = 0; i < sections.size(); ++i) {
+    Progress("demo", "[" + std::to_string(i + 1) + "/" + std::to_string(sections.size()) + "] " +
+                         sections[i].name);
+    md << sections[i].run(context);
+  }
+  WriteFileAtomically(context.out / "report.md", [&](std::ostream& stream) { stream << md.str(); });
+  Progress("demo", "wrote " + (context.out / "report.md").string());
 }
 
 }  // namespace

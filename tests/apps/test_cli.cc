@@ -135,7 +135,7 @@ TEST(Cli, DemoWritesTheReportAndItsFigures) {
   const fs::path folder = Scratch("demo") / "out";
   const Result r = RunCli("demo --out '" + folder.string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("[1/4]"), std::string::npos) << "progress lines on stderr";
+  EXPECT_NE(r.err.find("[1/"), std::string::npos) << "progress lines on stderr";
   const std::string report = ReadWholeFile(folder / "report.md");
   for (const char* name : {"fig_rich_data.png", "fig_poor_data.png", "rich.csv", "poor.csv"}) {
     EXPECT_TRUE(fs::exists(folder / name)) << name;

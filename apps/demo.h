@@ -1,0 +1,33 @@
+// The sections of `longhaul demo`. Each section runs one capability on the embedded default,
+// writes its data and figures into the output folder and returns its part of report.md
+// (Markdown, starting with a "## " heading). Sections run in the order of DemoSections().
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "problems/truck_file.h"
+
+namespace longhaul::apps {
+
+struct DemoContext {
+  std::filesystem::path out;  // the output folder (exists)
+  std::uint64_t seed = 1;     // seed of every random draw
+  TruckFile truck;            // the Table 6.1 truck
+};
+
+struct DemoSection {
+  std::string name;  // for progress lines
+  std::function<std::string(const DemoContext&)> run;
+};
+
+// Constructed rich and poor data (Section 6.1) with their figures (Figs. 6.1, 6.7).
+std::string DemoConstructedData(const DemoContext& context);
+
+// Every section, in report order.
+std::vector<DemoSection> DemoSections();
+
+}  // namespace longhaul::apps
