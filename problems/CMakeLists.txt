@@ -3,10 +3,15 @@
 add_library(longhaul_problems
   atomic_file.cc
   constructed.cc
+  default_road.cc
   errors.cc
   measurement_log.cc
+  mhe_window.cc
   road.cc
   truck_file.cc
+  truck_parameters.cc
 )
 target_link_libraries(longhaul_problems PUBLIC longhaul_models nlohmann_json::nlohmann_json)
+# ceres/jet.h for the automatic differentiation of the models.
+target_link_libraries(longhaul_problems PRIVATE Ceres::ceres)
 target_compile_options(longhaul_problems PRIVATE ${LONGHAUL_WARNINGS})

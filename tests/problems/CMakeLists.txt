@@ -4,3 +4,6 @@ longhaul_add_test(test_formats
 longhaul_add_test(test_constructed
   SOURCES test_constructed.cc
   LIBS longhaul_problems)
+longhaul_add_test(test_default_road
+  SOURCES test_default_road.cc
+  LIBS longhaul_problems)
