@@ -49,7 +49,8 @@ if(NOT GNUPLOT_EXECUTABLE)
   message(WARNING "longhaul: gnuplot not found (Debian package 'gnuplot-nox'); the demo cannot draw figures.")
 endif()
 
-set(LONGHAUL_WARNINGS -Wall -Wextra -Wpedantic)
+# -Wno-restrict: GCC 12 reports false positives on std::string concatenation (GCC bug 105329).
+set(LONGHAUL_WARNINGS -Wall -Wextra -Wpedantic -Wno-restrict)
 
 add_subdirectory(models)
 add_subdirectory(problems)
