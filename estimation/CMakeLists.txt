@@ -1,4 +1,20 @@
-# How it is solved: SQP/RTI and its KKT solvers, the Ceres and Ipopt back ends (issues 3 and 4).
-# May include models and problems. Nothing is compiled here yet.
-add_library(longhaul_estimation INTERFACE)
-target_link_libraries(longhaul_estimation INTERFACE longhaul_problems)
+# How it is solved: SQP/RTI and its KKT solvers (dense, sparse, Riccati), covariance, arrival
+# cost, the moving-horizon runner. May include models and problems.
+add_library(longhaul_estimation
+  arrival.cc
+  kkt.cc
+  kkt_dense.cc
+  kkt_layout.cc
+  kkt_riccati.cc
+  kkt_sparse.cc
+  mhe_runner.cc
+  solver_summary.cc
+  sqp.cc
+)
+find_library(UMFPACK_LIBRARY umfpack)
+longhaul_require(UMFPACK_LIBRARY libsuitesparse-dev "SuiteSparse UMFPACK")
+target_include_directories(longhaul_estimation PRIVATE ${SUITESPARSE_INCLUDE_DIR})
+target_link_libraries(longhaul_estimation
+  PUBLIC longhaul_problems
+  PRIVATE Ceres::ceres ${UMFPACK_LIBRARY})
+target_compile_options(longhaul_estimation PRIVATE ${LONGHAUL_WARNINGS})

@@ -18,4 +18,5 @@ endfunction()
 
 add_subdirectory(models)
 add_subdirectory(problems)
+add_subdirectory(estimation)
 add_subdirectory(apps)

@@ -1,0 +1,83 @@
+#include "estimation/arrival.h"
+
+#include <ceres/jet.h>
+
+#include <Eigen/Cholesky>
+
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+constexpr int kMaxStage = kMaxAugmented + 2;  // w = (ξ_0, u_0)
+using StageVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxStage, 1>;
+using StageMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStage, kMaxStage>;
+using MapMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAugmented, kMaxStage>;
+
+}  // namespace
+
+const char* ArrivalModeName(ArrivalMode mode) {
+  return mode == ArrivalMode::kFixed ? "fixed" : "updated";
+}
+
+ArrivalMode ParseArrivalMode(const std::string& name) {
+  if (name == "fixed") return ArrivalMode::kFixed;
+  if (name == "updated") return ArrivalMode::kUpdated;
+  throw OptionError("--arrival: unknown mode '" + name + "' (allowed: fixed, updated)");
+}
+
+bool UpdatedArrival(const MheWindow& window, const MheVariables& z, ArrivalCost* next) {
+  const int np = window.num_parameters();
+  const int nx = 2 + np;
+  const int nw = nx + 2;
+  // Stage 0 linearized at the solution: M = [Â B̂], F(w̄).
+  using Jet = ceres::Jet<double, kMaxStage>;
+  Jet rho[kMaxEstimated];
+  for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), 2 + j);
+  const models::TruckState<Jet> x0(Jet(z.x[0](0), 0), Jet(z.x[0](1), 1));
+  const models::TruckState<Jet> x1 =
+      window.Transition<Jet>(x0, Jet(z.u[0](0), nx), Jet(z.u[0](1), nx + 1), rho);
+  MapMatrix M = MapMatrix::Zero(nx, nw);
+  AugmentedVector f_bar(nx);
+  for (int i = 0; i < 2; ++i) {
+    for (int c = 0; c < nw; ++c) M(i, c) = x1(i).v(c);
+    f_bar(i) = x1(i).a;
+  }
+  for (int j = 0; j < np; ++j) {
+    M(2 + j, 2 + j) = 1.0;
+    f_bar(2 + j) = z.rho(j);
+  }
+  StageVector w_bar(nw);
+  w_bar << z.x[0], z.rho, z.u[0];
+
+  // C(w) = wᵀHw − 2hᵀw + const.
+  const ArrivalCost& arrival = window.arrival();
+  StageMatrix H = StageMatrix::Zero(nw, nw);
+  StageVector h = StageVector::Zero(nw);
+  H.topLeftCorner(nx, nx) = arrival.information;
+  h.head(nx) = arrival.information * arrival.mean;
+  const Eigen::Vector2d qx = window.state_weight();
+  const Eigen::Vector2d qu = window.input_weight();
+  for (int i = 0; i < 2; ++i) {
+    H(i, i) += qx(i);
+    h(i) += qx(i) * window.measured_state(0)(i);
+    H(nx + i, nx + i) += qu(i);
+    h(nx + i) += qu(i) * window.measured_input(0)(i);
+  }
+  const Eigen::LLT<StageMatrix> llt(H);
+  if (llt.info() != Eigen::Success) return false;
+  const StageVector w_hat = llt.solve(h);
+  const MapMatrix H_inv_Mt = llt.solve(M.transpose()).transpose();  // (H⁻¹Mᵀ)ᵀ = M H⁻¹
+  const AugmentedMatrix covariance = H_inv_Mt * M.transpose();      // M H⁻¹ Mᵀ
+  const Eigen::LLT<AugmentedMatrix> cov_llt(covariance);
+  if (cov_llt.info() != Eigen::Success) return false;
+  AugmentedMatrix information = cov_llt.solve(AugmentedMatrix::Identity(nx, nx));
+  information = 0.5 * (information + information.transpose()).eval();
+  const AugmentedVector mean = f_bar + M * (w_hat - w_bar);
+  if (!information.allFinite() || !mean.allFinite()) return false;
+  next->information = information;
+  next->mean = mean;
+  return true;
+}
+
+}  // namespace longhaul

@@ -1,0 +1,136 @@
+#include "estimation/mhe_runner.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+constexpr double kDefaultArrivalWeight = 0.5;  // Table 6.2
+
+// Shifts the window's variables by one sample: drops stage 0, appends the new input and the
+// state F predicts from it.
+void Shift(const MheWindow& window, const MeasurementLog& log, std::size_t new_last_input_row,
+           MheVariables* z) {
+  const int n = window.horizon();
+  for (int k = 0; k < n; ++k) z->x[k] = z->x[k + 1];
+  for (int k = 0; k + 1 < n; ++k) z->u[k] = z->u[k + 1];
+  z->u[n - 1] = {log.Column("tau")[new_last_input_row], log.Column("theta")[new_last_input_row]};
+  z->x[n] = window.Transition<double>(z->x[n - 1], z->u[n - 1](0), z->u[n - 1](1), z->rho.data());
+}
+
+}  // namespace
+
+bool MheOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& reason) {
+    if (why != nullptr) *why = reason;
+    return false;
+  };
+  const int np = static_cast<int>(estimated.size());
+  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
+  if (horizon < 1) return fail("the horizon must be at least 1");
+  if (iterations < 1) return fail("--iterations must be at least 1");
+  if (arrival_weight.size() != 0 && arrival_weight.size() != np) {
+    return fail("one arrival weight per estimated parameter");
+  }
+  if (arrival_weight.size() != 0 && ((arrival_weight.array() < 0.0).any() ||
+                                     !arrival_weight.allFinite())) {
+    return fail("arrival weights must be finite and non-negative");
+  }
+  if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
+    return fail("one finite initial value per estimated parameter");
+  }
+  return true;
+}
+
+ParameterVector ResolvedArrivalWeights(const MheOptions& options) {
+  const int np = static_cast<int>(options.estimated.size());
+  if (options.arrival_weight.size() == np) return options.arrival_weight;
+  return ParameterVector::Constant(np, kDefaultArrivalWeight);
+}
+
+ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck) {
+  const int np = static_cast<int>(options.estimated.size());
+  if (options.initial.size() == np) return options.initial;
+  ParameterVector values(np);
+  for (int j = 0; j < np; ++j) values(j) = ParameterField(truck, options.estimated[j]);
+  return values;
+}
+
+MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
+                 const MheOptions& options,
+                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) throw OptionError(why);
+  const std::size_t n = static_cast<std::size_t>(options.horizon);
+  if (log.rows() <= n) {
+    throw InputError(log.source(), 0, 0,
+                     "the log has " + std::to_string(log.rows()) +
+                         " samples, fewer than one window of --horizon " +
+                         std::to_string(options.horizon) + " + 1");
+  }
+  MheWindow window(truck, options.estimated, options.horizon, log.dt(), options.sigma);
+  const ParameterVector weights = ResolvedArrivalWeights(options);
+  window.SetArrival(ArrivalCost::OnParameters(ResolvedInitial(options, truck), weights));
+  window.SetMeasurements(log, 0);
+
+  SqpOptions sqp_options;
+  sqp_options.kkt = options.kkt;
+  SqpSolver solver(options.horizon, window.num_parameters(), sqp_options);
+  MheVariables z = window.InitialGuess();
+  ParameterVector last_good = z.rho;
+  ParameterMatrix covariance;
+  ArrivalCost next_arrival;
+
+  MheResult result;
+  const std::size_t windows = log.rows() - n;
+  result.samples.reserve(windows);
+  const auto& t = log.Column("t");
+  for (std::size_t start = 0; start < windows; ++start) {
+    if (start > 0) {
+      window.SetMeasurements(log, start);
+      Shift(window, log, start + n - 1, &z);
+    }
+    const auto begin = std::chrono::steady_clock::now();
+    const SolverSummary summary =
+        options.converge ? solver.Solve(window, &z) : solver.Iterate(window, &z, options.iterations);
+    MheSample sample;
+    sample.t = t[start + n];
+    sample.status = summary.status;
+    sample.deviation = ParameterVector::Constant(window.num_parameters(),
+                                                 std::numeric_limits<double>::quiet_NaN());
+    if (summary.usable()) {
+      last_good = z.rho;
+      if (solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
+        sample.deviation = covariance.diagonal().cwiseSqrt();
+      }
+    } else {
+      ++result.failed_steps;
+      if (result.first_failure.empty()) {
+        result.first_failure = "t = " + std::to_string(sample.t) + " s: " + summary.message;
+      }
+      z = window.InitialGuess();  // restart the next window from the data ...
+      z.rho = last_good;          // ... and the last good estimate
+    }
+    // The arrival of the next window.
+    if (options.arrival == ArrivalMode::kFixed) {
+      window.SetArrival(ArrivalCost::OnParameters(last_good, weights));
+    } else if (summary.usable() && UpdatedArrival(window, z, &next_arrival)) {
+      window.SetArrival(next_arrival);
+    } else {
+      ++result.failed_arrival;
+    }
+    sample.step_time_us = std::chrono::duration<double, std::micro>(
+                              std::chrono::steady_clock::now() - begin)
+                              .count();
+    sample.estimate = last_good;
+    result.samples.push_back(sample);
+    if (progress && (start % 1000 == 0 || start + 1 == windows)) progress(start + 1, windows);
+  }
+  return result;
+}
+
+}  // namespace longhaul

@@ -1,0 +1,75 @@
+// The moving-horizon estimator over a whole log (Section 3.2, Fig. 3.1).
+//
+// At every sample K ≥ N the window holds samples K−N..K. The first window starts from the
+// measurements and ρ = the initial values; every later window starts from the previous solution
+// shifted by one sample (the new last input from the log, the new last state predicted by F).
+// Per sample it takes `iterations` full Gauss-Newton steps (RTI, Section 3.3.1; the thesis uses 1)
+// or, with `converge`, iterates the SQP to convergence. After the solve the arrival cost of the
+// next window is formed (estimation/arrival.h) and the covariance (3.33) of the estimate gives
+// its standard deviation. A failed step is reported in the sample's status; the last good
+// estimate is kept and the run goes on.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "estimation/arrival.h"
+#include "estimation/kkt.h"
+#include "estimation/solver_summary.h"
+#include "estimation/sqp.h"
+#include "problems/measurement_log.h"
+#include "problems/mhe_window.h"
+
+namespace longhaul {
+
+struct MheOptions {
+  // The parameters estimated, in output order.
+  std::vector<TruckParameter> estimated = {TruckParameter::kRollingResistance};
+  // N: samples in the window after its first (Table 6.2: 70).
+  int horizon = 70;
+  // Full Gauss-Newton steps per sample (Table 6.2: 1).
+  int iterations = 1;
+  // Iterate each window to convergence instead (the `sqp` solver).
+  bool converge = false;
+  // How the arrival cost is carried forward.
+  ArrivalMode arrival = ArrivalMode::kUpdated;
+  // q_A per estimated parameter (Table 6.2: 0.5); empty: 0.5 for each.
+  ParameterVector arrival_weight;
+  // ρ̄ of the first window per estimated parameter; empty: the truck file's values.
+  ParameterVector initial;
+  // The noise deviations behind the stage weights (3.35).
+  NoiseDeviations sigma;
+  // The KKT back end.
+  KktBackend kkt = KktBackend::kRiccati;
+
+  bool IsValid(std::string* why) const;
+};
+
+struct MheSample {
+  double t = 0.0;             // time of the window's last sample [s]
+  ParameterVector estimate;   // ρ after this sample's solve
+  ParameterVector deviation;  // its standard deviation from (3.33) (NaN if unavailable)
+  SolverStatus status = SolverStatus::kMaxIterations;
+  double step_time_us = 0.0;  // measured wall time of this sample's solve [µs]
+};
+
+struct MheResult {
+  std::vector<MheSample> samples;
+  int failed_steps = 0;   // samples whose solve did not succeed (estimate kept)
+  int failed_arrival = 0;  // samples whose arrival update failed (previous arrival kept)
+  std::string first_failure;  // the message of the first failure, if any
+};
+
+// Runs the estimator over `log` (columns t,s,v,tau,theta). Throws InputError if the log is
+// shorter than one window and OptionError for invalid options. `progress`, if given, is called
+// with (samples done, samples in all) now and then.
+MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
+                 const MheOptions& options,
+                 const std::function<void(std::size_t, std::size_t)>& progress = {});
+
+// q_A, ρ̄ and σ resolved from the options (defaults filled in) for `truck`.
+ParameterVector ResolvedArrivalWeights(const MheOptions& options);
+ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck);
+
+}  // namespace longhaul

@@ -1,0 +1,179 @@
+#include "problems/mhe_window.h"
+
+#include <ceres/jet.h>
+
+#include <cmath>
+#include <string>
+
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_3).
+constexpr int kJetSize = 4 + kMaxEstimated;
+using Jet = ceres::Jet<double, kJetSize>;
+
+}  // namespace
+
+ArrivalCost ArrivalCost::OnParameters(const ParameterVector& prior,
+                                      const ParameterVector& weights) {
+  const int np = static_cast<int>(prior.size());
+  ArrivalCost arrival;
+  arrival.mean = AugmentedVector::Zero(2 + np);
+  arrival.mean.tail(np) = prior;
+  arrival.information = AugmentedMatrix::Zero(2 + np, 2 + np);
+  for (int j = 0; j < np; ++j) arrival.information(2 + j, 2 + j) = weights(j);
+  return arrival;
+}
+
+MheWindow::MheWindow(const models::TruckParams& truck, std::vector<TruckParameter> estimated,
+                     int horizon, double dt, const NoiseDeviations& sigma)
+    : truck_(truck), estimated_(std::move(estimated)), horizon_(horizon), dt_(dt), sigma_(sigma) {
+  if (horizon_ < 1) throw OptionError("the horizon must be at least 1 sample");
+  if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw OptionError("the time step must be positive");
+  if (estimated_.empty() || num_parameters() > kMaxEstimated) {
+    throw OptionError("estimate between 1 and 3 of C_roll, CdAf, W");
+  }
+  if (!(sigma_.s > 0.0 && sigma_.v > 0.0 && sigma_.tau > 0.0 && sigma_.theta > 0.0) ||
+      !std::isfinite(sigma_.s + sigma_.v + sigma_.tau + sigma_.theta)) {
+    throw OptionError("every noise deviation (--sigma) must be positive and finite");
+  }
+  measured_states_.assign(horizon_ + 1, Eigen::Vector2d::Zero());
+  measured_inputs_.assign(horizon_, Eigen::Vector2d::Zero());
+  arrival_ = ArrivalCost::OnParameters(TruckValues(), ParameterVector::Zero(num_parameters()));
+}
+
+ParameterVector MheWindow::TruckValues() const {
+  ParameterVector values(num_parameters());
+  for (int j = 0; j < num_parameters(); ++j) values(j) = ParameterField(truck_, estimated_[j]);
+  return values;
+}
+
+Eigen::Vector2d MheWindow::state_weight() const {
+  return {1.0 / (sigma_.s * sigma_.s), 1.0 / (sigma_.v * sigma_.v)};
+}
+Eigen::Vector2d MheWindow::input_weight() const {
+  return {1.0 / (sigma_.tau * sigma_.tau), 1.0 / (sigma_.theta * sigma_.theta)};
+}
+
+void MheWindow::SetMeasurements(const MeasurementLog& log, std::size_t start) {
+  if (start + static_cast<std::size_t>(horizon_) >= log.rows()) {
+    throw InputError(log.source(), 0, 0,
+                     "the window of samples " + std::to_string(start) + ".." +
+                         std::to_string(start + horizon_) + " runs past the log's last sample " +
+                         std::to_string(log.rows() == 0 ? 0 : log.rows() - 1) +
+                         " (use a shorter --horizon or an earlier --start)");
+  }
+  const auto& s = log.Column("s");
+  const auto& v = log.Column("v");
+  const auto& tau = log.Column("tau");
+  const auto& theta = log.Column("theta");
+  for (int k = 0; k <= horizon_; ++k) {
+    measured_states_[k] = {s[start + k], v[start + k]};
+    if (k < horizon_) measured_inputs_[k] = {tau[start + k], theta[start + k]};
+  }
+}
+
+void MheWindow::SetMeasurements(const std::vector<Eigen::Vector2d>& states,
+                                const std::vector<Eigen::Vector2d>& inputs) {
+  if (states.size() != measured_states_.size() || inputs.size() != measured_inputs_.size()) {
+    throw std::invalid_argument("MheWindow::SetMeasurements: sizes do not match the horizon");
+  }
+  measured_states_ = states;
+  measured_inputs_ = inputs;
+}
+
+void MheWindow::SetArrival(const ArrivalCost& arrival) {
+  if (arrival.mean.size() != 2 + num_parameters() ||
+      arrival.information.rows() != 2 + num_parameters() ||
+      arrival.information.cols() != 2 + num_parameters()) {
+    throw std::invalid_argument("MheWindow::SetArrival: size does not match the parameters");
+  }
+  arrival_ = arrival;
+}
+
+double MheWindow::Objective(const MheVariables& z) const {
+  const Eigen::Vector2d qx = state_weight();
+  const Eigen::Vector2d qu = input_weight();
+  double cost = 0.0;
+  for (int k = 0; k <= horizon_; ++k) {
+    const Eigen::Vector2d dx = z.x[k] - measured_states_[k];
+    cost += qx(0) * dx(0) * dx(0) + qx(1) * dx(1) * dx(1);
+    if (k < horizon_) {
+      const Eigen::Vector2d du = z.u[k] - measured_inputs_[k];
+      cost += qu(0) * du(0) * du(0) + qu(1) * du(1) * du(1);
+    }
+  }
+  AugmentedVector xi(2 + num_parameters());
+  xi << z.x[0], z.rho;
+  const AugmentedVector deviation = xi - arrival_.mean;
+  cost += deviation.dot(arrival_.information * deviation);
+  return cost;
+}
+
+double MheWindow::MaxDefect(const MheVariables& z) const {
+  double worst = 0.0;
+  for (int k = 0; k < horizon_; ++k) {
+    const models::TruckState<double> next =
+        Transition<double>(z.x[k], z.u[k](0), z.u[k](1), z.rho.data());
+    worst = std::max(worst, (next - z.x[k + 1]).cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+void MheWindow::Linearize(const MheVariables& z, WindowQp* qp) const {
+  const int np = num_parameters();
+  qp->horizon = horizon_;
+  qp->num_parameters = np;
+  qp->state_weight = state_weight();
+  qp->input_weight = input_weight();
+  Jet rho[kMaxEstimated];
+  for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), 4 + j);
+  for (int k = 0; k < horizon_; ++k) {
+    const models::TruckState<Jet> x(Jet(z.x[k](0), 0), Jet(z.x[k](1), 1));
+    const models::TruckState<Jet> next =
+        Transition<Jet>(x, Jet(z.u[k](0), 2), Jet(z.u[k](1), 3), rho);
+    StageLinearization& stage = qp->dynamics[k];
+    stage.E.resize(2, np);
+    for (int i = 0; i < 2; ++i) {
+      stage.A(i, 0) = next(i).v(0);
+      stage.A(i, 1) = next(i).v(1);
+      stage.B(i, 0) = next(i).v(2);
+      stage.B(i, 1) = next(i).v(3);
+      for (int j = 0; j < np; ++j) stage.E(i, j) = next(i).v(4 + j);
+      stage.defect(i) = next(i).a - z.x[k + 1](i);
+    }
+    qp->input_gradient[k] = qp->input_weight.cwiseProduct(z.u[k] - measured_inputs_[k]);
+  }
+  for (int k = 0; k <= horizon_; ++k) {
+    qp->state_gradient[k] = qp->state_weight.cwiseProduct(z.x[k] - measured_states_[k]);
+  }
+  AugmentedVector xi(2 + np);
+  xi << z.x[0], z.rho;
+  qp->arrival_information = arrival_.information;
+  qp->arrival_gradient = arrival_.information * (xi - arrival_.mean);
+}
+
+MheVariables MheWindow::InitialGuess() const {
+  MheVariables z;
+  z.x = measured_states_;
+  z.u = measured_inputs_;
+  z.rho = arrival_.mean.tail(num_parameters());
+  return z;
+}
+
+WindowQp MheWindow::MakeQp() const {
+  WindowQp qp;
+  qp.horizon = horizon_;
+  qp.num_parameters = num_parameters();
+  qp.dynamics.resize(horizon_);
+  for (StageLinearization& stage : qp.dynamics) stage.E.setZero(2, num_parameters());
+  qp.state_gradient.assign(horizon_ + 1, Eigen::Vector2d::Zero());
+  qp.input_gradient.assign(horizon_, Eigen::Vector2d::Zero());
+  qp.arrival_information = AugmentedMatrix::Zero(2 + num_parameters(), 2 + num_parameters());
+  qp.arrival_gradient = AugmentedVector::Zero(2 + num_parameters());
+  return qp;
+}
+
+}  // namespace longhaul

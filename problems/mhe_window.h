@@ -1,0 +1,152 @@
+// One window of the truck-parameter MHE (3.17), defined without solving it.
+//
+// Samples k = K..K+N of the log, N = horizon. Decision variables z: the states x_k = (s_k, v_k),
+// k = 0..N, the inputs u_k = (τ_k, θ_k), k = 0..N−1, and the estimated parameters ρ ⊆ {C_roll,
+// CdAf, W}, constant over the window (the thesis writes one ρ_k per stage tied by ρ_{k+1} = ρ_k,
+// (3.16); here ρ is stored once, which is the same problem). The parameters not estimated stay at
+// the truck file's values.
+//
+//   Dynamics (3.16), forward Euler (2.5) of (2.4) with the log's step Δt:
+//     x_{k+1} = F(x_k, u_k, ρ) = x_k + Δt·f(x_k, τ_k, θ_k; ρ)
+//   Objective (3.13), exactly:
+//     J(z) = Σ_{k<N} [(s_k−s^m_k)²/σ_s² + (v_k−v^m_k)²/σ_v² + (τ_k−τ^m_k)²/σ_τ² + (θ_k−θ^m_k)²/σ_θ²]
+//            + (s_N−s^m_N)²/σ_s² + (v_N−v^m_N)²/σ_v² + A(ξ_0)
+//   with stage weights Q = diag(1/σ²) from the noise deviations (3.35) and the arrival cost
+//     A(ξ_0) = (ξ_0 − ξ̄)ᵀ Π (ξ_0 − ξ̄),  ξ_0 = (s_0, v_0, ρ).
+//   The thesis form Σ_j q_A (ρ_j − ρ̄_j)² (3.13, (3.36)) is Π = diag(0, 0, q_A): see
+//   ArrivalCost::OnParameters. A full Π carries information forward between windows (the
+//   "updated" arrival cost, estimation/arrival.h).
+//
+// Linearize() gives the quadratic subproblem (3.6) of ½J: the Gauss-Newton Hessian (exact here,
+// J being quadratic in z), the gradient, and the linearized dynamics with Jacobians from automatic
+// differentiation (ceres::Jet) of the templated model.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <vector>
+
+#include "models/integrators.h"
+#include "models/truck.h"
+#include "problems/measurement_log.h"
+#include "problems/measurement_noise.h"
+#include "problems/truck_parameters.h"
+
+namespace longhaul {
+
+inline constexpr int kMaxEstimated = 3;                   // C_roll, CdAf, W
+inline constexpr int kMaxAugmented = 2 + kMaxEstimated;   // ξ = (s, v, ρ)
+
+// Sized at run time, never larger than their maximum, so they live on the stack.
+using ParameterVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxEstimated, 1>;
+using ParameterMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxEstimated, kMaxEstimated>;
+using AugmentedVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxAugmented, 1>;
+using AugmentedMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAugmented, kMaxAugmented>;
+using ParameterJacobian = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxEstimated>;
+
+// A(ξ_0) = (ξ_0 − ξ̄)ᵀ Π (ξ_0 − ξ̄) on ξ_0 = (s_0, v_0, ρ).
+struct ArrivalCost {
+  AugmentedVector mean;         // ξ̄
+  AugmentedMatrix information;  // Π, symmetric positive semi-definite
+
+  // The thesis form (3.13): Σ_j q_j (ρ_j − ρ̄_j)², nothing on the states.
+  static ArrivalCost OnParameters(const ParameterVector& prior, const ParameterVector& weights);
+};
+
+// The decision variables z of one window.
+struct MheVariables {
+  std::vector<Eigen::Vector2d> x;  // (s_k, v_k), k = 0..N
+  std::vector<Eigen::Vector2d> u;  // (τ_k, θ_k), k = 0..N−1
+  ParameterVector rho;             // the estimated parameters, in the window's order
+};
+
+// x_{k+1} ≈ F(x̄_k, ū_k, ρ̄) + A Δx_k + B Δu_k + E Δρ, and defect = F(x̄_k, ū_k, ρ̄) − x̄_{k+1}.
+struct StageLinearization {
+  Eigen::Matrix2d A;    // ∂F/∂x
+  Eigen::Matrix2d B;    // ∂F/∂u
+  ParameterJacobian E;  // ∂F/∂ρ
+  Eigen::Vector2d defect;
+};
+
+// The quadratic subproblem (3.6) of ½J at z:  min ½ΔᵀHΔ + gᵀΔ  s.t. the linearized dynamics.
+// H is block diagonal (diag(1/σ²) on every stage) plus Π on ξ_0.
+struct WindowQp {
+  int horizon = 0;
+  int num_parameters = 0;
+  std::vector<StageLinearization> dynamics;    // k = 0..N−1
+  Eigen::Vector2d state_weight;                // (1/σ_s², 1/σ_v²)
+  Eigen::Vector2d input_weight;                // (1/σ_τ², 1/σ_θ²)
+  std::vector<Eigen::Vector2d> state_gradient;  // Q_x (x_k − x^m_k), k = 0..N
+  std::vector<Eigen::Vector2d> input_gradient;  // Q_u (u_k − u^m_k), k = 0..N−1
+  AugmentedMatrix arrival_information;         // Π
+  AugmentedVector arrival_gradient;            // Π (ξ_0 − ξ̄)
+};
+
+class MheWindow {
+ public:
+  // Throws OptionError on a horizon < 1, dt ≤ 0, a non-positive σ, or no/too many parameters.
+  MheWindow(const models::TruckParams& truck, std::vector<TruckParameter> estimated, int horizon,
+            double dt, const NoiseDeviations& sigma);
+
+  // Copies rows start..start+N of the log's t,s,v,tau,theta as the measurements. Throws
+  // InputError if the window runs past the log's end. Allocates nothing.
+  void SetMeasurements(const MeasurementLog& log, std::size_t start);
+  // The same from vectors (tests, constructed windows): x^m for k = 0..N, u^m for k = 0..N−1.
+  void SetMeasurements(const std::vector<Eigen::Vector2d>& states,
+                       const std::vector<Eigen::Vector2d>& inputs);
+  void SetArrival(const ArrivalCost& arrival);
+
+  // F of (3.16): one forward Euler step (2.5) of (2.4) with the parameters ρ (array of
+  // num_parameters() values) substituted into the truck's.
+  template <typename T>
+  models::TruckState<T> Transition(const models::TruckState<T>& x, const T& tau, const T& theta,
+                                   const T* rho) const {
+    models::BasicTruckParams<T> truck = truck_.Cast<T>();
+    for (int j = 0; j < num_parameters(); ++j) ParameterField(truck, estimated_[j]) = rho[j];
+    return models::EulerStep(
+        [&](double, const models::TruckState<T>& state) {
+          return models::TruckDynamics(truck, state, tau, theta);
+        },
+        x, dt_);
+  }
+
+  // J(z) of (3.13), exactly as stated above (not halved).
+  double Objective(const MheVariables& z) const;
+  // max_k ‖x_{k+1} − F(x_k, u_k, ρ)‖∞: how far z is from satisfying the dynamics.
+  double MaxDefect(const MheVariables& z) const;
+  // The subproblem at z into *qp (sized by MakeQp); allocates nothing.
+  void Linearize(const MheVariables& z, WindowQp* qp) const;
+
+  // z with the measured states and inputs and ρ = the arrival mean's parameters (or the
+  // truck's values when no arrival is set).
+  MheVariables InitialGuess() const;
+  WindowQp MakeQp() const;
+
+  int horizon() const { return horizon_; }
+  int num_parameters() const { return static_cast<int>(estimated_.size()); }
+  double dt() const { return dt_; }
+  const std::vector<TruckParameter>& estimated() const { return estimated_; }
+  const models::TruckParams& truck() const { return truck_; }
+  const NoiseDeviations& sigma() const { return sigma_; }
+  const ArrivalCost& arrival() const { return arrival_; }
+  const Eigen::Vector2d& measured_state(int k) const { return measured_states_[k]; }
+  const Eigen::Vector2d& measured_input(int k) const { return measured_inputs_[k]; }
+  Eigen::Vector2d state_weight() const;
+  Eigen::Vector2d input_weight() const;
+  // The truck's current values of the estimated parameters.
+  ParameterVector TruckValues() const;
+
+ private:
+  models::TruckParams truck_;
+  std::vector<TruckParameter> estimated_;
+  int horizon_;
+  double dt_;
+  NoiseDeviations sigma_;
+  std::vector<Eigen::Vector2d> measured_states_;
+  std::vector<Eigen::Vector2d> measured_inputs_;
+  ArrivalCost arrival_;
+};
+
+}  // namespace longhaul

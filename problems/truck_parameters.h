@@ -1,0 +1,52 @@
+// The truck parameters an estimator can estimate, ρ ⊆ {C_roll, CdAf, W} (Chapter 3), and the
+// parsing of the lists that name them on the command line.
+#pragma once
+
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "models/truck.h"
+
+namespace longhaul {
+
+enum class TruckParameter {
+  kRollingResistance,  // C_roll [-]
+  kDragArea,           // CdAf = C_d·A_f [m²]
+  kWind,               // W [m/s]
+};
+
+// The command-line name: "C_roll", "CdAf", "W".
+const char* ParameterName(TruckParameter parameter);
+
+// The field of the truck's parameters that `parameter` names.
+template <typename T>
+T& ParameterField(models::BasicTruckParams<T>& truck, TruckParameter parameter) {
+  switch (parameter) {
+    case TruckParameter::kRollingResistance:
+      return truck.C_roll;
+    case TruckParameter::kDragArea:
+      return truck.CdAf;
+    case TruckParameter::kWind:
+      break;
+  }
+  return truck.W;
+}
+template <typename T>
+const T& ParameterField(const models::BasicTruckParams<T>& truck, TruckParameter parameter) {
+  return ParameterField(const_cast<models::BasicTruckParams<T>&>(truck), parameter);
+}
+
+// "C_roll,CdAf" → {kRollingResistance, kDragArea}, in the order given. Throws OptionError on an
+// empty list, an unknown name (listing the allowed ones) or a name given twice.
+std::vector<TruckParameter> ParseParameterList(std::string_view list);
+
+// "NAME=VAL,NAME=VAL" → {NAME: VAL}. `allowed` lists the names; throws OptionError naming the
+// offending item on a missing '=', an unknown name, a value that is not a finite number, or a
+// name given twice. `what` names the option in messages (e.g. "--init").
+std::map<std::string, double> ParseNamedValues(std::string_view list,
+                                               const std::vector<std::string>& allowed,
+                                               const std::string& what);
+
+}  // namespace longhaul

@@ -1,0 +1,3 @@
+longhaul_add_test(test_kkt SOURCES test_kkt.cc LIBS longhaul_estimation)
+longhaul_add_test(test_sqp SOURCES test_sqp.cc LIBS longhaul_estimation)
+longhaul_add_test(test_mhe SOURCES test_mhe.cc LIBS longhaul_estimation)

@@ -1,0 +1,206 @@
+// The three KKT back ends (3.11) return the same step and the same covariance (3.33), the Riccati
+// recursion allocates nothing, and bad systems are statuses, not crashes.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <new>
+
+#include "estimation/kkt.h"
+#include "tests/estimation/window_fixtures.h"
+
+// Counts heap allocations of the whole test binary (to show the Riccati solve makes none).
+namespace {
+std::atomic<long> allocations{0};
+}
+void* operator new(std::size_t size) {
+  ++allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace longhaul {
+namespace {
+
+using testing::ConstructedLog;
+using testing::MakeWindow;
+using testing::TruckWithGuess;
+
+constexpr TruckParameter kC = TruckParameter::kRollingResistance;
+constexpr TruckParameter kA = TruckParameter::kDragArea;
+constexpr TruckParameter kW = TruckParameter::kWind;
+
+// The bound: all back ends return the same step to 1e-9 relative.
+constexpr double kStepAgreement = 1e-9;
+
+// ‖a − b‖∞ / ‖b‖∞ over each block of the step (states, inputs, parameters), the worst block.
+double RelativeDifference(const WindowStep& a, const WindowStep& b) {
+  double ds = 0, ns = 0, du = 0, nu = 0;
+  for (std::size_t k = 0; k < b.dx.size(); ++k) {
+    ds = std::max(ds, (a.dx[k] - b.dx[k]).cwiseAbs().maxCoeff());
+    ns = std::max(ns, b.dx[k].cwiseAbs().maxCoeff());
+  }
+  for (std::size_t k = 0; k < b.du.size(); ++k) {
+    // τ and θ differ by 1e6 in scale: compare each in its own units.
+    for (int i = 0; i < 2; ++i) {
+      double scale = 0;
+      for (const auto& d : b.du) scale = std::max(scale, std::abs(d(i)));
+      du = std::max(du, std::abs(a.du[k](i) - b.du[k](i)) / scale);
+    }
+  }
+  nu = 1.0;
+  double dr = 0;
+  for (int j = 0; j < b.drho.size(); ++j) {
+    dr = std::max(dr, std::abs(a.drho(j) - b.drho(j)) / std::abs(b.drho(j)));
+  }
+  return std::max({ds / ns, du / nu, dr});
+}
+
+struct Case {
+  const char* name;
+  ConstructedKind kind;
+  std::vector<TruckParameter> estimated;
+  std::vector<double> guess;
+  int horizon;
+  bool full_arrival;  // a dense Π on (s, v, ρ), as the updated arrival makes
+};
+
+class KktBackends : public ::testing::TestWithParam<Case> {};
+
+WindowQp QpFor(const Case& c, MheWindow* window_out = nullptr) {
+  const MeasurementLog log = ConstructedLog(c.kind, 60.0, 3);
+  MheWindow window = MakeWindow(log, c.estimated, TruckWithGuess(c.estimated, c.guess), c.horizon, 17);
+  if (c.full_arrival) {
+    const int nx = 2 + static_cast<int>(c.estimated.size());
+    AugmentedMatrix root = AugmentedMatrix::Random(nx, nx);
+    ArrivalCost arrival = window.arrival();
+    arrival.information = root * root.transpose() + AugmentedMatrix::Identity(nx, nx);
+    arrival.mean.head<2>() = window.measured_state(0) + Eigen::Vector2d(3.0, 0.2);
+    window.SetArrival(arrival);
+  }
+  WindowQp qp = window.MakeQp();
+  // Linearize away from the measurements so that defects and gradients are all non-zero.
+  MheVariables z = window.InitialGuess();
+  for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k] += Eigen::Vector2d(0.3 * std::sin(k), 0.05);
+  window.Linearize(z, &qp);
+  if (window_out != nullptr) *window_out = window;
+  return qp;
+}
+
+TEST_P(KktBackends, SameStep) {
+  const Case& c = GetParam();
+  const WindowQp qp = QpFor(c);
+  const int np = static_cast<int>(c.estimated.size());
+  WindowStep dense, sparse, riccati;
+  for (WindowStep* s : {&dense, &sparse, &riccati}) s->Resize(c.horizon, np);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kDense, c.horizon, np)->Solve(qp, &dense), KktStatus::kOk);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kSparse, c.horizon, np)->Solve(qp, &sparse), KktStatus::kOk);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, np)->Solve(qp, &riccati),
+            KktStatus::kOk);
+  EXPECT_LT(RelativeDifference(sparse, dense), kStepAgreement);
+  EXPECT_LT(RelativeDifference(riccati, dense), kStepAgreement);
+  // Dense and sparse also agree on the multipliers.
+  for (std::size_t k = 0; k < dense.lambda.size(); ++k) {
+    EXPECT_LT((sparse.lambda[k] - dense.lambda[k]).norm(),
+              kStepAgreement * (1.0 + dense.lambda[k].norm()));
+  }
+}
+
+// Dense evaluates 𝒩(𝒩ᵀH𝒩)⁻¹𝒩ᵀ literally, sparse inverts the KKT matrix, Riccati the
+// information of ξ_0: three computations of one matrix. 1e-8 relative: the null-space basis
+// from a QR of a 10³-sized matrix loses a few more digits than the step.
+TEST_P(KktBackends, SameCovariance) {
+  const Case& c = GetParam();
+  const WindowQp qp = QpFor(c);
+  const int np = static_cast<int>(c.estimated.size());
+  ParameterMatrix dense, sparse, riccati;
+  ASSERT_EQ(MakeKktSolver(KktBackend::kDense, c.horizon, np)->ParameterCovariance(qp, &dense),
+            KktStatus::kOk);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kSparse, c.horizon, np)->ParameterCovariance(qp, &sparse),
+            KktStatus::kOk);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, np)->ParameterCovariance(qp, &riccati),
+            KktStatus::kOk);
+  constexpr double kCovarianceAgreement = 1e-8;
+  const double scale = dense.cwiseAbs().maxCoeff();
+  EXPECT_LT((sparse - dense).cwiseAbs().maxCoeff(), kCovarianceAgreement * scale);
+  EXPECT_LT((riccati - dense).cwiseAbs().maxCoeff(), kCovarianceAgreement * scale);
+  EXPECT_TRUE((dense.diagonal().array() > 0.0).all());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Windows, KktBackends,
+    ::testing::Values(Case{"rich_Croll", ConstructedKind::kRich, {kC}, {0.006}, 50, false},
+                      Case{"poor_CdAf", ConstructedKind::kPoor, {kA}, {3.0}, 70, false},
+                      Case{"rich_W_full", ConstructedKind::kRich, {kW}, {2.0}, 30, true},
+                      Case{"rich_CdAf_W", ConstructedKind::kRich, {kA, kW}, {4.0, 3.0}, 70, false},
+                      Case{"rich_all_full", ConstructedKind::kRich, {kC, kA, kW},
+                           {0.006, 4.0, 3.0}, 140, true},
+                      Case{"poor_all", ConstructedKind::kPoor, {kC, kA, kW}, {0.005, 4.5, 4.0},
+                           25, false}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(RiccatiKkt, SolvesWithoutAllocating) {
+  const Case c{"", ConstructedKind::kRich, {kC, kA, kW}, {0.006, 4.0, 3.0}, 140, true};
+  const WindowQp qp = QpFor(c);
+  auto solver = MakeKktSolver(KktBackend::kRiccati, c.horizon, 3);
+  WindowStep step;
+  step.Resize(c.horizon, 3);
+  ASSERT_EQ(solver->Solve(qp, &step), KktStatus::kOk);  // warm-up
+  const long before = allocations.load();
+  const KktStatus status = solver->Solve(qp, &step);
+  const long after = allocations.load();
+  EXPECT_EQ(status, KktStatus::kOk);
+  EXPECT_EQ(after - before, 0);
+}
+
+// The step makes the linearized dynamics hold: Δx_{k+1} = AΔx_k + BΔu_k + EΔρ + defect.
+TEST(RiccatiKkt, StepSatisfiesTheLinearizedDynamics) {
+  const Case c{"", ConstructedKind::kRich, {kA, kW}, {4.0, 3.0}, 70, true};
+  const WindowQp qp = QpFor(c);
+  WindowStep step;
+  step.Resize(c.horizon, 2);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, 2)->Solve(qp, &step), KktStatus::kOk);
+  for (int k = 0; k < c.horizon; ++k) {
+    const StageLinearization& d = qp.dynamics[k];
+    const Eigen::Vector2d predicted = d.A * step.dx[k] + d.B * step.du[k] + d.E * step.drho + d.defect;
+    EXPECT_LT((predicted - step.dx[k + 1]).norm(), 1e-12 * (1.0 + step.dx[k + 1].norm())) << k;
+  }
+}
+
+TEST(KktStatus, ZeroWeightsAreSingularAndNaNIsNonFinite) {
+  const Case c{"", ConstructedKind::kRich, {kC}, {0.006}, 20, false};
+  WindowQp qp = QpFor(c);
+  WindowQp zero = qp;
+  zero.state_weight.setZero();
+  zero.input_weight.setZero();
+  zero.arrival_information.setZero();
+  for (KktBackend backend : {KktBackend::kDense, KktBackend::kSparse, KktBackend::kRiccati}) {
+    WindowStep step;
+    step.Resize(c.horizon, 1);
+    EXPECT_EQ(MakeKktSolver(backend, c.horizon, 1)->Solve(zero, &step), KktStatus::kSingular)
+        << KktBackendName(backend);
+    WindowQp bad = qp;
+    bad.dynamics[3].defect(1) = std::numeric_limits<double>::quiet_NaN();
+    const KktStatus status = MakeKktSolver(backend, c.horizon, 1)->Solve(bad, &step);
+    EXPECT_NE(status, KktStatus::kOk) << KktBackendName(backend);
+  }
+}
+
+TEST(KktBackendNames, RoundTripAndRejectUnknown) {
+  for (KktBackend b : {KktBackend::kDense, KktBackend::kSparse, KktBackend::kRiccati}) {
+    EXPECT_EQ(ParseKktBackend(KktBackendName(b)), b);
+  }
+  try {
+    ParseKktBackend("cholesky");
+    FAIL() << "no exception";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("dense, sparse, riccati"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace longhaul

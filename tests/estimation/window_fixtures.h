@@ -1,0 +1,52 @@
+// Windows of constructed data (Section 6.1) for the estimation tests.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "problems/constructed.h"
+#include "problems/errors.h"
+#include "problems/mhe_window.h"
+
+namespace longhaul::testing {
+
+// A constructed log of `duration` seconds (Table 6.1 truck, Table 6.3 noise unless noise_free).
+inline MeasurementLog ConstructedLog(ConstructedKind kind, double duration, std::uint64_t seed,
+                                     bool noise_free = false) {
+  ConstructOptions options;
+  options.kind = kind;
+  options.duration = duration;
+  options.seed = seed;
+  options.add_noise = !noise_free;
+  return ConstructData(models::TruckParams{}, options);
+}
+
+// The Table 6.1 truck with the estimated parameters moved to `guess` (the file's values are the
+// arrival mean and the initial guess).
+inline models::TruckParams TruckWithGuess(const std::vector<TruckParameter>& estimated,
+                                          const std::vector<double>& guess) {
+  models::TruckParams truck;
+  for (std::size_t j = 0; j < estimated.size(); ++j) ParameterField(truck, estimated[j]) = guess[j];
+  return truck;
+}
+
+// A window on rows start..start+N of `log` with the thesis's arrival weights q_A = 0.5.
+inline MheWindow MakeWindow(const MeasurementLog& log, const std::vector<TruckParameter>& estimated,
+                            const models::TruckParams& truck, int horizon, std::size_t start = 0,
+                            double arrival_weight = 0.5) {
+  MheWindow window(truck, estimated, horizon, log.dt(), NoiseDeviations{});
+  window.SetMeasurements(log, start);
+  ParameterVector prior(static_cast<int>(estimated.size()));
+  for (std::size_t j = 0; j < estimated.size(); ++j) {
+    prior(static_cast<int>(j)) = ParameterField(truck, estimated[j]);
+  }
+  window.SetArrival(ArrivalCost::OnParameters(
+      prior, ParameterVector::Constant(static_cast<int>(estimated.size()), arrival_weight)));
+  return window;
+}
+
+inline double TrueValue(TruckParameter parameter) {
+  return ParameterField(models::TruckParams{}, parameter);
+}
+
+}  // namespace longhaul::testing
