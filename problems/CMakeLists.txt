@@ -6,6 +6,8 @@ add_library(longhaul_problems
   default_road.cc
   errors.cc
   measurement_log.cc
+  plant.cc
+  powertrain_file.cc
   mhe_window.cc
   road.cc
   truck_file.cc
