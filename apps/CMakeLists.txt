@@ -3,6 +3,7 @@ add_executable(longhaul
   main.cc
   construct_command.cc
   demo_command.cc
+  mhe_command.cc
   plot.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)

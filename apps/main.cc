@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   longhaul::apps::AddConstructCommand(app);
   longhaul::apps::AddDemoCommand(app);
+  longhaul::apps::AddMheCommand(app);
+  longhaul::apps::AddSolveWindowCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

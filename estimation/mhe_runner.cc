@@ -1,5 +1,6 @@
 #include "estimation/mhe_runner.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -44,6 +45,23 @@ bool MheOptions::IsValid(std::string* why) const {
     return fail("one finite initial value per estimated parameter");
   }
   return true;
+}
+
+TimeStatistics StepTimeStatistics(const MheResult& result) {
+  std::vector<double> times;
+  times.reserve(result.samples.size());
+  for (const MheSample& sample : result.samples) times.push_back(sample.step_time_us);
+  TimeStatistics statistics;
+  if (times.empty()) return statistics;
+  std::sort(times.begin(), times.end());
+  auto rank = [&](double fraction) {
+    const auto index = static_cast<std::size_t>(std::ceil(fraction * times.size()));
+    return times[std::min(times.size() - 1, index == 0 ? 0 : index - 1)];
+  };
+  statistics.median = rank(0.5);
+  statistics.p90 = rank(0.9);
+  statistics.max = times.back();
+  return statistics;
 }
 
 ParameterVector ResolvedArrivalWeights(const MheOptions& options) {

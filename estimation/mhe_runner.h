@@ -68,6 +68,15 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
                  const MheOptions& options,
                  const std::function<void(std::size_t, std::size_t)>& progress = {});
 
+// Median, 90th percentile and maximum of the measured per-sample solve times [µs] (the nearest-
+// rank percentile; zeros for an empty result).
+struct TimeStatistics {
+  double median = 0.0;
+  double p90 = 0.0;
+  double max = 0.0;
+};
+TimeStatistics StepTimeStatistics(const MheResult& result);
+
 // q_A, ρ̄ and σ resolved from the options (defaults filled in) for `truck`.
 ParameterVector ResolvedArrivalWeights(const MheOptions& options);
 ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck);

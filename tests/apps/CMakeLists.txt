@@ -3,3 +3,9 @@ longhaul_add_test(test_cli
   LIBS longhaul_problems)
 target_compile_definitions(test_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
 add_dependencies(test_cli longhaul)
+
+longhaul_add_test(test_mhe_cli
+  SOURCES test_mhe_cli.cc
+  LIBS longhaul_problems)
+target_compile_definitions(test_mhe_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_mhe_cli longhaul)

@@ -13,66 +13,31 @@
 #include <string>
 
 #include "problems/atomic_file.h"
+#include "tests/support/cli_testing.h"
 #include "problems/measurement_log.h"
 
 namespace longhaul {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Result {
-  int code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-// Runs `longhaul ARGS` through the shell, capturing stdout and stderr.
-Result RunCli(const std::string& arguments) {
-  const fs::path err_file = fs::path(::testing::TempDir()) /
-                            ("cli_err_" + std::to_string(::getpid()) + ".txt");
-  const std::string command =
-      std::string("'") + LONGHAUL_CLI + "' " + arguments + " 2> '" + err_file.string() + "'";
-  Result result;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  result.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.err = ReadWholeFile(err_file);
-  fs::remove(err_file);
-  return result;
-}
-
-// A fresh folder per test.
-fs::path Scratch(const std::string& name) {
-  const fs::path folder = fs::path(::testing::TempDir()) / ("longhaul_cli_" + name);
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
-}
-
-// Exactly one stderr line of the form "longhaul: error: ...".
-void ExpectOneErrorLine(const Result& r, const std::string& fragment) {
-  EXPECT_EQ(r.err.rfind("longhaul: error: ", 0), 0u) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_NE(r.err.find(fragment), std::string::npos) << "expected '" << fragment << "' in " << r.err;
-}
+using testing::ExpectOneErrorLine;
+using testing::RunCli;
+using testing::Scratch;
+using CliResult = testing::CliResult;
 
 TEST(Cli, HelpListsTheCommands) {
-  const Result r = RunCli("--help");
+  const CliResult r = RunCli("--help");
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("construct"), std::string::npos);
   EXPECT_NE(r.out.find("demo"), std::string::npos);
-  const Result c = RunCli("construct --help");
+  const CliResult c = RunCli("construct --help");
   EXPECT_EQ(c.code, 0);
   EXPECT_NE(c.out.find("--kind"), std::string::npos);
   EXPECT_NE(c.out.find("--seed"), std::string::npos);
 }
 
 TEST(Cli, BadUsageExitsTwoWithOneLine) {
-  Result r = RunCli("");
+  CliResult r = RunCli("");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "subcommand");
   r = RunCli("frobnicate");
@@ -91,7 +56,7 @@ TEST(Cli, BadUsageExitsTwoWithOneLine) {
 
 TEST(Cli, DurationShorterThanTwoStepsIsAnOptionError) {
   const fs::path folder = Scratch("short");
-  const Result r = RunCli("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
+  const CliResult r = RunCli("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "duration");
   EXPECT_FALSE(fs::exists(folder / "x.csv"));
@@ -101,7 +66,7 @@ TEST(Cli, BadTruckFileExitsOneNamingFileAndLine) {
   const fs::path folder = Scratch("truck");
   const fs::path truck = folder / "truck.json";
   std::ofstream(truck) << "{\n  \"m\": 40000,\n  \"mass\": 3\n}\n";
-  const Result r = RunCli("construct --truck '" + truck.string() + "' --out '" +
+  const CliResult r = RunCli("construct --truck '" + truck.string() + "' --out '" +
                        (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, truck.string() + ":3");
@@ -112,7 +77,7 @@ TEST(Cli, BadTruckFileExitsOneNamingFileAndLine) {
 TEST(Cli, UnwritableOutputExitsOneAndLeavesNothing) {
   const fs::path folder = Scratch("unwritable");
   const fs::path out = folder / "missing" / "x.csv";
-  const Result r = RunCli("construct --out '" + out.string() + "'");
+  const CliResult r = RunCli("construct --out '" + out.string() + "'");
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, "missing");
   EXPECT_TRUE(fs::is_empty(folder));
@@ -133,7 +98,7 @@ TEST(Cli, ConstructWritesAValidLogAndIsReproducible) {
 
 TEST(Cli, DemoWritesTheReportAndItsFigures) {
   const fs::path folder = Scratch("demo") / "out";
-  const Result r = RunCli("demo --out '" + folder.string() + "'");
+  const CliResult r = RunCli("demo --out '" + folder.string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("[1/"), std::string::npos) << "progress lines on stderr";
   const std::string report = ReadWholeFile(folder / "report.md");

@@ -1,0 +1,69 @@
+// Running the `longhaul` binary from a test: exit code, stdout, stderr, scratch folders, and the
+// one-line error format. LONGHAUL_CLI (the binary's path) is defined by tests/apps/CMakeLists.txt.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "problems/atomic_file.h"
+
+namespace longhaul::testing {
+
+struct CliResult {
+  int code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs `longhaul ARGUMENTS` through the shell, capturing stdout and stderr.
+inline CliResult RunCli(const std::string& arguments) {
+  namespace fs = std::filesystem;
+  static int calls = 0;
+  const fs::path err_file =
+      fs::path(::testing::TempDir()) /
+      ("cli_err_" + std::to_string(::getpid()) + "_" + std::to_string(++calls) + ".txt");
+  const std::string command =
+      std::string("'") + LONGHAUL_CLI + "' " + arguments + " 2> '" + err_file.string() + "'";
+  CliResult result;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (pipe == nullptr) return result;
+  std::array<char, 4096> buffer;
+  std::size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
+    result.out.append(buffer.data(), n);
+  }
+  const int status = ::pclose(pipe);
+  result.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  result.err = ReadWholeFile(err_file);
+  fs::remove(err_file);
+  return result;
+}
+
+// A fresh, empty folder named after the test.
+inline std::filesystem::path Scratch(const std::string& name) {
+  namespace fs = std::filesystem;
+  const fs::path folder = fs::path(::testing::TempDir()) / ("longhaul_cli_" + name);
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  return folder;
+}
+
+// stderr's last line has the form "longhaul: error: ..." and contains `fragment`; no other line
+// is an error line (progress lines may come before it).
+inline void ExpectOneErrorLine(const CliResult& r, const std::string& fragment) {
+  const std::size_t last = r.err.rfind("longhaul: error: ");
+  ASSERT_NE(last, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("longhaul: error: "), last) << "more than one error line: " << r.err;
+  EXPECT_EQ(std::count(r.err.begin() + static_cast<long>(last), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find(fragment, last), std::string::npos)
+      << "expected '" << fragment << "' in " << r.err;
+}
+
+}  // namespace longhaul::testing
