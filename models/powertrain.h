@@ -7,8 +7,10 @@
 //   T_full(ω), T_drag(ω)        full-load and motoring (drag) torque, linear between the points
 //                               of the curve and held beyond its ends [Nm]; T_drag ≤ 0
 //   T_aux(ω) = P_aux / ω         torque taken by the auxiliaries (fan, compressor, ...) [Nm]
-//   T_c ∈ [T_drag − T_aux, T_full − T_aux]   torque at the clutch, the engine's output less the
-//                               auxiliaries (the engine inertia is lumped into the mass, below)
+//   T_c ∈ [T_drag − T_aux, T_full − T_aux]   the engine's torque less the auxiliaries', into
+//                               the driveline; the engine's inertia is not subtracted here but
+//                               lumped into the equivalent mass (P5), so the engine makes
+//                               T_e = T_c + T_aux ≤ T_full
 // Transmission loss (VECTO's .vtlm: loss maps that are linear in speed and torque):
 //   L(ω_in, T_in) = c_0 + c_1 ω_in + c_2 |T_in|,     T_out = (T_in − L) i          (P1)
 //   for both directions of the power flow (driving: T_in > 0; motoring: T_in < 0), so the

@@ -635,9 +635,8 @@ void Simulator::Record(const Instant& now) {
   }
   int gear = commands_.clutch == Clutch::kOpen ? 0 : commands_.gear;
   if (commands_.clutch == Clutch::kClosed) {
-    engine_torque_ =
-        now.clutch_torque + models::AuxiliaryTorque(engine(), now.input_speed) +
-        engine().inertia * models::TotalRatio(powertrain_, gear) / r * now.acceleration;
+    // The torque the engine makes: T_c plus the auxiliaries' (its inertia is in m_eq, (P5)).
+    engine_torque_ = now.clutch_torque + models::AuxiliaryTorque(engine(), now.input_speed);
   } else if (commands_.clutch == Clutch::kSlipping) {
     engine_torque_ = now.clutch_torque + models::AuxiliaryTorque(engine(), engine_speed_);
   } else {
