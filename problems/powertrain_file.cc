@@ -18,6 +18,7 @@
 
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
+#include "problems/text_fields.h"
 
 namespace longhaul {
 namespace {
@@ -141,14 +142,7 @@ std::string Describe(const json& value) {
   return std::string(value.type_name()) + " (" + dumped + ")";
 }
 
-std::string Shortest(double value) {
-  char buffer[32];
-  for (int digits = 1; digits <= 17; ++digits) {
-    std::snprintf(buffer, sizeof buffer, "%.*g", digits, value);
-    if (std::strtod(buffer, nullptr) == value) break;
-  }
-  return buffer;
-}
+std::string Shortest(double value) { return text::FormatShortest(value); }
 
 // A value in the file: its JSON, its path for messages (powertrain.engine.inertia) and its
 // JSON pointer for the locator (/powertrain/engine/inertia).

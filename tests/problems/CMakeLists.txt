@@ -7,3 +7,6 @@ longhaul_add_test(test_constructed
 longhaul_add_test(test_default_road
   SOURCES test_default_road.cc
   LIBS longhaul_problems)
+longhaul_add_test(test_powertrain_file
+  SOURCES test_powertrain_file.cc
+  LIBS longhaul_problems)
