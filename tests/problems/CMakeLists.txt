@@ -10,3 +10,6 @@ longhaul_add_test(test_default_road
 longhaul_add_test(test_powertrain_file
   SOURCES test_powertrain_file.cc
   LIBS longhaul_problems)
+longhaul_add_test(test_plant
+  SOURCES test_plant.cc test_plant_vecto.cc
+  LIBS longhaul_problems)
