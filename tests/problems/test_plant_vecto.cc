@@ -229,8 +229,9 @@ TEST(VectoValidation, OtherLongHaulCyclesDriveToTheirEnd) {
   const PlantTruck truck = ReadPlantTruck(kVectoTruck);
   PlantOptions options;
   options.add_noise = false;
-  for (const fs::path cycle :
-       {kVecto / "v3.0.1/MissionCycles/LongHaul.vdri", kVecto / "v3.3.9/LongHaul.vdri"}) {
+  const std::vector<fs::path> cycles = {kVecto / "v3.0.1/MissionCycles/LongHaul.vdri",
+                                        kVecto / "v3.3.9/LongHaul.vdri"};
+  for (const fs::path& cycle : cycles) {
     const Road road = ReadRoad(cycle);
     const PlantResult result = SimulatePlant(road, truck, options);
     // It ends standing at the cycle's final stop, within the stop tolerance of 3 m.
