@@ -3,6 +3,7 @@ add_executable(longhaul
   main.cc
   construct_command.cc
   demo_command.cc
+  demo_mhe.cc
   mhe_command.cc
   plot.cc
 )

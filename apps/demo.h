@@ -27,6 +27,9 @@ struct DemoSection {
 // Constructed rich and poor data (Section 6.1) with their figures (Figs. 6.1, 6.7).
 std::string DemoConstructedData(const DemoContext& context);
 
+// Truck-parameter MHE on the constructed data (Figs. 6.2, 6.6, 6.8) with the table of errors.
+std::string DemoMhe(const DemoContext& context);
+
 // Every section, in report order.
 std::vector<DemoSection> DemoSections();
 

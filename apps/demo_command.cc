@@ -120,6 +120,7 @@ std::string DemoConstructedData(const DemoContext& context) {
 std::vector<DemoSection> DemoSections() {
   return {
       {"constructed data", DemoConstructedData},
+      {"truck-parameter MHE", DemoMhe},
   };
 }
 

@@ -46,9 +46,9 @@ std::string GnuplotScript(const PlotFigure& figure, const std::string& output_na
   gp << "# Drawn by longhaul; run `gnuplot " << output_name << ".gp` in this folder to redraw.\n"
      << "set datafile separator ','\n"
      << "set terminal pngcairo size " << figure.width << ',' << figure.panel_height * panels + 40
-     << " font 'Sans,10'\n"
+     << " font 'Sans,10' noenhanced\n"
      << "set output " << GnuplotString(output_name) << "\n"
-     << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 18\n"
+     << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 22\n"
      << "set multiplot layout " << panels << ",1 title " << GnuplotString(figure.title) << "\n";
   for (int i = 0; i < panels; ++i) {
     const PlotPanel& panel = figure.panels[i];
@@ -58,8 +58,9 @@ std::string GnuplotScript(const PlotFigure& figure, const std::string& output_na
     for (std::size_t j = 0; j < panel.series.size(); ++j) {
       const PlotSeries& s = panel.series[j];
       if (j > 0) gp << ", \\\n     ";
-      gp << GnuplotString(s.data) << " using " << ColumnSpec(s.x) << ':' << ColumnSpec(s.y)
-         << " with " << s.style;
+      gp << GnuplotString(s.data) << " using " << ColumnSpec(s.x) << ':' << ColumnSpec(s.y);
+      if (!s.y2.empty()) gp << ':' << ColumnSpec(s.y2);
+      gp << " with " << s.style;
       if (!s.color.empty()) gp << " lc rgb " << GnuplotString(s.color);
       gp << " title " << GnuplotString(s.title);
     }

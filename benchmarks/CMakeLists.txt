@@ -1,3 +1,6 @@
 # Google Benchmark executables; each compares against a baseline in the same binary.
 add_executable(bench_models bench_models.cc)
 target_link_libraries(bench_models PRIVATE longhaul_problems benchmark::benchmark)
+
+add_executable(bench_mhe bench_mhe.cc)
+target_link_libraries(bench_mhe PRIVATE longhaul_estimation benchmark::benchmark)

@@ -64,6 +64,24 @@ TimeStatistics StepTimeStatistics(const MheResult& result) {
   return statistics;
 }
 
+ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth) {
+  ErrorStatistics statistics;
+  if (result.samples.empty()) return statistics;
+  statistics.final_error = result.samples.back().estimate(j) - truth;
+  statistics.final_deviation = result.samples.back().deviation(j);
+  const std::size_t from = 2 * result.samples.size() / 3;
+  double sum = 0.0, sum_squares = 0.0;
+  for (std::size_t i = from; i < result.samples.size(); ++i) {
+    const double error = result.samples[i].estimate(j) - truth;
+    sum += error;
+    sum_squares += error * error;
+  }
+  const auto count = static_cast<double>(result.samples.size() - from);
+  statistics.mean_error_last_third = sum / count;
+  statistics.rms_error_last_third = std::sqrt(sum_squares / count);
+  return statistics;
+}
+
 ParameterVector ResolvedArrivalWeights(const MheOptions& options) {
   const int np = static_cast<int>(options.estimated.size());
   if (options.arrival_weight.size() == np) return options.arrival_weight;

@@ -77,6 +77,16 @@ struct TimeStatistics {
 };
 TimeStatistics StepTimeStatistics(const MheResult& result);
 
+// How far the estimates of parameter j are from a known truth (constructed data): at the last
+// sample and over the last third of the samples.
+struct ErrorStatistics {
+  double final_error = 0.0;            // estimate − truth at the last sample
+  double final_deviation = 0.0;        // the reported σ there
+  double mean_error_last_third = 0.0;  // mean of estimate − truth over the last third
+  double rms_error_last_third = 0.0;   // root mean square of it
+};
+ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth);
+
 // q_A, ρ̄ and σ resolved from the options (defaults filled in) for `truck`.
 ParameterVector ResolvedArrivalWeights(const MheOptions& options);
 ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck);
