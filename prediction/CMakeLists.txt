@@ -1,4 +1,9 @@
 # Road plan, model integrators, uncertainty (issues 6 and 8). May include models and problems.
-# Nothing is compiled here yet.
-add_library(longhaul_prediction INTERFACE)
-target_link_libraries(longhaul_prediction INTERFACE longhaul_problems)
+add_library(longhaul_prediction
+  fast_integrator.cc
+  prediction.cc
+  road_plan.cc
+  thesis_integrator.cc
+)
+target_link_libraries(longhaul_prediction PUBLIC longhaul_problems)
+target_compile_options(longhaul_prediction PRIVATE ${LONGHAUL_WARNINGS})

@@ -1,0 +1,433 @@
+// The fast integrator; fast_integrator.h says what it computes, fast_closed_loop.h the modes.
+#include "prediction/fast_integrator.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+
+namespace longhaul::prediction {
+namespace {
+
+using State = Eigen::Vector3d;  // (v, I, t)
+
+std::string Number(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+  return buffer;
+}
+
+// The switch is located to this fraction of the step (about 1e-11 m on a 30 m step).
+constexpr double kSwitchTolerance = 1e-12;
+constexpr int kMaxSwitchIterations = 100;
+// Newton steps that move the located switch from the interpolant onto the RK4 solution.
+constexpr int kMaxPolishSteps = 4;
+// A step is halved at most this many times before the run gives up at the speed floor.
+constexpr int kMaxHalvings = 60;
+// After this many switches in a row that do not advance, the step is taken in the current mode
+// (a grazing contact with the surface, where the modes' fields are both tangent).
+constexpr int kMaxStalledSwitches = 4;
+
+enum class StepOutcome { kOk, kLowSpeed, kNonFinite };
+
+// One classic RK4 step (the tableau of models::Rk4Step) of length h in mode `m`, with the first
+// stage k1 = f(y) given. A stage speed below `low_speed` rejects the step before anything is
+// divided by it.
+inline StepOutcome Rk4(const FastLoopConstants& c, const ModeCoefficients& m, const State& y,
+                       const State& k1, double h, double low_speed, State* y1) {
+  // Scalar stages: only (v, I) feed back; t rides along.
+  const double half = 0.5 * h;
+  const double v2 = y(0) + half * k1(0);
+  if (!(v2 >= low_speed)) return StepOutcome::kLowSpeed;
+  const ModeRates<double> k2 = ModeRatesAt(c, m, v2, y(1) + half * k1(1));
+  const double v3 = y(0) + half * k2.v;
+  if (!(v3 >= low_speed)) return StepOutcome::kLowSpeed;
+  const ModeRates<double> k3 = ModeRatesAt(c, m, v3, y(1) + half * k2.I);
+  const double v4 = y(0) + h * k3.v;
+  if (!(v4 >= low_speed)) return StepOutcome::kLowSpeed;
+  const ModeRates<double> k4 = ModeRatesAt(c, m, v4, y(1) + h * k3.I);
+  const double sixth = h / 6.0;
+  (*y1)(0) = y(0) + sixth * (k1(0) + 2.0 * k2.v + 2.0 * k3.v + k4.v);
+  (*y1)(1) = y(1) + sixth * (k1(1) + 2.0 * k2.I + 2.0 * k3.I + k4.I);
+  (*y1)(2) = y(2) + sixth * (k1(2) + 2.0 * k2.t + 2.0 * k3.t + k4.t);
+  if (!y1->allFinite()) return StepOutcome::kNonFinite;
+  return StepOutcome::kOk;
+}
+
+// The rows of one step: the state's cubic in θ = (s − x0)/h per component, coefficients lowest
+// first, and the power's affine map p = p_offset + p_v v + p_I I, clamped to ±p_max.
+struct HermiteRows {
+  std::array<double, 4> v, I, t;
+  double x0, inverse_h, p_offset, p_v, p_I, pmax, r_wheel;
+};
+
+// Rows [first, end) at the positions grid[i] (the s column is copied once, beforehand). No
+// branch and no dependence between rows, and the columns do not overlap (__restrict), so the
+// compiler vectorizes the loop; on x86-64 it is compiled twice, for AVX2 and for the baseline,
+// and the loader picks the one the processor has. AVX2 without FMA computes the same IEEE
+// operations on wider registers, so both give the same bits.
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void WriteHermiteRows(const HermiteRows& r, std::size_t first, std::size_t end,
+                      const double* __restrict grid, double* __restrict out_v,
+                      double* __restrict out_I, double* __restrict out_t,
+                      double* __restrict out_p, double* __restrict out_tau) {
+  const double v0 = r.v[0], v1 = r.v[1], v2 = r.v[2], v3 = r.v[3];
+  const double i0 = r.I[0], i1 = r.I[1], i2 = r.I[2], i3 = r.I[3];
+  const double t0 = r.t[0], t1 = r.t[1], t2 = r.t[2], t3 = r.t[3];
+  const double x0 = r.x0, inverse_h = r.inverse_h, pmax = r.pmax, r_wheel = r.r_wheel;
+  const double p_offset = r.p_offset, p_v = r.p_v, p_I = r.p_I;
+  for (std::size_t i = first; i < end; ++i) {
+    const double theta = (grid[i] - x0) * inverse_h;
+    const double v = v0 + theta * (v1 + theta * (v2 + theta * v3));
+    const double I = i0 + theta * (i1 + theta * (i2 + theta * i3));
+    const double t = t0 + theta * (t1 + theta * (t2 + theta * t3));
+    double p = p_offset + p_v * v + p_I * I;
+    p = p > pmax ? pmax : p;
+    p = p < -pmax ? -pmax : p;
+    out_v[i] = v;
+    out_I[i] = I;
+    out_t[i] = t;
+    out_p[i] = p;
+    out_tau[i] = p * r_wheel / v;
+  }
+}
+
+// One prediction: the state machine over pieces, steps and switches.
+class Run {
+ public:
+  Run(const FastIntegratorOptions& options, const RoadPlan& plan,
+      const std::vector<FastPieceTerms>& pieces, const FastLoopConstants& constants,
+      Prediction* out)
+      : options_(options), plan_(plan), pieces_(pieces), c_(constants), out_(out) {}
+
+  void Execute(const InitialState& initial) {
+    PredictionSummary& summary = out_->summary;
+    if (options_.output == FastOutput::kGrid) {
+      std::copy(plan_.s.begin(), plan_.s.end(), out_->s.begin());
+    } else {
+      out_->s[0] = plan_.s0;
+    }
+    State y(initial.v, initial.I, initial.t);
+    double x = plan_.s0;
+    EmitRow(y, pieces_.front());
+    if (plan_.segments.empty()) return Finish();
+
+    LoopMode mode = LoopMode::kFree;
+    for (std::size_t j = 0; j < plan_.segments.size(); ++j) {
+      const FastPieceTerms& piece = pieces_[j];
+      const double end = plan_.segments[j].end;
+      mode = ClassifyMode(c_, piece, y(0), y(1), mode);
+      ModeCoefficients m = Coefficients(c_, piece, mode);
+      State f = Evaluate(m, y);
+      int stalled = 0;
+      double h = 0.0;  // the step, kept over a piece while ρh stays within the factor
+      while (x < end) {
+        const double rho = SpectralRadius(ModeJacobian(c_, m, y(0), y(1), f));
+        const double h_allowed = AllowedStep(rho);
+        const double remaining = end - x;
+        bool lands = h == 0.0 || h >= remaining * (1.0 - 1e-9);
+        if (lands || h > h_allowed) {
+          h = remaining;
+          lands = true;
+          if (remaining > h_allowed) {
+            // Equal steps to the end of the piece.
+            h = remaining / std::ceil(remaining / h_allowed);
+            lands = h >= remaining;
+          }
+        }
+        double h_step = lands ? remaining : h;
+
+        State y1;
+        StepOutcome outcome = StepOutcome::kLowSpeed;
+        for (int halving = 0; halving <= kMaxHalvings; ++halving) {
+          outcome = Rk4(c_, m, y, f, h_step, 0.5 * options_.speed_floor, &y1);
+          summary.evaluations += 3;
+          if (outcome != StepOutcome::kLowSpeed) break;
+          h_step *= 0.5;
+          h = h_step;
+          lands = false;
+        }
+        if (outcome == StepOutcome::kLowSpeed) return Floor(x);
+        if (outcome == StepOutcome::kNonFinite) return NonFinite(x);
+        ++summary.steps;
+        const double x1 = lands ? end : x + h_step;
+        const State f1 = Evaluate(m, y1);
+
+        // Events: the mode's switch and the speed floor, whichever comes first.
+        const bool switches = stalled < kMaxStalledSwitches &&
+                              SwitchingFunction(c_, piece, mode, y1(0), y1(1), f1) < 0.0;
+        const bool floors = y1(0) < options_.speed_floor;
+        if (switches || floors) {
+          double fraction = 1.0;
+          State at = y1;
+          bool floor_first = false;
+          if (switches) fraction = LocateSwitch(piece, mode, m, y, f, y1, f1, h_step, false, &at);
+          if (floors) {
+            State at_floor;
+            const double floor_fraction =
+                LocateSwitch(piece, mode, m, y, f, y1, f1, h_step, true, &at_floor);
+            if (!switches || floor_fraction <= fraction) {
+              fraction = floor_fraction;
+              at = at_floor;
+              floor_first = true;
+            }
+          }
+          const double h_event = fraction * h_step;
+          const State f_at = Evaluate(m, at);
+          EmitRows(x, h_event, x + h_event, y, f, at, f_at, piece);
+          x += h_event;
+          y = at;
+          if (floor_first) return Floor(x);
+          stalled = fraction == 0.0 ? stalled + 1 : 0;
+          mode = ModeAfterSwitch(c_, piece, mode, y(0), y(1));
+          m = Coefficients(c_, piece, mode);
+          ++summary.mode_switches;
+          f = Evaluate(m, y);
+          h = 0.0;
+          continue;
+        }
+        EmitRows(x, h_step, x1, y, f, y1, f1, piece);
+        x = x1;
+        y = y1;
+        f = f1;
+        stalled = 0;
+      }
+    }
+    Finish();
+  }
+
+ private:
+  // The longest step at the loop's rate ρ [1/m] (fast_integrator.h): the cap, RK4's stability
+  // and the accuracy rule against forward Euler at the plan's step.
+  double AllowedStep(double rho) const {
+    double h = options_.max_step;
+    if (rho * h > options_.stability_factor) h = options_.stability_factor / rho;
+    const double rho3 = rho * rho * rho;
+    const double accurate4 = 60.0 * options_.accuracy_ratio * plan_.ds;  // = h⁴ ρ³ at the bound
+    if (rho3 * h * h * h * h > accurate4) h = std::sqrt(std::sqrt(accurate4 / rho3));
+    return h;
+  }
+
+  State Evaluate(const ModeCoefficients& m, const State& y) {
+    ++out_->summary.evaluations;
+    return ModeDynamics(c_, m, y(0), y(1));
+  }
+
+  // The fraction θ ∈ [0, 1] of the step (y, f) → (y1, f1) of length h where the mode's switching
+  // function (or, with `floor`, v − speed_floor) reaches zero: safeguarded regula falsi
+  // (Illinois) on the step's cubic Hermite interpolant, whose error O(h⁴) is that of the step,
+  // then one RK4 step of length θh from y gives `at`, the state at the switch.
+  double LocateSwitch(const FastPieceTerms& piece, LoopMode mode, const ModeCoefficients& m,
+                      const State& y, const State& f, const State& y1, const State& f1, double h,
+                      bool floor, State* at) {
+    const State delta = y1 - y;
+    const State b1 = h * f;
+    const State b2 = 3.0 * delta - 2.0 * h * f - h * f1;
+    const State b3 = h * f + h * f1 - 2.0 * delta;
+    auto measure = [&](double theta) {
+      const State z = y + theta * (b1 + theta * (b2 + theta * b3));
+      if (floor) return z(0) - options_.speed_floor;
+      return SwitchingFunction(c_, piece, mode, z(0), z(1), Evaluate(m, z));
+    };
+    double a = 0.0;
+    double fa = std::max(measure(0.0), 0.0);  // the mode holds at the start (classified so)
+    double b = 1.0;
+    double fb = measure(1.0);
+    int side = 0;
+    for (int iteration = 0; iteration < kMaxSwitchIterations && b - a > kSwitchTolerance;
+         ++iteration) {
+      double theta = fa > 0.0 ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
+      if (!(theta > a && theta < b)) theta = 0.5 * (a + b);
+      const double fz = measure(theta);
+      if (fz > 0.0) {
+        a = theta;
+        fa = fz;
+        if (side == 1) fb *= 0.5;
+        side = 1;
+      } else {
+        b = theta;
+        fb = fz;
+        if (side == -1) fa *= 0.5;
+        side = -1;
+      }
+    }
+    if (a == 0.0) {
+      *at = y;
+      return 0.0;
+    }
+    // Polish on the RK4 solution itself: Newton steps with the interpolant's slope, which is
+    // within O(h³) of the true one, so each step gains about three orders of magnitude.
+    double theta = a;
+    const double slope_step = 1e-6;
+    const double low = std::max(0.0, theta - slope_step);
+    const double high = std::min(1.0, theta + slope_step);
+    const double slope = (measure(high) - measure(low)) / (high - low);
+    for (int polish = 0; polish < kMaxPolishSteps; ++polish) {
+      Rk4(c_, m, y, f, theta * h, 0.0, at);
+      out_->summary.evaluations += 3;
+      const double g =
+          floor ? (*at)(0) - options_.speed_floor
+                : SwitchingFunction(c_, piece, mode, (*at)(0), (*at)(1), Evaluate(m, *at));
+      if (!(slope != 0.0)) break;
+      const double correction = g / slope;
+      const double next = std::clamp(theta - correction, 0.0, 1.0);
+      if (std::abs(next - theta) <= kSwitchTolerance) break;
+      theta = next;
+    }
+    a = theta;
+    return a;
+  }
+
+  // Writes the rows of the step (x0, h) ending at x_end: on the plan's grid, every grid point in
+  // (x0, x_end] from the step's cubic Hermite interpolant (values y0, y1 and slopes f0, f1 at its
+  // ends); at the steps, one row at x_end.
+  void EmitRows(double x0, double h, double x_end, const State& y0, const State& f0,
+                const State& y1, const State& f1, const FastPieceTerms& piece) {
+    if (options_.output == FastOutput::kSteps) {
+      if (!(x_end > x0)) return;
+      if (row_ == out_->rows()) out_->Resize(2 * row_ + 16);  // grows once, then reused
+      out_->s[row_] = x_end;
+      EmitRow(y1, piece);
+      return;
+    }
+    const std::size_t first = row_;
+    const std::size_t last = plan_.s.size();
+    const double* const grid = plan_.s.data();
+    std::size_t end = first;
+    while (end < last && grid[end] <= x_end) ++end;
+    if (end == first) return;  // also every step of length 0 (x_end = x0, rows already written)
+    // y(θ) = y0 + θ (h f0) + θ² (3 Δ − 2 h f0 − h f1) + θ³ (h f0 + h f1 − 2 Δ), Δ = y1 − y0.
+    const State delta = y1 - y0;
+    const State b1 = h * f0;
+    const State b2 = 3.0 * delta - 2.0 * h * f0 - h * f1;
+    const State b3 = h * f0 + h * f1 - 2.0 * delta;
+    HermiteRows rows;
+    rows.v = {y0(0), b1(0), b2(0), b3(0)};
+    rows.I = {y0(1), b1(1), b2(1), b3(1)};
+    rows.t = {y0(2), b1(2), b2(2), b3(2)};
+    rows.x0 = x0;
+    rows.inverse_h = 1.0 / h;
+    rows.p_offset = c_.Kp * piece.vlim;
+    rows.p_v = -c_.Kp;
+    rows.p_I = c_.power_I;
+    rows.pmax = c_.pmax;
+    rows.r_wheel = c_.r_wheel;
+    WriteHermiteRows(rows, first, end, grid, out_->v.data(), out_->I.data(), out_->t.data(),
+                     out_->p.data(), out_->tau.data());
+    row_ = end;
+  }
+
+  // The row of the initial state (row 0).
+  void EmitRow(const State& y, const FastPieceTerms& piece) {
+    const double p = std::clamp(LoopPower(c_, piece, y(0), y(1)), -c_.pmax, c_.pmax);
+    out_->v[row_] = y(0);
+    out_->I[row_] = y(1);
+    out_->t[row_] = y(2);
+    out_->p[row_] = p;
+    out_->tau[row_] = p * c_.r_wheel / y(0);
+    ++row_;
+  }
+
+  void Finish() { out_->Resize(row_); }
+
+  void Floor(double x) {
+    PredictionSummary& summary = out_->summary;
+    summary.status = PredictionStatus::kSpeedBelowFloor;
+    summary.stop_position = x;
+    summary.message = "the predicted speed fell below the floor " + Number(options_.speed_floor) +
+                      " m/s at s = " + Number(x) + " m; the prediction stops there";
+    Finish();
+  }
+
+  void NonFinite(double x) {
+    PredictionSummary& summary = out_->summary;
+    summary.status = PredictionStatus::kNonFinite;
+    summary.stop_position = x;
+    summary.message = "the state became non-finite after s = " + Number(x) + " m";
+    Finish();
+  }
+
+  const FastIntegratorOptions& options_;
+  const RoadPlan& plan_;
+  const std::vector<FastPieceTerms>& pieces_;
+  const FastLoopConstants c_;
+  Prediction* out_;
+  std::size_t row_ = 0;
+};
+
+}  // namespace
+
+bool FastIntegratorOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (!(max_step > 0.0) || !std::isfinite(max_step)) {
+    return fail("the fast integrator's max_step " + Number(max_step) + " m must be positive");
+  }
+  if (!(stability_factor > 0.0 && stability_factor <= 2.5)) {
+    return fail("the fast integrator's stability_factor " + Number(stability_factor) +
+                " must be in (0, 2.5] (RK4 is unstable beyond about 2.8)");
+  }
+  if (!(accuracy_ratio > 0.0) || !std::isfinite(accuracy_ratio)) {
+    return fail("the fast integrator's accuracy_ratio " + Number(accuracy_ratio) +
+                " must be positive");
+  }
+  if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
+    return fail("the speed floor " + Number(speed_floor) + " m/s must be positive");
+  }
+  return true;
+}
+
+FastIntegrator::FastIntegrator(const FastIntegratorOptions& options) : options_(options) {}
+
+const PredictionSummary& FastIntegrator::Predict(const RoadPlan& plan, const ClosedLoop& loop,
+                                                 const InitialState& initial, Prediction* out) {
+  out->summary = PredictionSummary{};
+  PredictionSummary& summary = out->summary;
+  auto refuse = [&](PredictionStatus status,
+                    const std::string& message) -> const PredictionSummary& {
+    out->Resize(0);
+    summary.status = status;
+    summary.stop_position = plan.s0;
+    summary.message = message;
+    return summary;
+  };
+  std::string why;
+  if (!loop.IsValid(&why) || !options_.IsValid(&why)) {
+    return refuse(PredictionStatus::kInvalidInput, why);
+  }
+  if (plan.s.empty()) return refuse(PredictionStatus::kInvalidInput, "the road plan is empty");
+  if (!std::isfinite(initial.v) || !std::isfinite(initial.I) || !std::isfinite(initial.t)) {
+    return refuse(PredictionStatus::kNonFinite, "the initial state is not finite");
+  }
+  if (!(initial.v >= options_.speed_floor)) {
+    return refuse(PredictionStatus::kSpeedBelowFloor, "the initial speed " + Number(initial.v) +
+                                                          " m/s is below the speed floor " +
+                                                          Number(options_.speed_floor) + " m/s");
+  }
+
+  // Per plan and truck: one grade force per piece of road. A plan of zero length has no piece;
+  // its one row takes the speed limit at the start.
+  const std::size_t count = std::max<std::size_t>(plan.segments.size(), 1);
+  pieces_.resize(count);
+  if (plan.segments.empty()) pieces_[0] = {plan.vlim.front(), 0.0};
+  for (std::size_t j = 0; j < plan.segments.size(); ++j) {
+    const RoadSegment& segment = plan.segments[j];
+    pieces_[j] =
+        FastPieceTerms::From(loop.truck, segment.vlim, segment.cos_theta, segment.sin_theta);
+  }
+  // Rows: the grid's, or at the steps a first guess that grows if needed (capacity is kept).
+  out->Resize(options_.output == FastOutput::kGrid
+                  ? plan.s.size()
+                  : std::max(out->s.capacity(), std::size_t{2} * count + 16));
+  Run run(options_, plan, pieces_, FastLoopConstants::From(loop.truck, loop.driver, loop.model),
+          out);
+  run.Execute(initial);
+  return summary;
+}
+
+}  // namespace longhaul::prediction

@@ -1,0 +1,216 @@
+// The road plan (5.2.1); see road_plan.h for the definitions this file implements.
+#include "prediction/road_plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iterator>
+
+#include "problems/errors.h"
+
+namespace longhaul::prediction {
+namespace {
+
+std::string Number(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+  return buffer;
+}
+
+// The index of the last road point at or before s (the caller ensures s ≥ road.s.front()).
+std::size_t PointAtOrBefore(const Road& road, double s) {
+  const auto after = std::upper_bound(road.s.begin(), road.s.end(), s);
+  return static_cast<std::size_t>(std::distance(road.s.begin(), after)) - 1;
+}
+
+// alt(s) on the road piece `j` (s_j ≤ s ≤ s_{j+1}); the last point's altitude at or past the end.
+double AltitudeOnPiece(const Road& road, std::size_t j, double s) {
+  if (j + 1 >= road.size()) return road.alt.back();
+  const double fraction = (s - road.s[j]) / (road.s[j + 1] - road.s[j]);
+  return road.alt[j] + (road.alt[j + 1] - road.alt[j]) * fraction;
+}
+
+void Clear(RoadPlan* plan) {
+  plan->s.clear();
+  plan->vlim.clear();
+  plan->alt.clear();
+  plan->theta.clear();
+  plan->segments.clear();
+  plan->requested_steps = 0;
+  plan->cut = HorizonCut::kNone;
+  plan->cut_position = 0.0;
+}
+
+RoadPlanStatus Refuse(RoadPlanStatus status, const std::string& message, RoadPlan* plan,
+                      std::string* why) {
+  Clear(plan);
+  if (why != nullptr) *why = message;
+  return status;
+}
+
+// Appends the piece [start, end] of road piece j, merging it into the previous piece when both
+// have the same speed limit and slopes within kSlopeMergeTolerance.
+void AddSegment(const Road& road, std::size_t j, double start, double end, double alt_start,
+                double alt_end, std::vector<RoadSegment>* segments) {
+  const double vlim = road.vlim[j];
+  const double slope = (alt_end - alt_start) / (end - start);
+  if (!segments->empty()) {
+    RoadSegment& last = segments->back();
+    if (last.vlim == vlim && std::abs(last.slope - slope) <= kSlopeMergeTolerance) {
+      // Mean slope of the merged piece: the altitude change over it stays exact.
+      last.end = end;
+      last.slope = (alt_end - last.alt_start) / (end - last.start);
+      const double theta = std::atan(last.slope);
+      last.cos_theta = std::cos(theta);
+      last.sin_theta = std::sin(theta);
+      return;
+    }
+  }
+  const double theta = std::atan(slope);
+  segments->push_back({start, end, alt_start, vlim, slope, std::cos(theta), std::sin(theta)});
+}
+
+}  // namespace
+
+bool RoadPlanOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (!std::isfinite(s0)) return fail("the start position s0 must be a finite number");
+  if (!(ds > 0.0) || !std::isfinite(ds)) {
+    return fail("the step ds = " + Number(ds) + " m must be positive and finite");
+  }
+  if (!(horizon > 0.0) || !std::isfinite(horizon)) {
+    return fail("the horizon " + Number(horizon) + " m must be positive and finite");
+  }
+  const double steps = std::round(horizon / ds);
+  if (steps < 1.0) {
+    return fail("the horizon " + Number(horizon) + " m is shorter than half a step (ds = " +
+                Number(ds) + " m); make it at least one step long");
+  }
+  if (steps > 1e9) {
+    return fail("the horizon " + Number(horizon) + " m needs " + Number(steps) +
+                " steps of ds = " + Number(ds) + " m (more than 1e9); use a larger step");
+  }
+  return true;
+}
+
+bool IsStop(const Road& road, std::size_t point) {
+  const bool stop_time = point < road.stop.size() && road.stop[point] > 0.0;
+  return stop_time || !(road.vlim[point] > 0.0);
+}
+
+std::string RoadPlan::Describe() const {
+  const double planned = end() - s0;
+  const double requested = static_cast<double>(requested_steps) * ds;
+  if (cut == HorizonCut::kNone) {
+    return "horizon " + Number(requested) + " m planned in full (" + std::to_string(steps()) +
+           " steps of " + Number(ds) + " m)";
+  }
+  const std::string where = cut == HorizonCut::kStop
+                                ? "the stop at " + Number(cut_position) + " m"
+                                : "the road's end at " + Number(cut_position) + " m";
+  return "horizon cut at " + where + ": " + Number(planned) + " of " + Number(requested) +
+         " m planned (" + std::to_string(steps()) + " steps of " + Number(ds) + " m)";
+}
+
+RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, RoadPlan* plan,
+                             std::string* why) {
+  std::string reason;
+  if (!options.IsValid(&reason)) {
+    return Refuse(RoadPlanStatus::kInvalidOptions, reason, plan, why);
+  }
+  const std::string name = road.source.empty() ? std::string("the road") : road.source;
+  if (road.size() < 2) {
+    return Refuse(RoadPlanStatus::kStartOutsideRoad, name + " has fewer than two points", plan,
+                  why);
+  }
+  const double s0 = options.s0;
+  if (s0 < road.s.front() || s0 >= road.s.back()) {
+    return Refuse(RoadPlanStatus::kStartOutsideRoad,
+                  "the start s0 = " + Number(s0) + " m is outside " + name + ", which runs from " +
+                      Number(road.s.front()) + " to " + Number(road.s.back()) +
+                      " m; start before its end",
+                  plan, why);
+  }
+  const std::size_t start_point = PointAtOrBefore(road, s0);
+  if (IsStop(road, start_point)) {
+    const double resume = road.s[start_point + 1];
+    return Refuse(RoadPlanStatus::kStartInsideStop,
+                  "the start s0 = " + Number(s0) + " m is inside the stop at " +
+                      Number(road.s[start_point]) + " m of " + name +
+                      " (its speed limit is 0 until the next point at " + Number(resume) +
+                      " m); start at or after " + Number(resume) + " m",
+                  plan, why);
+  }
+
+  // The limit of the plan: the road's end or the first stop after the start.
+  double limit = road.s.back();
+  HorizonCut limit_kind = HorizonCut::kRoadEnd;
+  for (std::size_t j = start_point + 1; j < road.size(); ++j) {
+    if (IsStop(road, j)) {
+      limit = road.s[j];
+      limit_kind = HorizonCut::kStop;
+      break;
+    }
+  }
+  const double ds = options.ds;
+  const auto requested = static_cast<std::size_t>(std::round(options.horizon / ds));
+  const auto reachable = static_cast<std::size_t>(std::floor((limit - s0) / ds + kCutTolerance));
+  const std::size_t n = std::min(requested, reachable);
+
+  plan->s0 = s0;
+  plan->ds = ds;
+  plan->source = road.source;
+  plan->requested_steps = requested;
+  plan->cut = requested > reachable ? limit_kind : HorizonCut::kNone;
+  plan->cut_position = plan->cut == HorizonCut::kNone ? 0.0 : limit;
+  plan->s.resize(n + 1);
+  plan->vlim.resize(n + 1);
+  plan->alt.resize(n + 1);
+  plan->theta.resize(n);
+  plan->segments.clear();
+
+  // Grid: one forward walk over the road points.
+  std::size_t j = start_point;
+  for (std::size_t i = 0; i <= n; ++i) {
+    const double s = s0 + static_cast<double>(i) * ds;
+    while (j + 1 < road.size() && road.s[j + 1] <= s) ++j;
+    plan->s[i] = s;
+    plan->vlim[i] = road.vlim[j];
+    plan->alt[i] = AltitudeOnPiece(road, j, s);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    plan->theta[i] = std::atan((plan->alt[i + 1] - plan->alt[i]) / ds);
+  }
+
+  // The road's pieces between the breakpoints strictly inside (s_0, s_n).
+  if (n > 0) {
+    const double end = plan->s[n];
+    double start = s0;
+    double alt_start = plan->alt[0];
+    // A breakpoint within kCutTolerance steps of the end (the limit itself, when s_n rounds a
+    // hair past it) closes the last piece instead of starting a sliver.
+    const double last_start = end - kCutTolerance * ds;
+    for (std::size_t k = start_point; k + 1 < road.size(); ++k) {
+      const bool last = road.s[k + 1] >= last_start || k + 2 == road.size();
+      const double piece_end = last ? end : road.s[k + 1];
+      const double alt_end = last ? plan->alt[n] : road.alt[k + 1];
+      AddSegment(road, k, start, piece_end, alt_start, alt_end, &plan->segments);
+      if (last) break;
+      start = piece_end;
+      alt_start = alt_end;
+    }
+  }
+  return RoadPlanStatus::kOk;
+}
+
+RoadPlan MakeRoadPlan(const Road& road, const RoadPlanOptions& options) {
+  RoadPlan plan;
+  std::string why;
+  if (BuildRoadPlan(road, options, &plan, &why) != RoadPlanStatus::kOk) throw OptionError(why);
+  return plan;
+}
+
+}  // namespace longhaul::prediction
