@@ -6,6 +6,7 @@ add_executable(longhaul
   demo_mhe.cc
   mhe_command.cc
   plot.cc
+  simulate_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
 if(TARGET CLI11::CLI11)

@@ -393,6 +393,7 @@ class Simulator {
 
   // State.
   double t_ = 0.0;
+  long step_ = 0;
   double s_ = 0.0;
   double v_ = 0.0;
   std::size_t segment_ = 0;
@@ -727,7 +728,8 @@ void Simulator::Integrate() {
   e.auxiliary += engine().auxiliary_power * dt;
   s_ = x(0);
   v_ = x(1);
-  t_ += dt;
+  ++step_;
+  t_ = static_cast<double>(step_) * dt;  // k·dt exactly: a uniform step in the log
   since_shift_ += dt;
   if (shifting_) shift_left_ -= dt;
   if (standing_) stand_left_ -= dt;

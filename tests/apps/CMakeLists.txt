@@ -9,3 +9,9 @@ longhaul_add_test(test_mhe_cli
   LIBS longhaul_problems)
 target_compile_definitions(test_mhe_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
 add_dependencies(test_mhe_cli longhaul)
+
+longhaul_add_test(test_simulate_cli
+  SOURCES test_simulate_cli.cc
+  LIBS longhaul_problems)
+target_compile_definitions(test_simulate_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_simulate_cli longhaul)
