@@ -31,6 +31,12 @@ enum class ArrivalMode {
 const char* ArrivalModeName(ArrivalMode mode);
 ArrivalMode ParseArrivalMode(const std::string& name);
 
+// The arrival's information on the parameters alone: Π_ρρ − Π_ρx Π_xx⁻¹ Π_xρ (the states
+// marginalized out; Π_xx pseudo-inverted where it is singular), with mean `parameters`. Used when a
+// window fails: its state arrival would be stale for the next window, its parameter information
+// is not.
+ArrivalCost ParameterMarginal(const ArrivalCost& arrival, const ParameterVector& parameters);
+
 // The arrival of the window that starts one sample later, from `window` (its arrival and stage-0
 // measurements) linearized at its solution `z`. Returns false (and leaves *next alone) if the
 // information is singular or not finite.

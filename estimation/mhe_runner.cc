@@ -157,7 +157,9 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     } else if (summary.usable() && UpdatedArrival(window, z, &next_arrival)) {
       window.SetArrival(next_arrival);
     } else {
+      // Keep what is known of the parameters; the state part would be stale one sample later.
       ++result.failed_arrival;
+      window.SetArrival(ParameterMarginal(window.arrival(), last_good));
     }
     sample.step_time_us = std::chrono::duration<double, std::micro>(
                               std::chrono::steady_clock::now() - begin)

@@ -4,6 +4,8 @@
 // trajectory, and the sliding window with the updated arrival equals the batch solution.
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
+
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -220,6 +222,54 @@ TEST(MheRunner, UpdatedArrivalMatchesTheBatchSolution) {
                 ParameterName(parameter), moving.samples.back().estimate(0), z.rho(0), sigma,
                 moving.samples.back().deviation(0));
   }
+}
+
+// A sample whose torque overflows the objective (finite in the file, 1e300 Nm) makes the windows
+// that hold it fail: each is a reported status, the last good estimate is kept, and the run
+// recovers once the sample has left the window.
+TEST(MheRunner, NumericalTroubleIsAStatusAndTheLastGoodEstimateIsKept) {
+  MeasurementLog log = ConstructedLog(ConstructedKind::kRich, 30.0, 8);
+  log.MutableColumn("tau")[150] = 1e300;
+  MheOptions options;
+  options.estimated = {kC};
+  options.horizon = 50;
+  const MheResult result = RunMhe(log, models::TruckParams{}, options);
+  EXPECT_GT(result.failed_steps, 0);
+  EXPECT_FALSE(result.first_failure.empty());
+  std::size_t failed = 0, last_failed = 0;
+  for (std::size_t i = 0; i < result.samples.size(); ++i) {
+    const MheSample& s = result.samples[i];
+    ASSERT_TRUE(std::isfinite(s.estimate(0))) << "sample " << i;
+    if (!(s.status == SolverStatus::kConverged || s.status == SolverStatus::kMaxIterations)) {
+      ++failed;
+      last_failed = i;
+      ASSERT_GT(i, 0u);
+      EXPECT_EQ(s.estimate(0), result.samples[i - 1].estimate(0)) << "estimate kept at " << i;
+    }
+  }
+  EXPECT_EQ(static_cast<int>(failed), result.failed_steps);
+  // Windows end at samples 50..; sample 150 is in the windows ending at 150..200, so every
+  // window after that succeeds again.
+  EXPECT_LE(last_failed + options.horizon, 200u);
+  EXPECT_NEAR(result.samples.back().estimate(0), TrueValue(kC), 0.2 * TrueValue(kC));
+}
+
+// For a positive definite Π the parameters' marginal information is the inverse of the
+// parameter block of Π⁻¹ (the marginal of a Gaussian); 1e-10 relative: a 5×5 inversion.
+TEST(Arrival, ParameterMarginalIsTheGaussianMarginal) {
+  AugmentedMatrix root = AugmentedMatrix::Random(5, 5);
+  ArrivalCost arrival;
+  arrival.information = root * root.transpose() + AugmentedMatrix::Identity(5, 5);
+  arrival.mean = AugmentedVector::Random(5);
+  ParameterVector rho(3);
+  rho << 0.005, 4.0, 3.0;
+  const ArrivalCost marginal = ParameterMarginal(arrival, rho);
+  const AugmentedMatrix covariance = arrival.information.inverse();
+  const ParameterMatrix expected = covariance.bottomRightCorner(3, 3).inverse();
+  EXPECT_LT((marginal.information.bottomRightCorner(3, 3) - expected).cwiseAbs().maxCoeff(),
+            1e-10 * expected.cwiseAbs().maxCoeff());
+  EXPECT_EQ(marginal.information.topRows(2).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(marginal.mean.tail(3), rho);
 }
 
 TEST(MheRunner, BadInputIsRejectedWithAMessage) {
