@@ -12,6 +12,7 @@ add_library(longhaul_problems
   road.cc
   truck_file.cc
   truck_parameters.cc
+  vecto_trace.cc
 )
 target_link_libraries(longhaul_problems PUBLIC longhaul_models nlohmann_json::nlohmann_json)
 # ceres/jet.h for the automatic differentiation of the models.

@@ -22,8 +22,10 @@
 #include <vector>
 
 #include "problems/atomic_file.h"
+#include "problems/errors.h"
 #include "problems/plant.h"
 #include "problems/road.h"
+#include "problems/vecto_trace.h"
 #include "tests/support/plant_checks.h"
 
 namespace longhaul {
@@ -242,6 +244,32 @@ TEST(VectoValidation, OtherLongHaulCyclesDriveToTheirEnd) {
     EXPECT_GT(average, 60.0) << cycle;
     EXPECT_LT(average, 90.0) << cycle;
   }
+}
+
+// The library's comparison (problems/vecto_trace.h, used by the demo report) gives the figures
+// computed above: the same speed difference (the same rule, to rounding), energies from the
+// plant's own sums within the energy-balance bound of those from the log, the same shares.
+TEST(VectoValidation, TheLibrarysComparisonGivesTheseFigures) {
+  SKIP_WITHOUT_VECTO();
+  const Drive& drive = VectoDrive();
+  const VectoTrace trace =
+      ReadVectoTrace(kResults / "40t_Long_Haul_Truck_Long_Haul_Reference Loading.vmod");
+  const VectoSums sums =
+      ReadVectoSums(kResults / "40t_Long_Haul_Truck.vsum", "Long_Haul.vdri", 19300);
+  EXPECT_EQ(sums.time, 5283.0);
+  const VectoComparison c = CompareWithVecto(drive.result, 12, trace, sums);
+  const testing::LogEnergies ours = testing::EnergiesFromLog(
+      drive.result.log, drive.road, ReadPlantTruck(kVectoTruck).truck.params);
+  EXPECT_NEAR(c.roll, ours.roll, 0.005 * ours.wheel_positive);
+  EXPECT_NEAR(c.air, ours.air, 0.005 * ours.wheel_positive);
+  EXPECT_NEAR(c.wheel_positive, ours.wheel_positive, 0.005 * ours.wheel_positive);
+  EXPECT_NEAR(c.vecto_roll / 3.6e6, 58.9778, 1e-4);  // the .vsum's Eroll, printed to 1e-4
+  EXPECT_NEAR(c.vecto_air / 3.6e6, 67.1948, 1e-4);
+  EXPECT_LT(c.mean_speed_difference * 3.6, 2.0);
+  EXPECT_NEAR(c.vecto_top_gear_share, 4068.0 / 5041.0, 1e-12);  // rows counted from the .vmod
+  EXPECT_EQ(c.duration, drive.result.summary.duration);
+  EXPECT_THROW(ReadVectoSums(kResults / "40t_Long_Haul_Truck.vsum", "Long_Haul.vdri", 1.0),
+               InputError);
 }
 
 }  // namespace
