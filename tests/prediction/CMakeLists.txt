@@ -1,0 +1,4 @@
+longhaul_add_test(test_prediction
+  SOURCES allocation_counter.cc test_road_plan.cc test_thesis_integrator.cc
+          test_fast_integrator.cc
+  LIBS longhaul_prediction)

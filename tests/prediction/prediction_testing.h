@@ -1,0 +1,132 @@
+// Helpers of the prediction tests: roads built in memory, the Appendix A road, comparisons of
+// predictions on a common grid, and a count of heap allocations.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "prediction/prediction.h"
+#include "problems/road.h"
+
+namespace longhaul::prediction::testing {
+
+// A road from points (s, vlim, alt) and, optionally, stop times per point.
+inline Road MakeRoad(const std::vector<std::vector<double>>& points,
+                     const std::vector<double>& stops = {}) {
+  Road road;
+  road.source = "test road";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    road.s.push_back(points[i][0]);
+    road.vlim.push_back(points[i][1]);
+    road.alt.push_back(points[i][2]);
+    road.stop.push_back(stops.empty() ? 0.0 : stops[i]);
+  }
+  return road;
+}
+
+// Appendix A of the thesis (2.6 km, 85 km/h), as printed (rows 19-31 tab separated there).
+inline constexpr const char* kAppendixA =
+    "%   row           pos           vlim           alt\n"
+    "Road_Matrix = [\n"
+    "    1.0000 ,      0.0000 ,      23.6111 ,      128.2000\n"
+    "    2.0000 ,     1000.0000 ,      23.6111 ,      128.2100\n"
+    "    3.0000 ,     1028.0500 ,      23.6111 ,      127.9200\n"
+    "    4.0000 ,     1084.1500 ,      23.6111 ,      127.8700\n"
+    "    5.0000 ,     1140.2400 ,      23.6111 ,      127.7300\n"
+    "    6.0000 ,     1196.3400 ,      23.6111 ,      127.2000\n"
+    "    7.0000 ,     1252.4400 ,      23.6111 ,      126.7600\n"
+    "    8.0000 ,     1306.54 ,      23.6111 ,      126.3800\n"
+    "    9.0000 ,     1364.6300 ,      23.6111 ,      126.5700\n"
+    "   10.0000 ,     1420.7300 ,      23.6111 ,      126.1900\n"
+    "   11.0000 ,     1476.8300 ,      23.6111 ,      125.3200\n"
+    "   12.0000 ,     1532.9300 ,      23.6111 ,      125.5900\n"
+    "   13.0000 ,     1589.0200 ,      23.6111 ,      125.4400\n"
+    "   14.0000 ,     1645.1200 ,      23.6111 ,      125.2100\n"
+    "   15.0000 ,     1701.2200 ,      23.6111 ,      125.2000\n"
+    "   16.0000 ,     1757.3200 ,      23.6111 ,      124.9600\n"
+    "   17.0000 ,     1813.4100 ,      23.6111 ,      124.9100\n"
+    "   18.0000 ,     1869.5100 ,      23.6111 ,      125.0700\n"
+    "\t19.0000\t,\t1925.6100\t,\t23.6111\t,\t125.2700\n"
+    "\t20.0000\t,\t1981.7100\t,\t23.6111\t,\t125.7500\n"
+    "\t21.0000\t,\t2037.8000\t,\t23.6111\t,\t126.1400\n"
+    "\t22.0000\t,\t2093.9000\t,\t23.6111\t,\t126.2900\n"
+    "\t23.0000\t,\t2150.0000\t,\t23.6111\t,\t126.6300\n"
+    "\t24.0000\t,\t2206.1000\t,\t23.6111\t,\t127.5500\n"
+    "\t25.0000\t,\t2262.1900\t,\t23.6111\t,\t128.1700\n"
+    "\t26.0000\t,\t2318.2900\t,\t23.6111\t,\t128.7600\n"
+    "\t27.0000\t,\t2374.3900\t,\t23.6111\t,\t129.1900\n"
+    "\t28.0000\t,\t2430.4900\t,\t23.6111\t,\t130.1300\n"
+    "\t29.0000\t,\t2486.5800\t,\t23.6111\t,\t130.8200\n"
+    "\t30.0000\t,\t2542.6800\t,\t23.6111\t,\t131.4100\n"
+    "\t31.0000\t,\t2598.7800\t,\t23.6111\t,\t132.3700];\n";
+
+// The deviation of a prediction from a reference on the prediction's rows: the reference's row
+// index is stride·i (a reference on a grid `stride` times finer with the same start).
+struct Deviation {
+  double v_max = 0.0;    // max |Δv| [m/s]
+  double v_rms = 0.0;    // rms Δv [m/s]
+  double tau_max = 0.0;  // max |Δτ| [Nm]
+  double tau_rms = 0.0;  // rms Δτ [Nm]
+};
+
+inline Deviation CompareOnGrid(const Prediction& a, const Prediction& reference,
+                               std::size_t stride) {
+  Deviation d;
+  const std::size_t n = a.rows();
+  EXPECT_GE(reference.rows(), stride * (n - 1) + 1) << "the reference is shorter";
+  for (std::size_t i = 0; i < n && stride * i < reference.rows(); ++i) {
+    EXPECT_NEAR(a.s[i], reference.s[stride * i], 1e-6) << "the grids differ at row " << i;
+    const double dv = a.v[i] - reference.v[stride * i];
+    const double dtau = a.tau[i] - reference.tau[stride * i];
+    d.v_max = std::max(d.v_max, std::abs(dv));
+    d.tau_max = std::max(d.tau_max, std::abs(dtau));
+    d.v_rms += dv * dv;
+    d.tau_rms += dtau * dtau;
+  }
+  d.v_rms = std::sqrt(d.v_rms / static_cast<double>(n));
+  d.tau_rms = std::sqrt(d.tau_rms / static_cast<double>(n));
+  return d;
+}
+
+// The same for rows at arbitrary positions (the fast integrator's steps): the reference is
+// interpolated linearly between its rows (on a 0.01 m grid that adds ~1e-8 m/s, see the test).
+inline Deviation CompareInterpolated(const Prediction& a, const Prediction& reference) {
+  Deviation d;
+  const double s0 = reference.s.front();
+  const double ds = reference.s[1] - reference.s[0];
+  for (std::size_t i = 0; i < a.rows(); ++i) {
+    const double x = (a.s[i] - s0) / ds;
+    std::size_t k = static_cast<std::size_t>(std::floor(x));
+    if (k + 1 >= reference.rows()) k = reference.rows() - 2;
+    const double w = std::clamp(x - static_cast<double>(k), 0.0, 1.0);
+    const double v = reference.v[k] * (1 - w) + reference.v[k + 1] * w;
+    const double tau = reference.tau[k] * (1 - w) + reference.tau[k + 1] * w;
+    const double dv = a.v[i] - v;
+    const double dtau = a.tau[i] - tau;
+    d.v_max = std::max(d.v_max, std::abs(dv));
+    d.tau_max = std::max(d.tau_max, std::abs(dtau));
+    d.v_rms += dv * dv;
+    d.tau_rms += dtau * dtau;
+  }
+  d.v_rms = std::sqrt(d.v_rms / static_cast<double>(a.rows()));
+  d.tau_rms = std::sqrt(d.tau_rms / static_cast<double>(a.rows()));
+  return d;
+}
+
+inline std::string Describe(const Deviation& d) {
+  char buffer[160];
+  std::snprintf(buffer, sizeof buffer, "v max %.3g rms %.3g m/s, tau max %.3g rms %.3g Nm", d.v_max,
+                d.v_rms, d.tau_max, d.tau_rms);
+  return buffer;
+}
+
+// Heap allocations made by this process so far (operator new is counted in
+// allocation_counter.cc, linked into every prediction test binary).
+std::size_t AllocationCount();
+
+}  // namespace longhaul::prediction::testing
