@@ -4,8 +4,11 @@ add_executable(longhaul
   construct_command.cc
   demo_command.cc
   demo_mhe.cc
+  fit_driver_command.cc
+  demo_plant.cc
   mhe_command.cc
   plot.cc
+  predict_command.cc
   simulate_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
@@ -15,3 +18,7 @@ else()
   target_include_directories(longhaul PRIVATE ${CLI11_INCLUDE_DIR})
 endif()
 target_compile_options(longhaul PRIVATE ${LONGHAUL_WARNINGS})
+# The demo's plant section reads the project's truck sets and VECTO's reference outputs.
+target_compile_definitions(longhaul PRIVATE
+  LONGHAUL_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  LONGHAUL_VECTO_DIR="${PROJECT_SOURCE_DIR}/../shared/data/vecto")

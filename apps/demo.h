@@ -30,6 +30,9 @@ std::string DemoConstructedData(const DemoContext& context);
 // Truck-parameter MHE on the constructed data (Figs. 6.2, 6.6, 6.8) with the table of errors.
 std::string DemoMhe(const DemoContext& context);
 
+// The reference plant on the default road (Figs. B.1-B.4, 4.1) and against VECTO.
+std::string DemoPlant(const DemoContext& context);
+
 // Every section, in report order.
 std::vector<DemoSection> DemoSections();
 

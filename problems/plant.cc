@@ -354,6 +354,7 @@ class Simulator {
   }
 
   void StartShift(int target) {
+    (target > gear_ ? since_upshift_ : since_downshift_) = 0.0;
     shifting_ = true;
     shift_target_ = target;
     shift_from_speed_ = engine_speed_;
@@ -404,7 +405,10 @@ class Simulator {
   double shift_left_ = 0.0;  // [s] of traction interruption left
   double shift_from_speed_ = 0.0;
   double since_shift_ = kInfinity;  // [s]
-  double integral_ = 0.0;           // I of (R4) [Nm]
+  double since_upshift_ = kInfinity;
+  double since_downshift_ = kInfinity;
+  double previous_v_ = 0.0;  // at the previous control step [m/s]
+  double integral_ = 0.0;    // I of (R4) [Nm]
   std::size_t next_stop_ = 0;
   bool standing_ = false;
   double stand_left_ = 0.0;  // [s]
@@ -503,6 +507,9 @@ void Simulator::Control() {
     } else if (wants_traction) {
       gear_ = StartingGear(theta);
       clutch_ = GearSpeed(gear_, v_) >= shift_.launch_speed ? Clutch::kClosed : Clutch::kSlipping;
+      // Engaging the starting gear counts as a shift up from neutral (for the shift delays).
+      since_shift_ = 0.0;
+      since_upshift_ = 0.0;
     }
   } else if (clutch_ == Clutch::kSlipping) {
     if (!wants_traction) {
@@ -517,6 +524,19 @@ void Simulator::Control() {
     const double wheel = coasting || braking_now ? drag : wish(gear_);
     const double torque = PolygonTorque(gear_, v_, wheel);
     const bool may_shift = since_shift_ >= shift_.min_time_between_shifts;
+    const bool may_shift_down = may_shift && since_upshift_ >= shift_.downshift_after_upshift_delay;
+    const bool may_shift_up = may_shift &&
+                              since_downshift_ >= shift_.upshift_after_downshift_delay &&
+                              v_ >= previous_v_;  // not decelerating
+    // The driver's wanted acceleration, and what gear g could give at full load: an upshift
+    // while accelerating needs min(upshift_min_acceleration, wanted) in the new gear.
+    const double wanted = (wheel / truck_.r_wheel - resistance) / CoupledMass(gear_);
+    const auto accelerates = [&](int g) {
+      if (!(wanted > 0.0)) return true;
+      const Range range = ClosedRange(g, v_);
+      const double possible = (range.high / truck_.r_wheel - resistance) / CoupledMass(g);
+      return possible > std::min(shift_.upshift_min_acceleration, wanted);
+    };
     if (w < engine().idle_speed) {
       // Too slow for this gear: a lower gear if the driver wants traction, else neutral.
       int g = gear_ - 1;
@@ -530,12 +550,14 @@ void Simulator::Control() {
       } else {
         gear_ = StartingGear(theta);
         clutch_ = Clutch::kSlipping;
+        since_shift_ = 0.0;
+        since_upshift_ = 0.0;
       }
     } else if (w > engine().max_speed && gear_ < top_gear()) {
       int g = gear_ + 1;
       while (g < top_gear() && GearSpeed(g, v_) > engine().max_speed) ++g;
       StartShift(g);
-    } else if (may_shift && gear_ > 1 && w < models::DownshiftSpeed(shift_.polygon, torque)) {
+    } else if (may_shift_down && gear_ > 1 && w < models::DownshiftSpeed(shift_.polygon, torque)) {
       int g = gear_ - 1;
       if (shift_.skip_gears) {
         while (g > 1 && GearSpeed(g, v_) <
@@ -545,16 +567,17 @@ void Simulator::Control() {
       }
       while (g < gear_ - 1 && GearSpeed(g, v_) > engine().max_speed) ++g;
       if (GearSpeed(g, v_) <= engine().max_speed) StartShift(g);
-    } else if (may_shift && gear_ < top_gear()) {
+    } else if (may_shift_up && gear_ < top_gear()) {
       const bool crossed_up = w > models::UpshiftSpeed(shift_.polygon, torque);
       const bool early = shift_.early_upshift && !braking_now;
       if (crossed_up || early) {
         int best = 0;
         const int last = shift_.skip_gears ? top_gear() : gear_ + 1;
         for (int g = gear_ + 1; g <= last; ++g) {
-          if (GearFits(g, v_, wheel, shift_.torque_reserve)) best = g;
+          if (GearFits(g, v_, wheel, shift_.torque_reserve) && accelerates(g)) best = g;
         }
-        if (best == 0 && crossed_up && GearSpeed(gear_ + 1, v_) >= engine().idle_speed) {
+        if (best == 0 && crossed_up && GearSpeed(gear_ + 1, v_) >= engine().idle_speed &&
+            accelerates(gear_ + 1)) {
           best = gear_ + 1;
         }
         if (best > gear_) StartShift(best);
@@ -726,11 +749,14 @@ void Simulator::Integrate() {
     before = after;
   }
   e.auxiliary += engine().auxiliary_power * dt;
+  previous_v_ = v_;
   s_ = x(0);
   v_ = x(1);
   ++step_;
   t_ = static_cast<double>(step_) * dt;  // k·dt exactly: a uniform step in the log
   since_shift_ += dt;
+  since_upshift_ += dt;
+  since_downshift_ += dt;
   if (shifting_) shift_left_ -= dt;
   if (standing_) stand_left_ -= dt;
   if (integrate_) {

@@ -28,7 +28,15 @@ namespace longhaul {
 struct ShiftStrategy {
   models::ShiftPolygon polygon;          // (P6), engine speeds in rad/s
   double min_time_between_shifts = 2.0;  // [s]; ignored when the engine speed leaves its window
-  double traction_interruption = 1.0;    // [s] with no torque at the wheels during a shift
+  // VECTO 3.x's further AMT rules (its GearShift_AMT.md; 10 s, 10 s, 0.1 m/s² in declaration
+  // mode): no polygon downshift sooner than this after an upshift, no upshift sooner than this
+  // after a downshift, and an upshift while accelerating only into a gear that can still
+  // accelerate by min(this, the wanted acceleration) at full load. Upshifts also wait while the
+  // truck decelerates.
+  double downshift_after_upshift_delay = 10.0;  // [s]
+  double upshift_after_downshift_delay = 10.0;  // [s]
+  double upshift_min_acceleration = 0.1;        // [m/s²]
+  double traction_interruption = 1.0;           // [s] with no torque at the wheels during a shift
   double torque_reserve = 0.2;  // [-] the target gear must keep this share of its full load free
   bool skip_gears = true;       // a shift may jump several gears (if the reserve allows)
   bool early_upshift = true;    // shift up inside the polygon when the higher gear has the reserve

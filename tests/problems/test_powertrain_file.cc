@@ -162,6 +162,15 @@ TEST(VectoTruckSet, GearboxIsTheVgbxAndItsLossMapsRowByRow) {
   EXPECT_EQ(shift.start_acceleration, vgbx["Body"]["StartAcc"].get<double>());
   EXPECT_EQ(shift.skip_gears, vgbx["Body"]["SkipGears"].get<bool>());
   EXPECT_EQ(shift.early_upshift, vgbx["Body"]["EaryShiftUp"].get<bool>());
+  // The 3.x AMT rules that the 3.0.1 gearbox file predates: VECTO's generic class-5 AMT.
+  const fs::path amt = fs::path(LONGHAUL_VECTO_DIR) / "class5-tractor/DeclarationMode/AMT_12.vgbx";
+  if (fs::exists(amt)) {
+    const nlohmann::json body = ReadVectoJson(amt)["Body"];
+    EXPECT_EQ(shift.downshift_after_upshift_delay, body["DownshiftAferUpshiftDelay"].get<double>());
+    EXPECT_EQ(shift.upshift_after_downshift_delay,
+              body["UpshiftAfterDownshiftDelay"].get<double>());
+    EXPECT_EQ(shift.upshift_min_acceleration, body["UpshiftMinAcceleration"].get<double>());
+  }
   const auto polygon = ReadVectoCsv(kVectoFolder / "ShiftPolygons.vgbs");
   ASSERT_EQ(polygon.size(), shift.polygon.torque.size());
   for (std::size_t i = 0; i < polygon.size(); ++i) {
@@ -310,6 +319,9 @@ void ExpectSamePowertrain(const Powertrain& a, const Powertrain& b) {
   EXPECT_TRUE(same(a.shift.polygon.up_speed, b.shift.polygon.up_speed));
   EXPECT_EQ(a.shift.min_time_between_shifts, b.shift.min_time_between_shifts);
   EXPECT_EQ(a.shift.traction_interruption, b.shift.traction_interruption);
+  EXPECT_EQ(a.shift.downshift_after_upshift_delay, b.shift.downshift_after_upshift_delay);
+  EXPECT_EQ(a.shift.upshift_after_downshift_delay, b.shift.upshift_after_downshift_delay);
+  EXPECT_EQ(a.shift.upshift_min_acceleration, b.shift.upshift_min_acceleration);
   EXPECT_EQ(a.shift.torque_reserve, b.shift.torque_reserve);
   EXPECT_TRUE(near(a.shift.launch_speed, b.shift.launch_speed));
   EXPECT_TRUE(same(a.cruise.acceleration_speed, b.cruise.acceleration_speed));
