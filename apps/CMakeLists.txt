@@ -4,11 +4,9 @@ add_executable(longhaul
   construct_command.cc
   demo_command.cc
   demo_mhe.cc
-  fit_driver_command.cc
   demo_plant.cc
   mhe_command.cc
   plot.cc
-  predict_command.cc
   simulate_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
