@@ -13,6 +13,7 @@ void AddConstructCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddMheCommand(CLI::App& app);
 void AddSolveWindowCommand(CLI::App& app);
+void AddFitDriverCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).

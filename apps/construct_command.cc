@@ -5,6 +5,7 @@
 
 #include "apps/commands.h"
 #include "problems/constructed.h"
+#include "problems/driver_data.h"
 #include "problems/errors.h"
 #include "problems/truck_file.h"
 
@@ -37,6 +38,20 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
 
 void Run(const ConstructArguments& a) {
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  if (a.kind == "driver1") {
+    DriverDataOptions driver_options;
+    driver_options.duration = a.duration;
+    driver_options.dt = a.dt;
+    driver_options.seed = a.seed;
+    if (a.noise == "none") driver_options.power_noise = 0.0;
+    const models::DriverParams driver;
+    WriteLog(a.out, ConstructDriverData(truck.params, driver, driver_options),
+             {DescribeRun(a, truck)[0],
+              "closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5), Kp=" +
+                  FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
+                  " pmax=" + FormatNumber(driver.pmax) + ", 2 kW power noise"});
+    return;
+  }
   ConstructOptions options;
   options.kind = a.kind == "poor" ? ConstructedKind::kPoor : ConstructedKind::kRich;
   options.duration = a.duration;
@@ -55,8 +70,10 @@ void AddConstructCommand(CLI::App& app) {
       "construct",
       "Constructed data (Section 6.1): the truck model (2.4) driven by rich or poor inputs, with\n"
       "Table 6.3 sensor noise; writes a measurement log with the truth columns.");
-  command->add_option("--kind", arguments->kind, "rich: fluctuating torque and slope; poor: constant")
-      ->check(CLI::IsMember({"rich", "poor"}))
+  command->add_option("--kind", arguments->kind,
+                      "rich: fluctuating torque and slope; poor: constant; driver1: closed loop #1 "
+                      "with stepwise limits and hills (for fit-driver)")
+      ->check(CLI::IsMember({"rich", "poor", "driver1"}))
       ->capture_default_str();
   command->add_option("--duration", arguments->duration, "length of the log [s]")
       ->check(CLI::Range(1e-3, 1e6))

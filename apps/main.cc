@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddDemoCommand(app);
   longhaul::apps::AddMheCommand(app);
   longhaul::apps::AddSolveWindowCommand(app);
+  longhaul::apps::AddFitDriverCommand(app);
   longhaul::apps::AddSimulateCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;

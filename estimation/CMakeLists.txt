@@ -2,6 +2,7 @@
 # cost, the moving-horizon runner. May include models and problems.
 add_library(longhaul_estimation
   arrival.cc
+  driver_fit.cc
   kkt.cc
   kkt_dense.cc
   kkt_layout.cc
@@ -16,5 +17,5 @@ longhaul_require(UMFPACK_LIBRARY libsuitesparse-dev "SuiteSparse UMFPACK")
 target_include_directories(longhaul_estimation PRIVATE ${SUITESPARSE_INCLUDE_DIR})
 target_link_libraries(longhaul_estimation
   PUBLIC longhaul_problems
-  PRIVATE Ceres::ceres ${UMFPACK_LIBRARY})
+  PRIVATE Ceres::ceres PkgConfig::IPOPT ${UMFPACK_LIBRARY})
 target_compile_options(longhaul_estimation PRIVATE ${LONGHAUL_WARNINGS})

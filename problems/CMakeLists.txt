@@ -4,6 +4,7 @@ add_library(longhaul_problems
   atomic_file.cc
   constructed.cc
   default_road.cc
+  driver_data.cc
   errors.cc
   measurement_log.cc
   plant.cc

@@ -15,3 +15,9 @@ longhaul_add_test(test_simulate_cli
   LIBS longhaul_problems)
 target_compile_definitions(test_simulate_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
 add_dependencies(test_simulate_cli longhaul)
+
+longhaul_add_test(test_fit_driver_cli
+  SOURCES test_fit_driver_cli.cc
+  LIBS longhaul_problems)
+target_compile_definitions(test_fit_driver_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_fit_driver_cli longhaul)

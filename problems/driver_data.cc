@@ -1,0 +1,154 @@
+#include "problems/driver_data.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "models/closed_loop.h"
+#include "models/integrators.h"
+#include "problems/errors.h"
+#include "problems/random.h"
+
+namespace longhaul {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+// Stepwise speed limits: a new limit every 150 s [m/s].
+double SpeedLimit(double t) {
+  static const double levels[] = {22.0, 20.0, 23.5, 21.0, 24.0, 19.5, 22.5};
+  const auto index = static_cast<std::size_t>(t / 150.0) % (sizeof levels / sizeof levels[0]);
+  return levels[index];
+}
+
+// Hills along the road: up to about ±4.5 %, periods of 2 km and 700 m.
+double Slope(double s) {
+  return 0.03 * std::sin(kTwoPi * s / 2000.0) + 0.015 * std::sin(kTwoPi * s / 700.0 + 0.5);
+}
+
+}  // namespace
+
+bool DriverDataOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* reason) {
+    if (why != nullptr) *why = reason;
+    return false;
+  };
+  if (!(dt > 0.0 && dt <= 1.0)) return fail("dt must be in (0, 1] s");
+  if (!(duration >= 10.0 * dt && duration <= 1e6)) return fail("duration must cover 10 steps");
+  if (!(power_noise >= 0.0 && speed_noise >= 0.0)) return fail("noise must be non-negative");
+  if (!(outlier_fraction >= 0.0 && outlier_fraction < 0.5)) {
+    return fail("outlier_fraction must be in [0, 0.5)");
+  }
+  return true;
+}
+
+MeasurementLog ConstructDriverData(const models::TruckParams& truck,
+                                   const models::DriverParams& driver,
+                                   const DriverDataOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw OptionError(why);
+  const auto rows = static_cast<std::size_t>(std::llround(options.duration / options.dt)) + 1;
+  std::vector<double> t(rows), s(rows), v(rows), tau(rows), theta(rows), p(rows), vref(rows),
+      integral(rows);
+  // Start at the first limit, with the integrator that holds it on the first slope.
+  models::TimeLoopState<double> x(0.0, SpeedLimit(0.0), 0.0);
+  x(2) = models::SteadyStateTorque(truck, x(1), Slope(0.0)) / truck.r_wheel * x(1) / driver.Ki;
+  for (std::size_t k = 0; k < rows; ++k) {
+    t[k] = static_cast<double>(k) * options.dt;
+    s[k] = x(0);
+    v[k] = x(1);
+    integral[k] = x(2);
+    vref[k] = SpeedLimit(t[k]);
+    theta[k] = Slope(x(0));
+    const models::DriverOutput<double> out = models::EvaluateDriver(
+        driver, models::DriverModel::kModel1, models::Saturation::kHard, vref[k] - x(1), x(2));
+    p[k] = out.saturated_power;
+    tau[k] = models::TorqueFromPower(truck, x(1), out.saturated_power);
+    const double limit = vref[k], slope = theta[k];
+    x = models::EulerStep(
+        [&](double, const models::TimeLoopState<double>& state) {
+          return models::ClosedLoopTimeDynamics(truck, driver, models::DriverModel::kModel1,
+                                                models::Saturation::kHard, state, limit, slope);
+        },
+        x, options.dt);
+  }
+  // Gross outliers where the truck accelerates (e > 0.05 m/s), where a real truck shifts gears
+  // (the torque dips of Fig. 4.1): as many as outlier_fraction of all samples.
+  std::size_t accelerating = 0;
+  for (std::size_t k = 0; k < rows; ++k) accelerating += vref[k] - v[k] > 0.05 ? 1 : 0;
+  const double dip_probability =
+      accelerating == 0 ? 0.0
+                        : std::min(1.0, options.outlier_fraction * static_cast<double>(rows) /
+                                            static_cast<double>(accelerating));
+  std::vector<double> p_measured = p, v_measured = v;
+  NormalGenerator normal(options.seed);
+  for (std::size_t k = 0; k < rows; ++k) {
+    p_measured[k] += options.power_noise * normal();
+    v_measured[k] += options.speed_noise * normal();
+    if (vref[k] - v[k] > 0.05 && normal.Uniform() < dip_probability) {
+      p_measured[k] -= options.outlier_depth * (0.5 + normal.Uniform());
+    }
+  }
+  MeasurementLog log;
+  log.AddColumn("t", t);
+  log.AddColumn("s", s);
+  log.AddColumn("v", v_measured);
+  log.AddColumn("tau", tau);
+  log.AddColumn("theta", theta);
+  log.AddColumn("p", p_measured);
+  log.AddColumn("vref", vref);
+  log.AddColumn("s_true", s);
+  log.AddColumn("v_true", v);
+  log.AddColumn("tau_true", tau);
+  log.AddColumn("theta_true", theta);
+  log.AddColumn("p_true", p);
+  log.AddColumn("I_true", integral);
+  return log;
+}
+
+DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin,
+                               double from, double to) {
+  if (!(p_max > 0.0) || !(margin >= 0.0) || margin >= p_max) {
+    throw OptionError("--pmax must be positive and larger than the saturation margin");
+  }
+  const auto& t = log.Column("t");
+  const auto& v = log.Column("v");
+  const auto& p = log.Column("p");
+  const auto& vref = log.Column("vref");
+  DriverFitData data;
+  data.dt = log.dt();
+  const bool whole = from > to;
+  double running = 0.0;
+  bool first = true;
+  bool previous_saturated = false;
+  int segment = 0;
+  for (std::size_t k = 0; k < log.rows(); ++k) {
+    if (!whole && (t[k] < from || t[k] > to)) continue;
+    if (first) data.first_time = t[k];
+    first = false;
+    const double error = vref[k] - v[k];
+    const bool saturated = std::abs(p[k]) >= p_max - margin;
+    data.error.push_back(error);
+    data.integral.push_back(running);
+    data.power.push_back(p[k]);
+    data.saturated.push_back(saturated);
+    data.fitted.push_back(p[k] > 0.0 && !saturated);
+    if (previous_saturated && !saturated) ++segment;
+    data.segment.push_back(segment);
+    previous_saturated = saturated;
+    running += (saturated ? 0.0 : error) * data.dt;  // (4.8)
+  }
+  data.segments = segment + 1;
+  std::size_t fitted = 0;
+  for (bool f : data.fitted) fitted += f ? 1 : 0;
+  if (data.error.size() < 10 || fitted == 0) {
+    throw InputError(log.source(), 0, 0,
+                     "the fit range holds " + std::to_string(data.error.size()) + " samples, " +
+                         std::to_string(fitted) +
+                         " of them with positive unsaturated power; it needs at least 10 and 1 "
+                         "(check --from/--to and --pmax)");
+  }
+  return data;
+}
+
+}  // namespace longhaul

@@ -1,0 +1,76 @@
+// Driver identification data and the open-loop fit problem of driver model #1 (Section 4.1.1).
+//
+// Constructed closed-loop #1 data: the truck (4.2) driven by driver #1 (4.3)–(4.5) in time,
+// forward Euler (2.5) at the log's step on the state (s, v, I):
+//   e_k = v_ref,k − v_k,  p_k = K_p e_k + K_i I_k,  p_sat,k = sat(p_k),
+//   I_{k+1} = I_k + Δt·(e_k if |p_k| < p_max else 0),  v_{k+1} = v_k + Δt·v̇(p_sat,k, θ_k),
+// with stepwise speed limits and hills (so that the power saturates uphill and is negative —
+// braking — downhill), Gaussian noise on the measured wheel power (2 kW) and optionally on the
+// speed, and optional gross dips of the measured power where the truck accelerates. Columns t,s,v,tau,theta,p,vref and the truth s_true,v_true,tau_true,theta_true,p_true,
+// I_true.
+//
+// The open-loop fit (4.11) of samples k in a time range:
+//   p̂_k = K_p e^m_k + K_i (I_0 + Σ_{j<k} ē_j Δt),                                    (4.7), (4.9)
+//   ē_j = 0 where the measured power is saturated, else e^m_j                          (4.8)
+//   η_k = 1 where 0 < p^m_k < p_max (not saturated), else 0                             (4.10)
+//   min over (K_p, K_i, I_0) of Σ_k η_k Φ((p̂_k − p^m_k)/a)·a²                         (4.11)
+// with Φ the Huber penalty (4.12) and a its scale [W]. "Saturated" is recognized with a margin
+// for the power noise: |p^m| ≥ p_max − margin (default margin: 3 × 2 kW), never by an exact
+// comparison.
+//
+// Segments. The integral in (4.9) remembers every misjudged sample for ever: a sample just below
+// p_max taken for saturated freezes the fit's integral while the driver's goes on, and the offset
+// K_i·δI stays in every later prediction (on the constructed data one saturation event already
+// leaves ≈ 0.05 m, i.e. 14 kW). The data are therefore cut into segments at every end of a
+// saturated run, and the fit can give each segment its own integrator offset (a linear term), so
+// that what happened at a saturation boundary does not bias the gains. The thesis's single I_0
+// is the same fit with one segment.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "models/driver.h"
+#include "models/truck.h"
+#include "problems/measurement_log.h"
+
+namespace longhaul {
+
+struct DriverDataOptions {
+  double duration = 900.0;        // [s]
+  double dt = 0.1;                // [s]
+  std::uint64_t seed = 1;         // seed of the noise
+  double power_noise = 2000.0;    // σ of the measured wheel power [W]
+  double speed_noise = 0.0;       // σ of the measured speed [m/s]
+  double outlier_fraction = 0.0;  // share of all samples with a gross dip, placed where the
+                                  // truck accelerates (e > 0.05 m/s), as gear shifts are
+  double outlier_depth = 1.0e5;   // mean depth of a dip [W] (uniform in [0.5, 1.5] × this)
+
+  bool IsValid(std::string* why) const;
+};
+
+// The constructed closed-loop #1 log. Throws OptionError for invalid options.
+MeasurementLog ConstructDriverData(const models::TruckParams& truck,
+                                   const models::DriverParams& driver,
+                                   const DriverDataOptions& options);
+
+// The samples of one open-loop fit, prepared from a log (columns t, v, p, vref).
+struct DriverFitData {
+  double dt = 0.0;
+  std::vector<double> error;        // e^m_k = v_ref − v [m/s]
+  std::vector<double> integral;     // Σ_{j<k} ē_j Δt, from 0 at the first sample [m]
+  std::vector<double> power;        // p^m_k [W]
+  std::vector<bool> fitted;         // η_k
+  std::vector<bool> saturated;      // |p^m_k| ≥ p_max − margin
+  std::vector<int> segment;         // 0, 1, …: a new one after every saturated run
+  int segments = 0;
+  double first_time = 0.0;          // t of the first sample [s]
+};
+
+// Rows with from ≤ t ≤ to (all rows when from > to). Throws InputError naming the log if fewer
+// than 10 samples remain or no sample has η = 1.
+DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin,
+                               double from, double to);
+
+}  // namespace longhaul
