@@ -24,8 +24,9 @@
 //   brakes: F_b = clamp(m_eq (a_nat − a_des), 0, m a_brake,max), a_des = a_lim + (v_lim − v)/T_b,
 //   v_lim = min(v_brake, v_set + overspeed)                                             (R5)
 // Gears: VECTO's AMT strategy (powertrain_file.h, ShiftStrategy): polygons (P6), skip gears and
-// early upshifts with the torque reserve, minimum time between shifts, traction interruption
-// (gear 0 in the log), a starting gear and clutch slip at launch (engine at launch speed).
+// early upshifts with the torque reserve, minimum time between shifts and VECTO 3.x's delays
+// between up- and downshifts, traction interruption (gear 0 in the log), a starting gear and
+// clutch slip at launch (engine at launch speed).
 // Stops: the braking curve ends at the stop; the truck stands there for the stop time.
 //
 // Throws OptionError for invalid options, InputError (naming the road and the position) for a
