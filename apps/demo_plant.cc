@@ -133,7 +133,7 @@ PlotFigure ComparisonFigure(double from_km, double to_km, const std::string& tit
     return "(column(\"s_km\") >= " + FormatNumber(from_km) +
            " && column(\"s_km\") <= " + FormatNumber(to_km) + " ? column(\"" + y + "\") : 1/0)";
   };
-  const std::string x = "s_km";
+  const std::string x = in("s_km");  // undefined outside, so the axis spans the range
   PlotFigure figure;
   figure.title = title;
   figure.xlabel = "distance s [km]";
