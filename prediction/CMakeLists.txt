@@ -1,5 +1,6 @@
 # Road plan, model integrators, uncertainty (issues 6 and 8). May include models and problems.
 add_library(longhaul_prediction
+  drive_comparison.cc
   fast_integrator.cc
   prediction.cc
   road_plan.cc

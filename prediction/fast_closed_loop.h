@@ -150,10 +150,10 @@ struct ModeRates {
   T I;  // f_I = dI/ds
   T t;  // f_t = dt/ds = 1/v [s/m]
 };
+// With 1/v given (known from an earlier evaluation at the same speed): no division.
 template <typename T>
 inline ModeRates<T> ModeRatesAt(const FastLoopConstants& c, const ModeCoefficients& m, const T& v,
-                                const T& I) {
-  const T inverse_speed = T(1.0) / v;
+                                const T& I, const T& inverse_speed) {
   const T power = T(m.power0) + T(m.power_v) * v + T(m.power_I) * I;
   const T relative_air_speed = v - T(c.wind);
   const T f_v = (power * inverse_speed - T(m.grade_force) -
@@ -162,6 +162,11 @@ inline ModeRates<T> ModeRatesAt(const FastLoopConstants& c, const ModeCoefficien
   const T f_I =
       (T(m.rate0) + T(m.rate_v) * v + T(m.rate_I) * I) * inverse_speed + T(m.rate_slope) * f_v;
   return {f_v, f_I, inverse_speed};
+}
+template <typename T>
+inline ModeRates<T> ModeRatesAt(const FastLoopConstants& c, const ModeCoefficients& m, const T& v,
+                                const T& I) {
+  return ModeRatesAt(c, m, v, I, T(T(1.0) / v));
 }
 
 // The same as a vector (v, I, t).

@@ -18,7 +18,9 @@ std::string Number(double value) {
   return buffer;
 }
 
-// The switch is located to this fraction of the step (about 1e-11 m on a 30 m step).
+// The switch is located on the step's interpolant to this fraction of the step (the interpolant
+// is only O(h⁴) accurate), then on the RK4 solution to kSwitchTolerance (3e-11 m on a 30 m step).
+constexpr double kInterpolantTolerance = 1e-9;
 constexpr double kSwitchTolerance = 1e-12;
 constexpr int kMaxSwitchIterations = 100;
 // Newton steps that move the located switch from the interpolant onto the RK4 solution.
@@ -64,11 +66,11 @@ struct HermiteRows {
 
 // Rows [first, end) at the positions grid[i] (the s column is copied once, beforehand). No
 // branch and no dependence between rows, and the columns do not overlap (__restrict), so the
-// compiler vectorizes the loop; on x86-64 it is compiled twice, for AVX2 and for the baseline,
-// and the loader picks the one the processor has. AVX2 without FMA computes the same IEEE
-// operations on wider registers, so both give the same bits.
+// compiler vectorizes the loop; on x86-64 it is compiled for AVX-512, AVX2 and the baseline, and
+// the loader picks what the processor has. Without FMA every clone computes the same IEEE
+// operations, only on wider registers, so all give the same bits.
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
-__attribute__((target_clones("avx2", "default")))
+__attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
 void WriteHermiteRows(const HermiteRows& r, std::size_t first, std::size_t end,
                       const double* __restrict grid, double* __restrict out_v,
@@ -116,29 +118,32 @@ class Run {
     if (plan_.segments.empty()) return Finish();
 
     LoopMode mode = LoopMode::kFree;
+    State f = State::Zero();  // the slopes at (x, y) in the current mode and piece
     for (std::size_t j = 0; j < plan_.segments.size(); ++j) {
       const FastPieceTerms& piece = pieces_[j];
       const double end = plan_.segments[j].end;
       mode = ClassifyMode(c_, piece, y(0), y(1), mode);
       ModeCoefficients m = Coefficients(c_, piece, mode);
-      State f = Evaluate(m, y);
+      // The slopes on the new piece, at the same speed: 1/v is known after the first piece.
+      f = j == 0 ? Evaluate(m, y) : EvaluateAtSameSpeed(m, y, f(2));
       int stalled = 0;
       double h = 0.0;  // the step, kept over a piece while ρh stays within the factor
       while (x < end) {
-        const double rho = SpectralRadius(ModeJacobian(c_, m, y(0), y(1), f));
-        const double h_allowed = AllowedStep(rho);
+        // The step: the rest of the piece, or the step kept over it, unless the loop's rate
+        // at y forbids it. The common case (allowed) takes no data from the rate's square
+        // roots, so they stay off the chain of dependent operations from step to step.
         const double remaining = end - x;
         bool lands = h == 0.0 || h >= remaining * (1.0 - 1e-9);
-        if (lands || h > h_allowed) {
-          h = remaining;
-          lands = true;
-          if (remaining > h_allowed) {
-            // Equal steps to the end of the piece.
-            h = remaining / std::ceil(remaining / h_allowed);
-            lands = h >= remaining;
-          }
-        }
         double h_step = lands ? remaining : h;
+        const double h_allowed = AllowedStep(SpectralRadius(ModeJacobian(c_, m, y(0), y(1), f)));
+        if (h_step > h_allowed) [[unlikely]] {
+          // Equal steps to the end of the piece.
+          h = remaining / std::ceil(remaining / h_allowed);
+          lands = h >= remaining;
+          h_step = lands ? remaining : h;
+        } else if (lands) {
+          h = remaining;
+        }
 
         State y1;
         StepOutcome outcome = StepOutcome::kLowSpeed;
@@ -215,6 +220,11 @@ class Run {
     ++out_->summary.evaluations;
     return ModeDynamics(c_, m, y(0), y(1));
   }
+  State EvaluateAtSameSpeed(const ModeCoefficients& m, const State& y, double inverse_speed) {
+    ++out_->summary.evaluations;
+    const ModeRates<double> rates = ModeRatesAt(c_, m, y(0), y(1), inverse_speed);
+    return State(rates.v, rates.I, rates.t);
+  }
 
   // The fraction θ ∈ [0, 1] of the step (y, f) → (y1, f1) of length h where the mode's switching
   // function (or, with `floor`, v − speed_floor) reaches zero: safeguarded regula falsi
@@ -227,17 +237,19 @@ class Run {
     const State b1 = h * f;
     const State b2 = 3.0 * delta - 2.0 * h * f - h * f1;
     const State b3 = h * f + h * f1 - 2.0 * delta;
+    const bool sliding = IsSlidingMode(mode);
     auto measure = [&](double theta) {
       const State z = y + theta * (b1 + theta * (b2 + theta * b3));
       if (floor) return z(0) - options_.speed_floor;
-      return SwitchingFunction(c_, piece, mode, z(0), z(1), Evaluate(m, z));
+      // Only the sliding modes' switching functions need the rates.
+      return SwitchingFunction(c_, piece, mode, z(0), z(1), sliding ? Evaluate(m, z) : z);
     };
     double a = 0.0;
     double fa = std::max(measure(0.0), 0.0);  // the mode holds at the start (classified so)
     double b = 1.0;
     double fb = measure(1.0);
     int side = 0;
-    for (int iteration = 0; iteration < kMaxSwitchIterations && b - a > kSwitchTolerance;
+    for (int iteration = 0; iteration < kMaxSwitchIterations && b - a > kInterpolantTolerance;
          ++iteration) {
       double theta = fa > 0.0 ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
       if (!(theta > a && theta < b)) theta = 0.5 * (a + b);
