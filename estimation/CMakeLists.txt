@@ -2,7 +2,11 @@
 # cost, the moving-horizon runner. May include models and problems.
 add_library(longhaul_estimation
   arrival.cc
+  ceres/ceres_window_solver.cc
+  ceres/window_residuals.cc
   driver_fit.cc
+  ipopt/ipopt_window_solver.cc
+  ipopt/window_nlp.cc
   kkt.cc
   kkt_dense.cc
   kkt_layout.cc
@@ -11,6 +15,7 @@ add_library(longhaul_estimation
   mhe_runner.cc
   solver_summary.cc
   sqp.cc
+  window_solver.cc
 )
 find_library(UMFPACK_LIBRARY umfpack)
 longhaul_require(UMFPACK_LIBRARY libsuitesparse-dev "SuiteSparse UMFPACK")
