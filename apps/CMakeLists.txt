@@ -4,6 +4,7 @@ add_executable(longhaul
   construct_command.cc
   demo_command.cc
   demo_mhe.cc
+  demo_driver.cc
   fit_driver_command.cc
   demo_plant.cc
   mhe_command.cc

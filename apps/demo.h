@@ -33,6 +33,9 @@ std::string DemoMhe(const DemoContext& context);
 // The reference plant on the default road (Figs. B.1-B.4, 4.1) and against VECTO.
 std::string DemoPlant(const DemoContext& context);
 
+// The driver #1 open-loop fit on constructed closed-loop data (Figs. 6.15-6.18).
+std::string DemoDriverFit(const DemoContext& context);
+
 // Every section, in report order.
 std::vector<DemoSection> DemoSections();
 

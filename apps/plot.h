@@ -18,7 +18,7 @@ struct PlotSeries {
   std::string title;           // legend entry
   std::string style = "lines";  // gnuplot style: lines, points pt 7 ps 0.3, ...
   std::string color;           // e.g. "#1f77b4"; empty: gnuplot's default cycle
-  std::string y2;              // a second y for bands (style "filledcurves ..."); empty: none
+  std::string y2 = {};         // a second y for bands (style "filledcurves ..."); empty: none
 };
 
 struct PlotPanel {

@@ -54,6 +54,25 @@ std::vector<double> Residuals(const DriverFitData& data, const double gains[2],
   return r;
 }
 
+// A segment without fitted samples (all saturated or braking) has no offset of its own; it keeps
+// its predecessor's (the integral runs on through it as the model says), and leading ones take
+// the first fitted segment's.
+void CarryUnfittedOffsets(const DriverFitData& data, bool single, std::vector<double>* offsets) {
+  std::vector<bool> has_samples(offsets->size(), false);
+  for (std::size_t k = 0; k < data.error.size(); ++k) {
+    if (data.fitted[k]) has_samples[OffsetOf(data, k, single)] = true;
+  }
+  int first = -1;
+  for (std::size_t j = 0; j < offsets->size(); ++j) {
+    if (has_samples[j]) {
+      if (first < 0) first = static_cast<int>(j);
+    } else if (j > 0 && first >= 0) {
+      (*offsets)[j] = (*offsets)[j - 1];
+    }
+  }
+  for (int j = 0; j < first; ++j) (*offsets)[j] = (*offsets)[first];
+}
+
 // Ceres on the fitted samples with the given loss (nullptr: least squares) from the guess.
 ceres::Solver::Summary Solve(const DriverFitData& data, double huber_scale, int max_iterations,
                              bool single, double gains[2], std::vector<double>* offsets) {
@@ -146,6 +165,9 @@ DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& opt
     result.I0 = corrected(1) != 0.0 ? corrected(2) / corrected(1) : 0.0;
     std::vector<double> offsets(offset_count);
     for (int j = 0; j < offset_count; ++j) offsets[j] = corrected(2 + j);
+    CarryUnfittedOffsets(data, single, &offsets);
+    result.I0 = corrected(1) != 0.0 ? offsets[0] / corrected(1) : 0.0;
+    result.offset_values = offsets;
     const double corrected_gains[2] = {result.Kp, result.Ki};
     const std::vector<double> r = Residuals(data, corrected_gains, offsets, single);
     double sum_squares = 0.0;
@@ -176,7 +198,9 @@ DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& opt
   }
   result.Kp = gains[0];
   result.Ki = gains[1];
+  CarryUnfittedOffsets(data, single, &offsets);
   result.I0 = gains[1] != 0.0 ? offsets[0] / gains[1] : 0.0;
+  result.offset_values = offsets;
   result.cost = 2.0 * summary.final_cost;
   const std::vector<double> r = Residuals(data, gains, offsets, single);
   double sum_squares = 0.0;
@@ -206,6 +230,17 @@ DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& opt
   result.summary.time_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+std::vector<double> FittedPower(const DriverFitData& data, const DriverFitResult& fit,
+                                double p_max) {
+  std::vector<double> power(data.error.size());
+  const bool single = fit.offset_values.size() == 1;
+  for (std::size_t k = 0; k < power.size(); ++k) {
+    const double offset = fit.offset_values[OffsetOf(data, k, single)];
+    power[k] = std::clamp(fit.Kp * data.error[k] + fit.Ki * data.integral[k] + offset, -p_max, p_max);
+  }
+  return power;
 }
 
 }  // namespace longhaul

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "estimation/solver_summary.h"
 #include "problems/driver_data.h"
@@ -39,6 +40,7 @@ struct DriverFitResult {
   double Ki = 0.0;      // [W/m]
   double I0 = 0.0;      // integrator at the first sample [m]
   int offsets = 0;      // integrator offsets fitted (1: the thesis form)
+  std::vector<double> offset_values;  // c_j = K_i I_0,j per offset [W]
   double cost = 0.0;    // Σ η ρ(r²) at the solution (Ceres' cost × 2) [W²]
   double rms = 0.0;     // root mean square of the residuals over the fitted samples [W]
   double huber_scale = 0.0;  // the a used [W] (0 for least squares)
@@ -49,5 +51,9 @@ struct DriverFitResult {
 
 // Throws OptionError for invalid options; a failed solve is a status in the summary.
 DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& options = {});
+
+// The fitted model's power p̂_k at every sample of `data` (saturated to ±p_max, as the driver's
+// output is) [W].
+std::vector<double> FittedPower(const DriverFitData& data, const DriverFitResult& fit, double p_max);
 
 }  // namespace longhaul

@@ -118,25 +118,40 @@ DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double m
   DriverFitData data;
   data.dt = log.dt();
   const bool whole = from > to;
-  double running = 0.0;
-  bool first = true;
-  bool previous_saturated = false;
-  int segment = 0;
+  std::vector<std::size_t> rows;
   for (std::size_t k = 0; k < log.rows(); ++k) {
-    if (!whole && (t[k] < from || t[k] > to)) continue;
-    if (first) data.first_time = t[k];
-    first = false;
+    if (whole || (t[k] >= from && t[k] <= to)) rows.push_back(k);
+  }
+  // Saturated: |p^m| within the margin of p_max; a gap of at most kLongestGap unsaturated samples
+  // between saturated ones is noise inside one saturated run (a 3σ dip happens once in ≈ 700
+  // samples) and is counted as saturated, so that it neither integrates nor starts a segment.
+  constexpr std::size_t kLongestGap = 2;
+  std::vector<bool> saturated(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    saturated[i] = std::abs(p[rows[i]]) >= p_max - margin;
+  }
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (saturated[i] || !saturated[i - 1]) continue;
+    std::size_t end = i;
+    while (end < rows.size() && !saturated[end] && end - i < kLongestGap) ++end;
+    if (end < rows.size() && saturated[end]) {
+      for (std::size_t j = i; j < end; ++j) saturated[j] = true;
+    }
+  }
+  double running = 0.0;
+  int segment = 0;
+  if (!rows.empty()) data.first_time = t[rows.front()];
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const std::size_t k = rows[i];
     const double error = vref[k] - v[k];
-    const bool saturated = std::abs(p[k]) >= p_max - margin;
     data.error.push_back(error);
     data.integral.push_back(running);
     data.power.push_back(p[k]);
-    data.saturated.push_back(saturated);
-    data.fitted.push_back(p[k] > 0.0 && !saturated);
-    if (previous_saturated && !saturated) ++segment;
+    data.saturated.push_back(saturated[i]);
+    data.fitted.push_back(p[k] > 0.0 && !saturated[i]);  // (4.10)
+    if (i > 0 && saturated[i - 1] && !saturated[i]) ++segment;
     data.segment.push_back(segment);
-    previous_saturated = saturated;
-    running += (saturated ? 0.0 : error) * data.dt;  // (4.8)
+    running += (saturated[i] ? 0.0 : error) * data.dt;  // (4.8)
   }
   data.segments = segment + 1;
   std::size_t fitted = 0;

@@ -16,7 +16,7 @@
 //   min over (K_p, K_i, I_0) of Σ_k η_k Φ((p̂_k − p^m_k)/a)·a²                         (4.11)
 // with Φ the Huber penalty (4.12) and a its scale [W]. "Saturated" is recognized with a margin
 // for the power noise: |p^m| ≥ p_max − margin (default margin: 3 × 2 kW), never by an exact
-// comparison.
+// comparison; a gap of one or two samples inside a saturated run counts as saturated (noise).
 //
 // Segments. The integral in (4.9) remembers every misjudged sample for ever: a sample just below
 // p_max taken for saturated freezes the fit's integral while the driver's goes on, and the offset
