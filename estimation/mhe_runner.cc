@@ -44,6 +44,7 @@ bool MheOptions::IsValid(std::string* why) const {
   if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
     return fail("one finite initial value per estimated parameter");
   }
+  if (!window_solver_options.IsValid(why)) return false;
   return true;
 }
 
@@ -116,6 +117,11 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
   SqpOptions sqp_options;
   sqp_options.kkt = options.kkt;
   SqpSolver solver(options.horizon, window.num_parameters(), sqp_options);
+  const std::unique_ptr<WindowSolver> backend =
+      options.window_solver == WindowSolverKind::kSqp
+          ? nullptr
+          : MakeWindowSolver(options.window_solver, options.horizon, window.num_parameters(),
+                             options.window_solver_options);
   MheVariables z = window.InitialGuess();
   ParameterVector last_good = z.rho;
   ParameterMatrix covariance;
@@ -132,7 +138,9 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     }
     const auto begin = std::chrono::steady_clock::now();
     const SolverSummary summary =
-        options.converge ? solver.Solve(window, &z) : solver.Iterate(window, &z, options.iterations);
+        backend            ? backend->Solve(window, &z)
+        : options.converge ? solver.Solve(window, &z)
+                           : solver.Iterate(window, &z, options.iterations);
     MheSample sample;
     sample.t = t[start + n];
     sample.status = summary.status;

@@ -18,6 +18,7 @@
 #include "estimation/kkt.h"
 #include "estimation/solver_summary.h"
 #include "estimation/sqp.h"
+#include "estimation/window_solver.h"
 #include "problems/measurement_log.h"
 #include "problems/mhe_window.h"
 
@@ -42,6 +43,13 @@ struct MheOptions {
   NoiseDeviations sigma;
   // The KKT back end.
   KktBackend kkt = KktBackend::kRiccati;
+  // Who solves each window: kSqp (the default) takes the RTI steps or the SQP above; any other
+  // back end (Ceres, Ceres multiple shooting, Ipopt) solves every window to convergence instead
+  // (`iterations` and `converge` are then unused), warm-started in the same way. The covariance
+  // and the arrival update are formed at that solution in either case.
+  WindowSolverKind window_solver = WindowSolverKind::kSqp;
+  // Options of the Ceres and Ipopt back ends.
+  WindowSolverOptions window_solver_options;
 
   bool IsValid(std::string* why) const;
 };

@@ -13,6 +13,7 @@
 
 #include "estimation/ceres/ceres_window_solver.h"
 #include "estimation/ipopt/ipopt_window_solver.h"
+#include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
 #include "estimation/window_solver.h"
 #include "problems/constructed.h"
@@ -238,6 +239,52 @@ TEST(WindowSolverBounds, AReusedSolverForgetsTheLastWindow) {
     EXPECT_NEAR(z.rho(0), fresh.rho(0), 1e-9 * fresh.rho(0)) << WindowSolverName(kind);
     EXPECT_GT(z.rho(0), 0.0);
   }
+}
+
+// The moving-horizon runner with every back end: over a 15 s rich log (81 windows, C_roll and W,
+// updated arrival) the estimate trajectories of Ceres and Ipopt equal the SQP's (each window to
+// convergence) sample by sample. Measured in reported standard deviations σ of each sample
+// (relative differences are meaningless where an early 7 s estimate passes near zero): Ceres
+// stops on a relative cost change of 1e-15, i.e. at ≈ sqrt(2·1e-15·J) ≈ 4e-7 σ from the optimum,
+// which the arrival cost carries on, so 1e-5 σ; multiple shooting differs by its penalty bias
+// (measured 2.5e-5 σ), so 1e-3 σ.
+TEST(MheRunnerBackends, EveryBackendGivesTheSqpTrajectory) {
+  const MeasurementLog log = ConstructedLog(ConstructedKind::kRich, 15.0, 6);
+  MheOptions options;
+  options.estimated = {kC, kW};
+  options.initial.resize(2);
+  options.initial << 0.0072, 2.5;
+  options.converge = true;
+  const MheResult reference = RunMhe(log, models::TruckParams{}, options);
+  ASSERT_EQ(reference.samples.size(), 81u);
+  ASSERT_EQ(reference.failed_steps, 0);
+  for (WindowSolverKind kind : {WindowSolverKind::kCeres, WindowSolverKind::kCeresMultipleShooting,
+                                WindowSolverKind::kIpopt}) {
+    options.window_solver = kind;
+    const MheResult result = RunMhe(log, models::TruckParams{}, options);
+    ASSERT_EQ(result.samples.size(), reference.samples.size());
+    EXPECT_EQ(result.failed_steps, 0) << result.first_failure;
+    const double tolerance = kind == WindowSolverKind::kCeresMultipleShooting ? 1e-3 : 1e-5;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < result.samples.size(); ++i) {
+      const MheSample& a = result.samples[i];
+      const MheSample& b = reference.samples[i];
+      EXPECT_EQ(a.status, SolverStatus::kConverged) << i;
+      for (int j = 0; j < 2; ++j) {
+        const double error = std::abs(a.estimate(j) - b.estimate(j)) / b.deviation(j);
+        worst = std::max(worst, error);
+        EXPECT_LT(error, tolerance) << WindowSolverName(kind) << " sample " << i;
+        // The covariance is formed at each back end's solution too.
+        EXPECT_NEAR(a.deviation(j), b.deviation(j), 1e-4 * b.deviation(j));
+      }
+    }
+    std::printf(
+        "runner %-8s: worst difference from the sqp trajectory %.2e sigma, median "
+        "step %.0f us\n",
+        WindowSolverName(kind), worst, StepTimeStatistics(result).median);
+  }
+  // The default is the RTI of the thesis, untouched.
+  EXPECT_EQ(MheOptions{}.window_solver, WindowSolverKind::kSqp);
 }
 
 // A measurement that is not finite: every back end reports kNonFinite and leaves z alone.
