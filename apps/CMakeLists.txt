@@ -9,6 +9,7 @@ add_executable(longhaul
   demo_plant.cc
   mhe_command.cc
   plot.cc
+  predict_command.cc
   simulate_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)

@@ -15,6 +15,7 @@ void AddMheCommand(CLI::App& app);
 void AddSolveWindowCommand(CLI::App& app);
 void AddFitDriverCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
+void AddPredictCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddSolveWindowCommand(app);
   longhaul::apps::AddFitDriverCommand(app);
   longhaul::apps::AddSimulateCommand(app);
+  longhaul::apps::AddPredictCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

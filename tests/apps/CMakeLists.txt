@@ -21,3 +21,9 @@ longhaul_add_test(test_fit_driver_cli
   LIBS longhaul_problems)
 target_compile_definitions(test_fit_driver_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
 add_dependencies(test_fit_driver_cli longhaul)
+
+longhaul_add_test(test_predict_cli
+  SOURCES test_predict_cli.cc
+  LIBS longhaul_prediction)
+target_compile_definitions(test_predict_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_predict_cli longhaul)
