@@ -1,6 +1,7 @@
 // The demo's driver section: the open-loop fit of driver model #1 (4.11) on constructed closed-
 // loop #1 data, with the figure of measured and fitted power, speed error and integrated error
 // (like the thesis's Figs. 6.15–6.18), and the thesis's single-I_0 fit beside it.
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -9,7 +10,10 @@
 #include "apps/demo.h"
 #include "apps/plot.h"
 #include "estimation/driver_fit.h"
+#include "problems/default_road.h"
 #include "problems/driver_data.h"
+#include "problems/plant.h"
+#include "problems/powertrain_file.h"
 
 namespace longhaul::apps {
 
@@ -83,6 +87,40 @@ std::string DemoDriverFit(const DemoContext& context) {
      << "|---|---|---|---|---|---|\n"
      << row("Huber, offsets per segment", fit) << row("Huber, single I_0 (thesis)", single)
      << "\n![driver fit](fig_driver_fit.png)\n\n";
+
+  // The four window kinds of Figs. 6.15–6.18 on the reference plant's drive of the default road
+  // (cruise control, noise-free, as the thesis fitted its simulator's data).
+  Progress("demo", "driver #1 fit on the reference plant's windows (Figs. 6.15-6.18, Table 6.5)");
+  PlantOptions plant_options;
+  plant_options.add_noise = false;
+  const PlantResult drive = SimulatePlant(DefaultRoad(), MakePlantTruck(context.truck), plant_options);
+  const std::vector<double>& power = drive.log.Column("p");
+  const double plant_max = *std::max_element(power.begin(), power.end());
+  const std::vector<DriverWindow> windows = FindDriverWindows(drive.log, plant_max, margin, 300.0);
+  md << "### On the reference plant (Figs. 6.15–6.18, Table 6.5)\n\n"
+     << "The plant's cruise control on the default road, noise-free; 300 s windows of the four "
+        "kinds of the thesis found automatically; p_max = the largest wheel power of the drive, "
+     << FormatNumber(plant_max / 1000.0, 4)
+     << " kW (the plant's real limit depends on the gear). Each window fitted by the Huber fit "
+        "with offsets per segment and with the thesis's single I_0.\n\n"
+     << "| window | t [s] | K_p | K_i | I_0 | RMS [kW] | single I_0: K_p | K_i | I_0 | RMS [kW] |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const DriverWindow& window : windows) {
+    const DriverFitData window_data =
+        PrepareDriverFit(drive.log, plant_max, margin, window.from, window.to);
+    const DriverFitResult a = FitDriver(window_data, segmented);
+    const DriverFitResult b = FitDriver(window_data, thesis);
+    md << "| " << DriverWindowName(window.kind) << " | " << FormatNumber(window.from, 5) << "–"
+       << FormatNumber(window.to, 5) << " | " << FormatNumber(a.Kp, 3) << " | "
+       << FormatNumber(a.Ki, 3) << " | " << FormatNumber(a.I0, 3) << " | "
+       << FormatNumber(a.rms / 1000.0, 3) << " | " << FormatNumber(b.Kp, 3) << " | "
+       << FormatNumber(b.Ki, 3) << " | " << FormatNumber(b.I0, 3) << " | "
+       << FormatNumber(b.rms / 1000.0, 3) << " |\n";
+  }
+  md << "\nWhere the power never saturates, the plant's PI cruise control is fitted almost "
+        "exactly (its PI acts on torque, so the power gains move with the speed from window to "
+        "window); where it saturates at a gear-dependent limit that the constant p_max misses, "
+        "the gains collapse by an order of magnitude, as in the thesis's Table 6.5.\n\n";
   return md.str();
 }
 

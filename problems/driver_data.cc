@@ -166,4 +166,68 @@ DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double m
   return data;
 }
 
+const char* DriverWindowName(DriverWindowKind kind) {
+  switch (kind) {
+    case DriverWindowKind::kUnsaturated:
+      return "unsaturated positive power";
+    case DriverWindowKind::kLongNegative:
+      return "long negative power";
+    case DriverWindowKind::kSaturation:
+      return "one saturation";
+    case DriverWindowKind::kTwoSaturations:
+      break;
+  }
+  return "two saturations and gear shifts";
+}
+
+std::vector<DriverWindow> FindDriverWindows(const MeasurementLog& log, double p_max, double margin,
+                                            double length) {
+  const auto& t = log.Column("t");
+  const auto& p = log.Column("p");
+  const auto& gear = log.Column("gear");
+  const double dt = log.dt();
+  const auto span = static_cast<std::size_t>(std::llround(length / dt));
+  const auto step = std::max<std::size_t>(1, span / 10);
+  const auto min_saturated = static_cast<std::size_t>(std::llround(2.0 / dt));
+  const auto min_negative = static_cast<std::size_t>(std::llround(60.0 / dt));
+  std::vector<DriverWindow> found;
+  auto have = [&](DriverWindowKind kind) {
+    for (const DriverWindow& w : found) {
+      if (w.kind == kind) return true;
+    }
+    return false;
+  };
+  for (std::size_t start = 0; start + span < log.rows() && found.size() < 4; start += step) {
+    std::size_t positive = 0, saturated_runs = 0, shifts = 0, run = 0, negative_run = 0,
+                longest_negative = 0;
+    for (std::size_t k = start; k < start + span; ++k) {
+      positive += p[k] > 0.0 ? 1 : 0;
+      const bool saturated = std::abs(p[k]) >= p_max - margin;
+      run = saturated ? run + 1 : 0;
+      if (run == min_saturated) ++saturated_runs;
+      negative_run = p[k] < 0.0 ? negative_run + 1 : 0;
+      longest_negative = std::max(longest_negative, negative_run);
+      if (k > start && gear[k] != gear[k - 1]) ++shifts;
+    }
+    const DriverWindow window{DriverWindowKind::kUnsaturated, t[start], t[start + span]};
+    auto add = [&](DriverWindowKind kind) {
+      if (have(kind)) return;
+      DriverWindow w = window;
+      w.kind = kind;
+      found.push_back(w);
+    };
+    if (saturated_runs == 0 && shifts == 0 && positive >= span * 8 / 10) {
+      add(DriverWindowKind::kUnsaturated);
+    }
+    if (saturated_runs == 0 && longest_negative >= min_negative) {
+      add(DriverWindowKind::kLongNegative);
+    }
+    if (saturated_runs == 1) add(DriverWindowKind::kSaturation);
+    if (saturated_runs >= 2 && shifts >= 2) add(DriverWindowKind::kTwoSaturations);
+  }
+  std::sort(found.begin(), found.end(),
+            [](const DriverWindow& a, const DriverWindow& b) { return a.kind < b.kind; });
+  return found;
+}
+
 }  // namespace longhaul

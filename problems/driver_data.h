@@ -73,4 +73,24 @@ struct DriverFitData {
 DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin,
                                double from, double to);
 
+// The four kinds of window of the thesis's open-loop study (Figs. 6.15–6.18), found in a log with
+// columns t, p and gear. In a window of `length` seconds, "saturated" is |p| ≥ p_max − margin,
+// a saturated run lasts ≥ 2 s, a long negative run ≥ 60 s, and a shift is a change of `gear`:
+//   kUnsaturated:      ≥ 80 % positive power, no saturated run, no shift        (Fig. 6.15)
+//   kLongNegative:     a long negative-power run, no saturated run              (Fig. 6.16)
+//   kSaturation:       exactly one saturated run                                (Fig. 6.17)
+//   kTwoSaturations:   two or more saturated runs and two or more shifts        (Fig. 6.18)
+enum class DriverWindowKind { kUnsaturated, kLongNegative, kSaturation, kTwoSaturations };
+const char* DriverWindowName(DriverWindowKind kind);
+
+struct DriverWindow {
+  DriverWindowKind kind;
+  double from = 0.0;  // [s]
+  double to = 0.0;    // [s]
+};
+
+// The first window of each kind, scanning in steps of length/10; kinds not found are missing.
+std::vector<DriverWindow> FindDriverWindows(const MeasurementLog& log, double p_max, double margin,
+                                            double length);
+
 }  // namespace longhaul

@@ -3,11 +3,16 @@
 // speed noise biases the fit (errors in variables).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "estimation/driver_fit.h"
+#include "problems/default_road.h"
 #include "problems/driver_data.h"
+#include "problems/plant.h"
+#include "problems/powertrain_file.h"
+#include "problems/truck_file.h"
 #include "problems/errors.h"
 
 namespace longhaul {
@@ -141,6 +146,34 @@ TEST(DriverFit, ASingleIntegratorOffsetIsBiasedBySaturationEvents) {
   EXPECT_GT(std::max(RelativeError(fit.Kp, kDriver.Kp), RelativeError(fit.Ki, kDriver.Ki)), 0.03);
   std::printf("single offset: Kp %+.1f %%, Ki %+.1f %%, rms %.3g W\n",
               100 * (fit.Kp / kDriver.Kp - 1), 100 * (fit.Ki / kDriver.Ki - 1), fit.rms);
+}
+
+// On the reference plant's drive of the default road (cruise control, noise-free) all four window
+// kinds of Figs. 6.15–6.18 exist, and the thesis's finding holds: without saturation the PI model
+// fits the plant's cruise control to well under 1 kW, with saturation at the gear's own limit the
+// fit breaks (tens of kW) and the gains collapse (Table 6.5).
+TEST(DriverFit, OnThePlantSaturationBreaksTheFitAsInTheThesis) {
+  PlantOptions options;
+  options.add_noise = false;
+  const PlantResult drive = SimulatePlant(DefaultRoad(), MakePlantTruck(DefaultTruck()), options);
+  const auto& p = drive.log.Column("p");
+  const double p_max = *std::max_element(p.begin(), p.end());
+  const std::vector<DriverWindow> windows = FindDriverWindows(drive.log, p_max, kMargin, 300.0);
+  ASSERT_EQ(windows.size(), 4u);
+  for (const DriverWindow& window : windows) {
+    const DriverFitResult fit =
+        FitDriver(PrepareDriverFit(drive.log, p_max, kMargin, window.from, window.to));
+    ASSERT_TRUE(fit.summary.usable()) << fit.summary.FullReport();
+    const bool saturates = window.kind == DriverWindowKind::kSaturation ||
+                           window.kind == DriverWindowKind::kTwoSaturations;
+    if (saturates) {
+      EXPECT_GT(fit.rms, 10e3) << DriverWindowName(window.kind);
+      EXPECT_LT(fit.Kp, 0.2e6) << DriverWindowName(window.kind);
+    } else {
+      EXPECT_LT(fit.rms, 1e3) << DriverWindowName(window.kind);
+      EXPECT_GT(fit.Kp, 0.5e6) << DriverWindowName(window.kind);
+    }
+  }
 }
 
 TEST(DriverFit, BadRangesAndOptionsAreRejected) {
