@@ -16,7 +16,7 @@ using testing::ExpectOneErrorLine;
 using testing::RunCli;
 using testing::Scratch;
 
-std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+using testing::Q;
 
 TEST(FitDriverCli, FitsConstructedDataAndWritesTheFixedKeys) {
   const fs::path folder = Scratch("fit_driver");

@@ -18,7 +18,7 @@ using testing::ExpectOneErrorLine;
 using testing::RunCli;
 using testing::Scratch;
 
-std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+using testing::Q;
 
 class MheCli : public ::testing::Test {
  protected:

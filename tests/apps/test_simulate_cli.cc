@@ -21,7 +21,7 @@ using testing::ExpectOneErrorLine;
 using testing::RunCli;
 using testing::Scratch;
 
-std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+using testing::Q;
 
 void Write(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 

@@ -46,6 +46,9 @@ inline CliResult RunCli(const std::string& arguments) {
   return result;
 }
 
+// A path single-quoted for the shell command line RunCli builds.
+inline std::string Q(const std::filesystem::path& path) { return "'" + path.string() + "'"; }
+
 // A fresh, empty folder named after the test.
 inline std::filesystem::path Scratch(const std::string& name) {
   namespace fs = std::filesystem;
