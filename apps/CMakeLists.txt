@@ -7,6 +7,7 @@ add_executable(longhaul
   demo_driver.cc
   fit_driver_command.cc
   demo_plant.cc
+  demo_prediction.cc
   mhe_command.cc
   plot.cc
   predict_command.cc

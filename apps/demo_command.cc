@@ -123,6 +123,7 @@ std::vector<DemoSection> DemoSections() {
       {"truck-parameter MHE", DemoMhe},
       {"driver fit", DemoDriverFit},
       {"reference plant", DemoPlant},
+      {"prediction", DemoPrediction},
   };
 }
 
