@@ -150,17 +150,20 @@ struct ModeRates {
   T I;  // f_I = dI/ds
   T t;  // f_t = dt/ds = 1/v [s/m]
 };
-// With 1/v given (known from an earlier evaluation at the same speed): no division.
+// With 1/v given (known from an earlier evaluation at the same speed): no division. Written so
+// that the chain of dependent operations from v to the next stage is short (RK4's stages are
+// serial): the resisting force and 1/(M v) are formed beside the division, and dI/ds takes
+// f_v only in the sliding modes (q_f ≠ 0).
 template <typename T>
 inline ModeRates<T> ModeRatesAt(const FastLoopConstants& c, const ModeCoefficients& m, const T& v,
                                 const T& I, const T& inverse_speed) {
   const T power = T(m.power0) + T(m.power_v) * v + T(m.power_I) * I;
   const T relative_air_speed = v - T(c.wind);
-  const T f_v = (power * inverse_speed - T(m.grade_force) -
-                 T(c.air) * relative_air_speed * relative_air_speed) *
-                T(c.inverse_mass) * inverse_speed;
-  const T f_I =
-      (T(m.rate0) + T(m.rate_v) * v + T(m.rate_I) * I) * inverse_speed + T(m.rate_slope) * f_v;
+  const T resistance = T(m.grade_force) + T(c.air) * relative_air_speed * relative_air_speed;
+  const T scale = T(c.inverse_mass) * inverse_speed;
+  const T f_v = (power * inverse_speed - resistance) * scale;
+  const T rate = (T(m.rate0) + T(m.rate_v) * v + T(m.rate_I) * I) * inverse_speed;
+  const T f_I = m.rate_slope != 0.0 ? rate + T(m.rate_slope) * f_v : rate;
   return {f_v, f_I, inverse_speed};
 }
 template <typename T>
