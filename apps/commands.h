@@ -13,6 +13,7 @@ void AddConstructCommand(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
 void AddMheCommand(CLI::App& app);
 void AddSolveWindowCommand(CLI::App& app);
+void AddCompareCommand(CLI::App& app);
 void AddFitDriverCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);

@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddDemoCommand(app);
   longhaul::apps::AddMheCommand(app);
   longhaul::apps::AddSolveWindowCommand(app);
+  longhaul::apps::AddCompareCommand(app);
   longhaul::apps::AddFitDriverCommand(app);
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);

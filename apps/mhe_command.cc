@@ -1,10 +1,12 @@
-// `longhaul mhe` (moving horizon estimation over a whole log) and `longhaul solve-window` (one
-// window solved to convergence): parse, call estimation/, write the outputs.
-#include <nlohmann/json.hpp>
-
+// `longhaul mhe` (moving horizon estimation over a whole log), `longhaul solve-window` (one
+// window solved to convergence by one back end) and `longhaul compare` (the same window by every
+// back end, and one RTI step): parse, call estimation/, write the outputs.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -12,6 +14,7 @@
 #include "apps/commands.h"
 #include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
+#include "estimation/window_solver.h"
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
 #include "problems/measurement_log.h"
@@ -32,6 +35,9 @@ struct WindowArguments {
   std::string solver;
   int horizon = 70;
   std::string summary;
+  // Back-end options (Ceres multiple shooting, Ipopt).
+  std::string process_noise;
+  std::string ipopt_hessian = "exact";
 };
 
 struct MheArguments : WindowArguments {
@@ -44,20 +50,28 @@ struct MheArguments : WindowArguments {
 struct SolveWindowArguments : WindowArguments {
   long start = 0;
   std::string kkt = "riccati";
+  int repeat = 1;
+};
+
+struct CompareArguments : SolveWindowArguments {
+  std::string solvers = "sqp,ceres,ceres-ms,ipopt";
+  int rti_repeat = 101;
 };
 
 void AddWindowOptions(CLI::App* command, WindowArguments* a) {
   command->add_option("--data", a->data, "measurement log (CSV with t,s,v,tau,theta)")
       ->required()
       ->check(CLI::ExistingFile);
-  command->add_option("--estimate", a->estimate, "parameters to estimate, any subset of C_roll,CdAf,W")
+  command
+      ->add_option("--estimate", a->estimate, "parameters to estimate, any subset of C_roll,CdAf,W")
       ->capture_default_str();
   command->add_option("--truck", a->truck, "truck JSON (default: the Table 6.1 truck)")
       ->check(CLI::ExistingFile);
   command->add_option("--init", a->init,
                       "initial values and arrival means NAME=VAL,... (default: the truck's)");
-  command->add_option("--arrival-weight", a->arrival_weight,
-                      "q_A: one number for all, or NAME=VAL,... (Table 6.2: 0.5)")
+  command
+      ->add_option("--arrival-weight", a->arrival_weight,
+                   "q_A: one number for all, or NAME=VAL,... (Table 6.2: 0.5)")
       ->capture_default_str();
   command->add_option("--sigma", a->sigma,
                       "noise deviations s=,v=,tau=,theta= (default Table 6.3: 7, 0.5, 40, 1.7e-3)");
@@ -65,6 +79,25 @@ void AddWindowOptions(CLI::App* command, WindowArguments* a) {
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   command->add_option("--summary", a->summary, "JSON summary to write");
+  command->add_option("--process-noise", a->process_noise,
+                      "ceres-ms: process-noise deviations s=,v= per step (default 1e-3 m, "
+                      "1e-4 m/s)");
+  command->add_option("--ipopt-hessian", a->ipopt_hessian, "ipopt: Hessian of the Lagrangian")
+      ->check(CLI::IsMember({"exact", "gauss-newton", "limited-memory"}))
+      ->capture_default_str();
+}
+
+// The back ends' options from --process-noise, --ipopt-hessian and --kkt.
+WindowSolverOptions ResolveBackends(const WindowArguments& a, const std::string& kkt) {
+  WindowSolverOptions options;
+  options.sqp.kkt = ParseKktBackend(kkt);
+  for (const auto& [name, value] :
+       ParseNamedValues(a.process_noise, {"s", "v"}, "--process-noise")) {
+    if (!(value > 0.0)) throw OptionError("--process-noise: " + name + " must be positive");
+    (name == "s" ? options.ceres.process_noise_s : options.ceres.process_noise_v) = value;
+  }
+  options.ipopt.hessian = ParseIpoptHessian(a.ipopt_hessian);
+  return options;
 }
 
 std::vector<std::string> Names(const std::vector<TruckParameter>& parameters) {
@@ -120,14 +153,16 @@ Setup Resolve(const WindowArguments& a) {
     }
     setup.arrival_weight.setConstant(weight);
   } else {
-    for (const auto& [name, value] : ParseNamedValues(a.arrival_weight, names, "--arrival-weight")) {
+    for (const auto& [name, value] :
+         ParseNamedValues(a.arrival_weight, names, "--arrival-weight")) {
       if (value < 0.0) throw OptionError("--arrival-weight: " + name + " must be non-negative");
       for (int j = 0; j < np; ++j) {
         if (names[j] == name) setup.arrival_weight(j) = value;
       }
     }
   }
-  for (const auto& [name, value] : ParseNamedValues(a.sigma, {"s", "v", "tau", "theta"}, "--sigma")) {
+  for (const auto& [name, value] :
+       ParseNamedValues(a.sigma, {"s", "v", "tau", "theta"}, "--sigma")) {
     if (!(value > 0.0)) throw OptionError("--sigma: " + name + " must be positive");
     if (name == "s") setup.sigma.s = value;
     if (name == "v") setup.sigma.v = value;
@@ -159,14 +194,16 @@ void RunMheCommand(const MheArguments& a) {
   options.horizon = a.horizon;
   options.iterations = a.iterations;
   options.converge = a.solver == "sqp";
+  if (a.solver != "rti" && a.solver != "sqp") options.window_solver = ParseWindowSolver(a.solver);
+  options.window_solver_options = ResolveBackends(a, a.kkt);
   options.arrival = ParseArrivalMode(a.arrival);
   options.arrival_weight = setup.arrival_weight;
   options.initial = setup.initial;
   options.sigma = setup.sigma;
   options.kkt = ParseKktBackend(a.kkt);
   Progress("mhe", "estimating " + a.estimate + " over " + std::to_string(setup.log.rows()) +
-                      " samples of " + a.data + " (" + a.solver + ", " + a.kkt + ", N = " +
-                      std::to_string(a.horizon) + ")");
+                      " samples of " + a.data + " (" + a.solver + ", " + a.kkt +
+                      ", N = " + std::to_string(a.horizon) + ")");
   const MheResult result =
       RunMhe(setup.log, setup.truck.params, options, [](std::size_t done, std::size_t all) {
         Progress("mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
@@ -187,7 +224,11 @@ void RunMheCommand(const MheArguments& a) {
       table.AddColumn(std::string("std_") + ParameterName(setup.estimated[j]), deviation);
     }
     std::vector<double> status;
-    for (const MheSample& sample : result.samples) status.push_back(sample.status == SolverStatus::kConverged || sample.status == SolverStatus::kMaxIterations ? 0.0 : 1.0);
+    for (const MheSample& sample : result.samples)
+      status.push_back(sample.status == SolverStatus::kConverged ||
+                               sample.status == SolverStatus::kMaxIterations
+                           ? 0.0
+                           : 1.0);
     table.AddColumn("failed", status);
     WriteLog(a.out, table,
              {"longhaul mhe --data " + a.data + " --estimate " + a.estimate + " --solver " +
@@ -217,47 +258,172 @@ void RunMheCommand(const MheArguments& a) {
     WriteJson(a.summary, summary);
   }
   if (result.failed_steps > 0) {
-    Progress("mhe", std::to_string(result.failed_steps) +
-                        " windows failed and kept the last good estimate; first: " +
-                        result.first_failure);
+    Progress("mhe",
+             std::to_string(result.failed_steps) +
+                 " windows failed and kept the last good estimate; first: " + result.first_failure);
   }
 }
 
-void RunSolveWindow(const SolveWindowArguments& a) {
-  Setup setup = Resolve(a);
+// One window solved by one back end, `repeat` times from the same initial guess.
+struct WindowResult {
+  SolverSummary summary;  // of the last solve
+  MheVariables solution;
+  ParameterVector deviation;    // σ from (3.33) at the solution (NaN if unavailable)
+  double median_time_us = 0.0;  // over the solves
+};
+
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values.empty() ? 0.0 : values[values.size() / 2];
+}
+
+WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
+                         const WindowSolverOptions& options, int repeat) {
+  const int np = window.num_parameters();
+  const std::unique_ptr<WindowSolver> solver =
+      MakeWindowSolver(kind, window.horizon(), np, options);
+  WindowResult result;
+  std::vector<double> times;
+  for (int r = 0; r < repeat; ++r) {
+    result.solution = window.InitialGuess();
+    result.summary = solver->Solve(window, &result.solution);
+    times.push_back(result.summary.time_us);
+  }
+  result.median_time_us = Median(times);
+  result.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
+  ParameterMatrix covariance;
+  SqpSolver covariance_solver(window.horizon(), np, options.sqp);
+  if (result.summary.usable() &&
+      covariance_solver.Covariance(window, result.solution, &covariance) == KktStatus::kOk) {
+    result.deviation = covariance.diagonal().cwiseSqrt();
+  }
+  return result;
+}
+
+// The `solve-window` object (also each entry of `compare`'s `solvers`).
+nlohmann::json WindowObject(const Setup& setup, const SolveWindowArguments& a,
+                            WindowSolverKind kind, const WindowResult& r) {
+  const SolverSummary& s = r.summary;
+  return {{"estimates", NamedValues(setup.estimated, r.solution.rho)},
+          {"std", NamedValues(setup.estimated, r.deviation)},
+          {"objective", s.final_cost},
+          {"initial_objective", s.initial_cost},
+          {"iterations", s.iterations},
+          {"time_us", r.median_time_us},
+          {"repetitions", a.repeat},
+          {"converged", s.converged()},
+          {"status", SolverStatusName(s.status)},
+          {"message", s.message},
+          {"max_defect", s.max_defect},
+          {"backend",
+           {{"name", s.backend.name},
+            {"status_code", s.backend.status_code},
+            {"status_text", s.backend.status_text}}},
+          {"solver", WindowSolverName(kind)},
+          {"kkt", a.kkt},
+          {"start", a.start},
+          {"horizon", a.horizon}};
+}
+
+MheWindow MakeCommandWindow(const Setup& setup, const SolveWindowArguments& a) {
   if (a.start < 0) throw OptionError("--start must be non-negative");
   MheWindow window(setup.truck.params, setup.estimated, a.horizon, setup.log.dt(), setup.sigma);
   window.SetMeasurements(setup.log, static_cast<std::size_t>(a.start));
   window.SetArrival(ArrivalCost::OnParameters(setup.initial, setup.arrival_weight));
-  SqpOptions options;
-  options.kkt = ParseKktBackend(a.kkt);
-  SqpSolver solver(a.horizon, window.num_parameters(), options);
-  MheVariables z = window.InitialGuess();
-  const SolverSummary summary = solver.Solve(window, &z);
-  ParameterMatrix covariance;
-  ParameterVector deviation =
-      ParameterVector::Constant(window.num_parameters(), std::numeric_limits<double>::quiet_NaN());
-  if (summary.usable() && solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
-    deviation = covariance.diagonal().cwiseSqrt();
+  return window;
+}
+
+void RunSolveWindow(const SolveWindowArguments& a) {
+  Setup setup = Resolve(a);
+  const WindowSolverOptions options = ResolveBackends(a, a.kkt);
+  const WindowSolverKind kind = ParseWindowSolver(a.solver);
+  const MheWindow window = MakeCommandWindow(setup, a);
+  const WindowResult result = SolveWindow(window, kind, options, a.repeat);
+  Progress("solve-window", result.summary.BriefReport());
+  if (!a.summary.empty()) WriteJson(a.summary, WindowObject(setup, a, kind, result));
+  if (!result.summary.usable()) {
+    throw std::runtime_error("the window could not be solved: " + result.summary.BriefReport());
   }
-  Progress("solve-window", summary.BriefReport());
-  if (!a.summary.empty()) {
-    WriteJson(a.summary, {{"estimates", NamedValues(setup.estimated, z.rho)},
-                          {"std", NamedValues(setup.estimated, deviation)},
-                          {"objective", summary.final_cost},
-                          {"iterations", summary.iterations},
-                          {"time_us", summary.time_us},
-                          {"converged", summary.converged()},
-                          {"status", SolverStatusName(summary.status)},
-                          {"max_defect", summary.max_defect},
-                          {"solver", a.solver},
-                          {"kkt", a.kkt},
-                          {"start", a.start},
-                          {"horizon", a.horizon}});
+}
+
+void RunCompare(const CompareArguments& a) {
+  Setup setup = Resolve(a);
+  const WindowSolverOptions options = ResolveBackends(a, a.kkt);
+  std::vector<WindowSolverKind> kinds;
+  std::stringstream list(a.solvers);
+  for (std::string name; std::getline(list, name, ',');) {
+    const WindowSolverKind kind = ParseWindowSolver(name);
+    if (std::find(kinds.begin(), kinds.end(), kind) != kinds.end()) {
+      throw OptionError("--solvers names " + name + " twice");
+    }
+    kinds.push_back(kind);
   }
-  if (!summary.usable()) {
-    throw std::runtime_error("the window could not be solved: " + summary.BriefReport());
+  if (kinds.empty()) throw OptionError("--solvers is empty");
+  const MheWindow window = MakeCommandWindow(setup, a);
+
+  nlohmann::json solvers = nlohmann::json::object();
+  std::map<WindowSolverKind, WindowResult> results;
+  std::string failures;
+  for (WindowSolverKind kind : kinds) {
+    Progress("compare", std::string("solving with ") + WindowSolverName(kind));
+    results[kind] = SolveWindow(window, kind, options, a.repeat);
+    const SolverSummary& summary = results[kind].summary;
+    Progress("compare", summary.BriefReport());
+    solvers[WindowSolverName(kind)] = WindowObject(setup, a, kind, results[kind]);
+    if (!summary.usable()) {
+      failures += std::string(failures.empty() ? "" : ", ") + WindowSolverName(kind) + " (" +
+                  SolverStatusName(summary.status) + ")";
+    }
   }
+  // One RTI step (Section 3.3.1) on the same window from the same initial guess.
+  SqpSolver rti(a.horizon, window.num_parameters(), options.sqp);
+  std::vector<double> times;
+  SolverSummary step;
+  for (int r = 0; r < a.rti_repeat; ++r) {
+    MheVariables z = window.InitialGuess();
+    step = rti.Iterate(window, &z, 1);
+    times.push_back(step.time_us);
+  }
+  const double rti_time = Median(times);
+  nlohmann::json summary = {{"solvers", solvers},
+                            {"rti_step_time_us", rti_time},
+                            {"rti_step_repetitions", a.rti_repeat},
+                            {"rti_step_status", SolverStatusName(step.status)},
+                            {"kkt", a.kkt},
+                            {"start", a.start},
+                            {"horizon", a.horizon},
+                            {"estimate", a.estimate},
+                            {"data", a.data}};
+  // Each solver's time in RTI steps, and its agreement with the SQP (the reference).
+  nlohmann::json ratios = nlohmann::json::object();
+  for (WindowSolverKind kind : kinds) {
+    ratios[WindowSolverName(kind)] = results[kind].median_time_us / rti_time;
+  }
+  summary["time_in_rti_steps"] = ratios;
+  if (results.count(WindowSolverKind::kSqp) > 0 &&
+      results[WindowSolverKind::kSqp].summary.usable()) {
+    const WindowResult& reference = results[WindowSolverKind::kSqp];
+    nlohmann::json agreement = nlohmann::json::object();
+    for (WindowSolverKind kind : kinds) {
+      if (kind == WindowSolverKind::kSqp) continue;
+      const WindowResult& r = results[kind];
+      const double estimates = ((r.solution.rho - reference.solution.rho).cwiseAbs().array() /
+                                reference.solution.rho.cwiseAbs().array())
+                                   .maxCoeff();
+      const double objective = std::abs(r.summary.final_cost - reference.summary.final_cost) /
+                               std::abs(reference.summary.final_cost);
+      agreement[WindowSolverName(kind)] = {
+          {"estimates_max_relative_difference",
+           std::isfinite(estimates) ? nlohmann::json(estimates) : nlohmann::json(nullptr)},
+          {"objective_relative_difference",
+           std::isfinite(objective) ? nlohmann::json(objective) : nlohmann::json(nullptr)}};
+    }
+    summary["agreement_with_sqp"] = agreement;
+  }
+  if (!a.summary.empty()) WriteJson(a.summary, summary);
+  Progress("compare", "one RTI step: " + FormatNumber(rti_time, 4) + " us (median of " +
+                          std::to_string(a.rti_repeat) + ")");
+  if (!failures.empty()) throw std::runtime_error("the window could not be solved by " + failures);
 }
 
 }  // namespace
@@ -268,19 +434,24 @@ void AddMheCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "mhe",
       "Moving horizon estimation (3.17) of C_roll, CdAf and/or W over a whole log, by RTI or SQP\n"
-      "with a dense, sparse or Riccati KKT solver; writes the estimates and their deviations.");
+      "with a dense, sparse or Riccati KKT solver, or by Ceres or Ipopt; writes the estimates\n"
+      "and their deviations.");
   AddWindowOptions(command, a.get());
-  command->add_option("--solver", a->solver, "rti: --iterations steps per sample; sqp: converge")
-      ->check(CLI::IsMember({"rti", "sqp"}))
+  command
+      ->add_option("--solver", a->solver,
+                   "rti: --iterations steps per sample; sqp, ceres, ceres-ms, ipopt: each "
+                   "window to convergence")
+      ->check(CLI::IsMember({"rti", "sqp", "ceres", "ceres-ms", "ipopt"}))
       ->capture_default_str();
   command->add_option("--iterations", a->iterations, "Gauss-Newton steps per sample (rti)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  command->add_option("--arrival", a->arrival,
-                      "fixed: the thesis form; updated: carry the information forward")
+  command
+      ->add_option("--arrival", a->arrival,
+                   "fixed: the thesis form; updated: carry the information forward")
       ->check(CLI::IsMember({"fixed", "updated"}))
       ->capture_default_str();
-  command->add_option("--kkt", a->kkt, "KKT solver of (3.11)")
+  command->add_option("--kkt", a->kkt, "KKT solver of (3.11) (and of the covariance)")
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
@@ -294,13 +465,43 @@ void AddSolveWindowCommand(CLI::App& app) {
       "solve-window", "One MHE window (samples K..K+N) solved to convergence (3.17).");
   AddWindowOptions(command, a.get());
   command->add_option("--start", a->start, "K, the window's first sample")->capture_default_str();
-  command->add_option("--solver", a->solver, "sqp: Gauss-Newton SQP with line search")
-      ->check(CLI::IsMember({"sqp"}))
+  command
+      ->add_option("--solver", a->solver,
+                   "sqp: Gauss-Newton SQP; ceres: single shooting; ceres-ms: multiple "
+                   "shooting with process noise; ipopt: the full NLP")
+      ->check(CLI::IsMember({"sqp", "ceres", "ceres-ms", "ipopt"}))
       ->capture_default_str();
-  command->add_option("--kkt", a->kkt, "KKT solver of (3.11)")
+  command->add_option("--kkt", a->kkt, "KKT solver of (3.11) (sqp, and the covariance)")
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
+  command->add_option("--repeat", a->repeat, "solve this many times; time_us is the median")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   command->callback([a] { RunSolveWindow(*a); });
+}
+
+void AddCompareCommand(CLI::App& app) {
+  auto a = std::make_shared<CompareArguments>();
+  a->solver = "sqp";
+  CLI::App* command = app.add_subcommand(
+      "compare",
+      "One MHE window (samples K..K+N) solved to convergence by every back end (SQP, Ceres\n"
+      "single and multiple shooting, Ipopt), and one RTI step timed on it.");
+  AddWindowOptions(command, a.get());
+  command->add_option("--start", a->start, "K, the window's first sample")->capture_default_str();
+  command->add_option("--solvers", a->solvers, "the back ends, comma separated")
+      ->capture_default_str();
+  command->add_option("--kkt", a->kkt, "KKT solver of (3.11) (sqp, RTI, covariance)")
+      ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
+      ->capture_default_str();
+  command->add_option("--repeat", a->repeat, "solves per back end; time_us is the median")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  command
+      ->add_option("--rti-repeat", a->rti_repeat, "RTI steps timed; rti_step_time_us is the median")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  command->callback([a] { RunCompare(*a); });
 }
 
 }  // namespace longhaul::apps

@@ -27,3 +27,9 @@ longhaul_add_test(test_predict_cli
   LIBS longhaul_prediction)
 target_compile_definitions(test_predict_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
 add_dependencies(test_predict_cli longhaul)
+
+longhaul_add_test(test_compare_cli
+  SOURCES test_compare_cli.cc
+  LIBS longhaul_problems)
+target_compile_definitions(test_compare_cli PRIVATE LONGHAUL_CLI="$<TARGET_FILE:longhaul>")
+add_dependencies(test_compare_cli longhaul)
