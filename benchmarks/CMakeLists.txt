@@ -5,5 +5,8 @@ target_link_libraries(bench_models PRIVATE longhaul_problems benchmark::benchmar
 add_executable(bench_mhe bench_mhe.cc)
 target_link_libraries(bench_mhe PRIVATE longhaul_estimation benchmark::benchmark)
 
+add_executable(bench_window_solvers bench_window_solvers.cc)
+target_link_libraries(bench_window_solvers PRIVATE longhaul_estimation benchmark::benchmark)
+
 add_executable(bench_prediction bench_prediction.cc)
 target_link_libraries(bench_prediction PRIVATE longhaul_prediction benchmark::benchmark)
