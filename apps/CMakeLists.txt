@@ -8,6 +8,7 @@ add_executable(longhaul
   fit_driver_command.cc
   demo_plant.cc
   demo_prediction.cc
+  demo_solvers.cc
   mhe_command.cc
   plot.cc
   predict_command.cc

@@ -40,6 +40,10 @@ std::string DemoDriverFit(const DemoContext& context);
 // (Figs. 6.20-6.24).
 std::string DemoPrediction(const DemoContext& context);
 
+// One MHE window by every back end (SQP, Ceres, Ipopt) against one RTI step: accuracy, time,
+// scaling with N, robustness from poor initial guesses (issue 4).
+std::string DemoSolvers(const DemoContext& context);
+
 // Every section, in report order.
 std::vector<DemoSection> DemoSections();
 

@@ -121,6 +121,7 @@ std::vector<DemoSection> DemoSections() {
   return {
       {"constructed data", DemoConstructedData},
       {"truck-parameter MHE", DemoMhe},
+      {"window solvers", DemoSolvers},
       {"driver fit", DemoDriverFit},
       {"reference plant", DemoPlant},
       {"prediction", DemoPrediction},
