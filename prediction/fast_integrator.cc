@@ -18,18 +18,22 @@ std::string Number(double value) {
   return buffer;
 }
 
-// The switch is located on the step's interpolant to this fraction of the step (the interpolant
-// is only O(h⁴) accurate), then on the RK4 solution to kSwitchTolerance (3e-11 m on a 30 m step).
+// The switch is located first on the step's interpolant to this fraction of the step (the
+// interpolant is only O(h⁴) accurate, so more would be wasted), then on the RK4 solution to
+// kSwitchTolerance (3e-11 m on a 30 m step).
 constexpr double kInterpolantTolerance = 1e-9;
 constexpr double kSwitchTolerance = 1e-12;
 constexpr int kMaxSwitchIterations = 100;
-// Newton steps that move the located switch from the interpolant onto the RK4 solution.
-constexpr int kMaxPolishSteps = 4;
 // A step is halved at most this many times before the run gives up at the speed floor.
 constexpr int kMaxHalvings = 60;
-// After this many switches in a row that do not advance, the step is taken in the current mode
-// (a grazing contact with the surface, where the modes' fields are both tangent).
+// A switch that advances less than this [m] does not count as progress. After
+// kMaxStalledSwitches such switches in a row, or kMaxSwitchesPerPiece on one piece of road, the
+// rest of the piece is stepped without locating switches, each step in the mode of its start
+// (a grazing contact with the surface, where both fields are tangent, or rounding that makes
+// the modes alternate; both are rare, see summary.chattering_pieces).
+constexpr double kStallLength = 1e-6;
 constexpr int kMaxStalledSwitches = 4;
+constexpr int kMaxSwitchesPerPiece = 64;
 
 enum class StepOutcome { kOk, kLowSpeed, kNonFinite };
 
@@ -126,9 +130,21 @@ class Run {
       ModeCoefficients m = Coefficients(c_, piece, mode);
       // The slopes on the new piece, at the same speed: 1/v is known after the first piece.
       f = j == 0 ? Evaluate(m, y) : EvaluateAtSameSpeed(m, y, f(2));
-      int stalled = 0;
+      int stalled = 0;        // switches in a row that advanced less than kStallLength
+      int switches_here = 0;  // switches located on this piece
+      bool chattering = false;
       double h = 0.0;  // the step, kept over a piece while ρh stays within the factor
       while (x < end) {
+        if (chattering) {
+          // The switches stopped advancing (a grazing or numerically chattering contact with
+          // the surface): for the rest of the piece each step takes the mode of its start.
+          const LoopMode now = ClassifyMode(c_, piece, y(0), y(1), mode);
+          if (now != mode) {
+            mode = now;
+            m = Coefficients(c_, piece, mode);
+            f = Evaluate(m, y);
+          }
+        }
         // The step: the rest of the piece, or the step kept over it, unless the loop's rate
         // at y forbids it. The common case (allowed) takes no data from the rate's square
         // roots, so they stay off the chain of dependent operations from step to step.
@@ -162,8 +178,8 @@ class Run {
         const State f1 = Evaluate(m, y1);
 
         // Events: the mode's switch and the speed floor, whichever comes first.
-        const bool switches = stalled < kMaxStalledSwitches &&
-                              SwitchingFunction(c_, piece, mode, y1(0), y1(1), f1) < 0.0;
+        const bool switches =
+            !chattering && SwitchingFunction(c_, piece, mode, y1(0), y1(1), f1) < 0.0;
         const bool floors = y1(0) < options_.speed_floor;
         if (switches || floors) {
           double fraction = 1.0;
@@ -186,7 +202,9 @@ class Run {
           x += h_event;
           y = at;
           if (floor_first) return Floor(x);
-          stalled = fraction == 0.0 ? stalled + 1 : 0;
+          stalled = h_event <= kStallLength ? stalled + 1 : 0;
+          chattering = stalled >= kMaxStalledSwitches || ++switches_here >= kMaxSwitchesPerPiece;
+          if (chattering) ++summary.chattering_pieces;
           mode = ModeAfterSwitch(c_, piece, mode, y(0), y(1));
           m = Coefficients(c_, piece, mode);
           ++summary.mode_switches;
@@ -227,70 +245,86 @@ class Run {
   }
 
   // The fraction θ ∈ [0, 1] of the step (y, f) → (y1, f1) of length h where the mode's switching
-  // function (or, with `floor`, v − speed_floor) reaches zero: safeguarded regula falsi
-  // (Illinois) on the step's cubic Hermite interpolant, whose error O(h⁴) is that of the step,
-  // then one RK4 step of length θh from y gives `at`, the state at the switch.
+  // function (or, with `floor`, v − speed_floor) reaches zero, in two stages of safeguarded
+  // regula falsi (Illinois): first on the step's cubic Hermite interpolant (no evaluation of the
+  // loop for the power switches), whose root is within the interpolant's O(h⁴) error; then on
+  // the RK4 solution itself (RK4 steps of length θh from y), bracketed by that root, so the
+  // switch is where the RK4 solution's switching function changes sign, whatever the
+  // interpolant's error. `at` gets the state there, on the side where the mode still holds.
   double LocateSwitch(const FastPieceTerms& piece, LoopMode mode, const ModeCoefficients& m,
                       const State& y, const State& f, const State& y1, const State& f1, double h,
                       bool floor, State* at) {
+    const bool sliding = IsSlidingMode(mode);
+    auto measure_state = [&](const State& z, bool have_rates) {
+      if (floor) return z(0) - options_.speed_floor;
+      // Only the sliding modes' switching functions need the rates.
+      return SwitchingFunction(c_, piece, mode, z(0), z(1),
+                               sliding && !have_rates ? Evaluate(m, z) : z);
+    };
     const State delta = y1 - y;
     const State b1 = h * f;
     const State b2 = 3.0 * delta - 2.0 * h * f - h * f1;
     const State b3 = h * f + h * f1 - 2.0 * delta;
-    const bool sliding = IsSlidingMode(mode);
-    auto measure = [&](double theta) {
-      const State z = y + theta * (b1 + theta * (b2 + theta * b3));
-      if (floor) return z(0) - options_.speed_floor;
-      // Only the sliding modes' switching functions need the rates.
-      return SwitchingFunction(c_, piece, mode, z(0), z(1), sliding ? Evaluate(m, z) : z);
+    auto on_interpolant = [&](double theta) {
+      return measure_state(State(y + theta * (b1 + theta * (b2 + theta * b3))), false);
     };
-    double a = 0.0;
-    double fa = std::max(measure(0.0), 0.0);  // the mode holds at the start (classified so)
-    double b = 1.0;
-    double fb = measure(1.0);
-    int side = 0;
-    for (int iteration = 0; iteration < kMaxSwitchIterations && b - a > kInterpolantTolerance;
-         ++iteration) {
-      double theta = fa > 0.0 ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
-      if (!(theta > a && theta < b)) theta = 0.5 * (a + b);
-      const double fz = measure(theta);
-      if (fz > 0.0) {
-        a = theta;
-        fa = fz;
-        if (side == 1) fb *= 0.5;
-        side = 1;
-      } else {
-        b = theta;
-        fb = fz;
-        if (side == -1) fa *= 0.5;
-        side = -1;
-      }
-    }
-    if (a == 0.0) {
-      *at = y;
-      return 0.0;
-    }
-    // Polish on the RK4 solution itself: Newton steps with the interpolant's slope, which is
-    // within O(h³) of the true one, so each step gains about three orders of magnitude.
-    double theta = a;
-    const double slope_step = 1e-6;
-    const double low = std::max(0.0, theta - slope_step);
-    const double high = std::min(1.0, theta + slope_step);
-    const double slope = (measure(high) - measure(low)) / (high - low);
-    for (int polish = 0; polish < kMaxPolishSteps; ++polish) {
-      Rk4(c_, m, y, f, theta * h, 0.0, at);
+    auto on_rk4 = [&](double theta, State* z) {
+      Rk4(c_, m, y, f, theta * h, 0.0, z);
       out_->summary.evaluations += 3;
-      const double g =
-          floor ? (*at)(0) - options_.speed_floor
-                : SwitchingFunction(c_, piece, mode, (*at)(0), (*at)(1), Evaluate(m, *at));
-      if (!(slope != 0.0)) break;
-      const double correction = g / slope;
-      const double next = std::clamp(theta - correction, 0.0, 1.0);
-      if (std::abs(next - theta) <= kSwitchTolerance) break;
-      theta = next;
+      return measure_state(*z, false);
+    };
+    const double g0 = std::max(measure_state(y, false), 0.0);  // the mode holds at the start
+    const double g1 =
+        floor ? y1(0) - options_.speed_floor : SwitchingFunction(c_, piece, mode, y1(0), y1(1), f1);
+    // Illinois on [a, b] with g(a) > 0 ≥ g(b) (a secant step, halving the stale end's value when
+    // the same end moves twice; bisection when the secant leaves the bracket or g(a) = 0).
+    auto illinois = [](double a, double fa, double b, double fb, double tolerance, auto&& g,
+                       auto&& on_inside) {
+      int side = 0;
+      for (int iteration = 0; iteration < kMaxSwitchIterations && b - a > tolerance; ++iteration) {
+        double theta = fa > 0.0 ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
+        if (!(theta > a && theta < b)) theta = 0.5 * (a + b);
+        const double fz = g(theta);
+        if (fz > 0.0) {
+          a = theta;
+          fa = fz;
+          on_inside(theta);
+          if (side == 1) fb *= 0.5;
+          side = 1;
+        } else {
+          b = theta;
+          fb = fz;
+          if (side == -1) fa *= 0.5;
+          side = -1;
+        }
+      }
+      return std::pair{a, b};
+    };
+    const auto [guess_low, guess_high] =
+        illinois(0.0, g0, 1.0, g1, kInterpolantTolerance, on_interpolant, [](double) {});
+    const double guess = 0.5 * (guess_low + guess_high);
+    // The RK4 bracket: [0, 1] narrowed by the interpolant's root.
+    double a = 0.0, fa = g0, b = 1.0, fb = g1;
+    State inside = y;
+    State z;
+    const double f_guess = on_rk4(guess, &z);
+    if (f_guess > 0.0) {
+      a = guess;
+      fa = f_guess;
+      inside = z;
+    } else {
+      b = guess;
+      fb = f_guess;
     }
-    a = theta;
-    return a;
+    double last_inside = a;
+    illinois(
+        a, fa, b, fb, kSwitchTolerance, [&](double theta) { return on_rk4(theta, &z); },
+        [&](double theta) {
+          last_inside = theta;
+          inside = z;
+        });
+    *at = inside;
+    return last_inside;
   }
 
   // Writes the rows of the step (x0, h) ending at x_end: on the plan's grid, every grid point in

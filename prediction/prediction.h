@@ -63,7 +63,10 @@ struct PredictionSummary {
   std::size_t steps = 0;          // integration steps taken
   std::size_t evaluations = 0;    // evaluations of the closed loop's right-hand side
   std::size_t mode_switches = 0;  // saturation switches located (fast integrator)
-  std::string message;            // empty on success; otherwise what happened, where
+  // Pieces of road where the fast integrator stopped locating switches because they did not
+  // advance (fast_integrator.cc); 0 in every case the tests know of.
+  std::size_t chattering_pieces = 0;
+  std::string message;  // empty on success; otherwise what happened, where
 
   bool ok() const { return status == PredictionStatus::kSuccess; }
 };

@@ -369,6 +369,32 @@ TEST(FastIntegrator, StaysStableWhenTheLoopIsFast) {
   EXPECT_LT(e.v_max, 0.02) << Describe(e);
 }
 
+// A case the output-error driver fit once met: K_p ×7 on a 10 m plan, braking downhill into
+// the lower saturation. There the step sits at RK4's stability bound, where the step's
+// interpolant is too coarse to place the switch; an earlier Newton polish with the
+// interpolant's slope then diverged, left the state 700 W off the surface and the modes
+// alternated without advancing. The switch is now bracketed on the RK4 solution itself.
+TEST(FastIntegrator, LocatesSwitchesAtTheStabilityBound) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {4000.0, 3000.0, 10.0});
+  const RoadPlan fine = MakeRoadPlan(DefaultRoad(), {4000.0, 3000.0, 0.01});
+  ClosedLoop loop;
+  loop.driver.Kp = 5300465.3871911466;
+  loop.driver.Ki = 281234.80099234194;
+  loop.driver.pmax = 266666.66666666698;
+  const InitialState start{23.611059175480399, 25.423707454181013, 0.0};
+  Prediction fast, thesis, reference;
+  ASSERT_TRUE(FastIntegrator().Predict(plan, loop, start, &fast).ok());
+  ASSERT_TRUE(PredictThesisForm(plan, loop, start, &thesis).ok());
+  ASSERT_TRUE(PredictThesisForm(fine, loop, start, &reference).ok());
+  EXPECT_EQ(fast.summary.chattering_pieces, 0u);
+  EXPECT_GE(fast.summary.mode_switches, 1u);
+  EXPECT_LE(fast.summary.mode_switches, 8u);
+  const Deviation e_fast = CompareOnGrid(fast, reference, 1000);
+  const Deviation e_thesis = CompareOnGrid(thesis, reference, 1000);
+  EXPECT_LE(e_fast.v_max, e_thesis.v_max) << Describe(e_fast) << " vs " << Describe(e_thesis);
+  EXPECT_LE(e_fast.tau_rms, e_thesis.tau_rms) << Describe(e_fast) << " vs " << Describe(e_thesis);
+}
+
 TEST(FastIntegrator, AllocatesNothingAfterTheFirstCall) {
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {10000.0, 3000.0, 1.0});
   const ClosedLoop loop;
