@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -276,8 +277,13 @@ TEST_P(FastAccuracy, NoWorseThanTheThesisFormAtOneMetre) {
   const Deviation e_thesis = CompareOnGrid(thesis, reference, 100);
   const Deviation e_fast = CompareOnGrid(fast, reference, 100);
   const Deviation e_steps = CompareInterpolated(steps, reference);
-  SCOPED_TRACE("thesis ds=1: " + Describe(e_thesis) + "; fast: " + Describe(e_fast) +
-               "; fast at its " + std::to_string(steps.rows()) + " steps: " + Describe(e_steps));
+  const std::string report = "thesis ds=1: " + Describe(e_thesis) + "; fast: " + Describe(e_fast) +
+                             "; fast at its " + std::to_string(steps.rows()) +
+                             " steps: " + Describe(e_steps);
+  std::printf("s0 %.0f, driver #%d, Kp x%g, Ki x%g, v0 = vlim%+g: %s\n", c.s0,
+              c.model == DriverModel::kModel1 ? 1 : 2, c.kp_factor, c.ki_factor, c.v_offset,
+              report.c_str());
+  SCOPED_TRACE(report);
   for (const Deviation& e : {e_fast, e_steps}) {
     EXPECT_LE(e.v_max, e_thesis.v_max);
     EXPECT_LE(e.v_rms, e_thesis.v_rms);
