@@ -202,6 +202,10 @@ TEST(FastIntegrator, ConvergesAtFourthOrderThroughSwitches) {
       EXPECT_EQ(switches, reference.summary.mode_switches) << "h = " << h;
     }
     for (std::size_t j = 0; j + 1 < errors_v.size(); ++j) {
+      std::printf("driver #%d, halving %zu: log2 of the error ratio, v %.3f, tau %.3f\n",
+                  c.model == DriverModel::kModel1 ? 1 : 2, j,
+                  std::log2(errors_v[j] / errors_v[j + 1]),
+                  std::log2(errors_tau[j] / errors_tau[j + 1]));
       // Fourth order: log2 of the error ratio is 4 up to higher-order terms; 3.5-4.5 separates it
       // from third order (a lost order at the switches) and from fifth.
       EXPECT_NEAR(std::log2(errors_v[j] / errors_v[j + 1]), 4.0, 0.5)

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "prediction/fast_integrator.h"
@@ -226,6 +227,10 @@ TEST(ThesisIntegrator, ConvergesAtFirstOrder) {
       errors_tau.push_back(std::abs(euler.tau[k] - reference.tau[k]));
     }
     for (std::size_t j = 0; j + 1 < errors_v.size(); ++j) {
+      std::printf("driver #%d, halving %zu: log2 of the error ratio, v %.3f, tau %.3f\n",
+                  model == DriverModel::kModel1 ? 1 : 2, j,
+                  std::log2(errors_v[j] / errors_v[j + 1]),
+                  std::log2(errors_tau[j] / errors_tau[j + 1]));
       // First order: the ratio of errors at ds and ds/2 is 2 up to O(ds) terms; 0.85-1.15 in
       // log2 (ratios 1.8-2.2) leaves room for them at ds = 2 m and rejects order 0.5 or 2.
       EXPECT_NEAR(std::log2(errors_v[j] / errors_v[j + 1]), 1.0, 0.15) << "v, step " << j;
