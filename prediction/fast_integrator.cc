@@ -151,9 +151,10 @@ class Run {
         const double remaining = end - x;
         bool lands = h == 0.0 || h >= remaining * (1.0 - 1e-9);
         double h_step = lands ? remaining : h;
-        const double h_allowed = AllowedStep(SpectralRadius(ModeJacobian(c_, m, y(0), y(1), f)));
-        if (h_step > h_allowed) [[unlikely]] {
+        const Eigen::Matrix2d J = ModeJacobian(c_, m, y(0), y(1), f);
+        if (!StepAllowed(h_step, J)) [[unlikely]] {
           // Equal steps to the end of the piece.
+          const double h_allowed = AllowedStep(SpectralRadius(J));
           h = remaining / std::ceil(remaining / h_allowed);
           lands = h >= remaining;
           h_step = lands ? remaining : h;
@@ -232,6 +233,24 @@ class Run {
     const double accurate4 = 60.0 * options_.accuracy_ratio * plan_.ds;  // = h⁴ ρ³ at the bound
     if (rho3 * h * h * h * h > accurate4) h = std::sqrt(std::sqrt(accurate4 / rho3));
     return h;
+  }
+
+  // Whether a step h is within the three bounds of AllowedStep, without its square roots and
+  // division (they share the divider with the chain of RK4 stages): with ρ² ≤ 2(t² + d) for real
+  // eigenvalues t ± √d (equal when one is 0, as in the saturated modes) and ρ² = det for a
+  // complex pair, the bounds read ρ²h² ≤ κ² and (ρ²)³h⁸ ≤ (60 r ds)².
+  bool StepAllowed(double h, const Eigen::Matrix2d& J) const {
+    if (h > options_.max_step) return false;
+    const double half_trace = 0.5 * (J(0, 0) + J(1, 1));
+    const double determinant = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+    const double discriminant = half_trace * half_trace - determinant;
+    const double rho2 =
+        discriminant >= 0.0 ? 2.0 * (half_trace * half_trace + discriminant) : determinant;
+    const double h2 = h * h;
+    const double kappa = options_.stability_factor;
+    const double accurate4 = 60.0 * options_.accuracy_ratio * plan_.ds;
+    return rho2 * h2 <= kappa * kappa &&
+           rho2 * rho2 * rho2 * (h2 * h2) * (h2 * h2) <= accurate4 * accurate4;
   }
 
   State Evaluate(const ModeCoefficients& m, const State& y) {
