@@ -18,13 +18,16 @@
 //     ρ ≈ 0.02-0.03 1/m and h ≈ 30 m for ds = 1 m).
 // - Saturation switches: the loop is integrated in smooth modes (free, saturated, and driver
 //   #1's sliding mode on p = ±p_max); a sign change of the mode's switching function within a
-//   step is located by a safeguarded regula falsi (Illinois) on re-taken RK4 steps, the step is
-//   cut there and continued in the next mode. So the order is not lost at the switches.
-// - Output on the plan's grid: every grid point inside a step is read off the step's cubic
+//   step is located by safeguarded regula falsi (Illinois), first on the step's interpolant,
+//   then bracketed on re-taken RK4 steps, the step is cut there and continued in the next mode.
+//   So the order is not lost at the switches. Should switches stop advancing (a grazing
+//   contact), the rest of that piece is stepped in the mode of each step's start
+//   (summary.chattering_pieces counts it; none in the tests).
+// - Output (FastOutput) on the plan's grid: every grid point inside a step is read off its cubic
 //   Hermite interpolant (values and slopes at both ends, O(h⁴)); p and τ = p_sat r_wheel/v
 //   follow from the interpolated state in the step's mode. At a grid point on a breakpoint the
 //   row belongs to the piece that ends there (the left limit, which is what the thesis form's
-//   p_{i+1} = psat_i converges to).
+//   p_{i+1} = psat_i converges to). Or only the steps' ends (kSteps), without interpolation.
 // - The speed floor is a switching function too: where v reaches it the run stops with
 //   kSpeedBelowFloor (rows up to the last grid point before that position). An RK4 stage below
 //   half the floor halves the step instead of dividing by a vanishing speed.
