@@ -92,6 +92,10 @@ struct IpoptOptions {
   int max_iterations = 500;
   // Lower bounds C_roll ≥ 0 and CdAf ≥ 0 as variable bounds (as for Ceres).
   bool bound_parameters = true;
+  // Scale every variable and constraint by its deviation (σ of the noise, a typical magnitude
+  // of each parameter) for Ipopt ("nlp_scaling_method user-scaling"); false: Ipopt's own
+  // gradient-based scaling.
+  bool user_scaling = true;
 
   bool IsValid(std::string* why) const;
 };

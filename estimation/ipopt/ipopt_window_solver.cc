@@ -100,6 +100,8 @@ IpoptWindowSolver::IpoptWindowSolver(int horizon, int num_parameters, const Ipop
             list->SetIntegerValue("max_iter", options_.max_iterations) &&
             // The bounds C_roll ≥ 0, CdAf ≥ 0 exactly (Ipopt relaxes them by 1e-8 by default).
             list->SetNumericValue("bound_relax_factor", 0.0) &&
+            list->SetStringValue("nlp_scaling_method",
+                                 options_.user_scaling ? "user-scaling" : "gradient-based") &&
             list->SetStringValue(
                 "hessian_approximation",
                 options_.hessian == IpoptHessian::kLimitedMemory ? "limited-memory" : "exact");

@@ -4,7 +4,11 @@
 // Ipopt is configured once at construction: "sb yes" and "print_level 0" (silent),
 // "linear_solver mumps", "tol" and "constr_viol_tol" from the options, "bound_relax_factor 0"
 // (the bounds C_roll ≥ 0, CdAf ≥ 0 exactly, not relaxed by 1e-8), "hessian_approximation" exact
-// or limited-memory. Each Solve() starts from *z (primal only).
+// or limited-memory, and "nlp_scaling_method user-scaling" with every variable and constraint in
+// units of its deviation (WindowNlp::get_scaling_parameters): under the strong arrival of a long
+// run (Π ≈ 1e7–1e9 on C_roll) Ipopt's default gradient-based scaling leaves round-off in the dual
+// infeasibility near tol and stops with Search_Direction_Becomes_Too_Small (38 of 5301 windows
+// of a 600 s log); scaled, none does. Each Solve() starts from *z (primal only).
 //
 // Status: Ipopt's ApplicationReturnStatus onto the common summary —
 //   Solve_Succeeded, Solved_To_Acceptable_Level          → kConverged (the latter with a message)

@@ -131,6 +131,40 @@ bool WindowNlp::get_starting_point(Index, bool init_x, Number* x, bool init_z, N
   return true;
 }
 
+bool WindowNlp::get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index n,
+                                       Number* x_scaling, bool& use_g_scaling, Index m,
+                                       Number* g_scaling) {
+  // Every variable and constraint in units of its own deviation: σ of the noise for the states
+  // and inputs (and the dynamics rows), a typical magnitude for each parameter (C_roll 1e-3,
+  // CdAf 1 m², W 1 m/s, as the SQP's convergence test). J is already dimensionless.
+  const NoiseDeviations& sigma = window_->sigma();
+  obj_scaling = 1.0;
+  use_x_scaling = use_g_scaling = true;
+  for (int k = 0; k <= horizon_; ++k) {
+    x_scaling[state_index(k)] = 1.0 / sigma.s;
+    x_scaling[state_index(k) + 1] = 1.0 / sigma.v;
+    if (k == horizon_) break;
+    x_scaling[input_index(k)] = 1.0 / sigma.tau;
+    x_scaling[input_index(k) + 1] = 1.0 / sigma.theta;
+    for (int j = 0; j < num_parameters_; ++j) {
+      x_scaling[parameter_index(k) + j] =
+          window_->estimated()[j] == TruckParameter::kRollingResistance ? 1e3 : 1.0;
+    }
+  }
+  for (int k = 0; k < horizon_; ++k) {
+    g_scaling[2 * k] = 1.0 / sigma.s;
+    g_scaling[2 * k + 1] = 1.0 / sigma.v;
+  }
+  for (int k = 0; k + 1 < horizon_; ++k) {
+    for (int j = 0; j < num_parameters_; ++j) {
+      g_scaling[2 * horizon_ + num_parameters_ * k + j] = x_scaling[parameter_index(k) + j];
+    }
+  }
+  (void)n;
+  (void)m;
+  return true;
+}
+
 bool WindowNlp::get_constraints_linearity(Index m, LinearityType* const_types) {
   for (Index i = 0; i < m; ++i) const_types[i] = i < 2 * horizon_ ? NON_LINEAR : LINEAR;
   return true;

@@ -15,6 +15,9 @@
 //    autodiff (a Jet of Jets); the lower triangle of each stage's (4 + n_ρ) block, and the
 //    diagonal of x_N: N (4 + n_ρ)(5 + n_ρ)/2 + 2 non-zeros. kGaussNewton keeps σ_f ∇²f only;
 //    kLimitedMemory leaves the Hessian to Ipopt (eval_h is not called).
+// Scaling (get_scaling_parameters, used with "nlp_scaling_method user-scaling"): states, inputs
+// and dynamics rows by 1/σ of the noise, each parameter (and its ties) by 1/typical magnitude
+// (C_roll 1e-3, CdAf 1 m², W 1 m/s); J is already in units of deviations.
 // Evaluations are cached per point: F and its Jacobian once per new x (shared by eval_g and
 // eval_jac_g), ∇²F once per new x.
 //
@@ -66,6 +69,8 @@ class WindowNlp final : public Ipopt::TNLP {
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
                           Index m, bool init_lambda, Number* lambda) override;
   bool get_constraints_linearity(Index m, LinearityType* const_types) override;
+  bool get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index n, Number* x_scaling,
+                              bool& use_g_scaling, Index m, Number* g_scaling) override;
   bool eval_f(Index n, const Number* x, bool new_x, Number& obj_value) override;
   bool eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) override;
   bool eval_g(Index n, const Number* x, bool new_x, Index m, Number* g) override;

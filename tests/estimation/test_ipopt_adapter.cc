@@ -258,6 +258,30 @@ TEST_P(IpoptAdapter, HessianOfTheLagrangianMatchesFiniteDifferences) {
   }
 }
 
+// The user scaling: every variable and constraint in units of its deviation.
+TEST_P(IpoptAdapter, ScalingIsOneOverTheDeviations) {
+  double obj_scaling = 0.0;
+  bool use_x = false, use_g = false;
+  std::vector<double> x_scaling(n_), g_scaling(m_);
+  ASSERT_TRUE(nlp_->get_scaling_parameters(obj_scaling, use_x, n_, x_scaling.data(), use_g, m_,
+                                           g_scaling.data()));
+  EXPECT_TRUE(use_x && use_g);
+  EXPECT_EQ(obj_scaling, 1.0);
+  const NoiseDeviations sigma;  // Table 6.3, as MakeWindow uses
+  for (int k = 0; k < kHorizon; ++k) {
+    EXPECT_DOUBLE_EQ(x_scaling[nlp_->state_index(k)], 1.0 / sigma.s);
+    EXPECT_DOUBLE_EQ(x_scaling[nlp_->state_index(k) + 1], 1.0 / sigma.v);
+    EXPECT_DOUBLE_EQ(x_scaling[nlp_->input_index(k)], 1.0 / sigma.tau);
+    EXPECT_DOUBLE_EQ(x_scaling[nlp_->input_index(k) + 1], 1.0 / sigma.theta);
+    for (int j = 0; j < window_.num_parameters(); ++j) {
+      EXPECT_EQ(x_scaling[nlp_->parameter_index(k) + j], window_.estimated()[j] == kC ? 1e3 : 1.0);
+    }
+    EXPECT_DOUBLE_EQ(g_scaling[2 * k], 1.0 / sigma.s);
+    EXPECT_DOUBLE_EQ(g_scaling[2 * k + 1], 1.0 / sigma.v);
+  }
+  EXPECT_DOUBLE_EQ(x_scaling[nlp_->state_index(kHorizon)], 1.0 / sigma.s);
+}
+
 // At a point that satisfies (3.16) — states simulated, one ρ in every copy — g is zero, and
 // Pack/Unpack are inverse.
 TEST_P(IpoptAdapter, FeasiblePointHasZeroConstraints) {

@@ -11,6 +11,7 @@
 #include <string>
 #include <utility>
 
+#include "estimation/arrival.h"
 #include "estimation/ceres/ceres_window_solver.h"
 #include "estimation/ipopt/ipopt_window_solver.h"
 #include "estimation/mhe_runner.h"
@@ -285,6 +286,53 @@ TEST(MheRunnerBackends, EveryBackendGivesTheSqpTrajectory) {
   }
   // The default is the RTI of the thesis, untouched.
   EXPECT_EQ(MheOptions{}.window_solver, WindowSolverKind::kSqp);
+}
+
+// A strong arrival (the updated arrival cost after 28 s: Π ≈ 3e7 on C_roll, i.e. σ ≈ 1.9e-4)
+// makes the gradient entries of C_roll large and their round-off comparable to Ipopt's tol in
+// Ipopt's own gradient-based scaling: on this window it stops with
+// Search_Direction_Becomes_Too_Small (measured: 5 of 431 windows of a 50 s log, 38 of 5301 of a
+// 600 s log). Scaled by the deviations (IpoptOptions::user_scaling, the default) it converges
+// to the SQP's optimum.
+TEST(IpoptScaling, UserScalingConvergesUnderAStrongArrival) {
+  ConstructOptions construct;
+  construct.duration = 50.0;
+  construct.seed = 1;
+  const MeasurementLog log = ConstructData(models::TruckParams{}, construct);
+  MheWindow window = MakeWindow(log, {kC}, TruckWithGuess({kC}, {0.0072}), 70, 0);
+  // The runner's sequence by hand (the SQP to convergence, shift, updated arrival) up to the
+  // window at sample 280.
+  SqpSolver sqp(70, 1);
+  MheVariables z = window.InitialGuess();
+  const std::size_t target = 280;
+  for (std::size_t start = 0;; ++start) {
+    if (start > 0) {
+      window.SetMeasurements(log, start);
+      for (int k = 0; k < 70; ++k) z.x[k] = z.x[k + 1];
+      for (int k = 0; k + 1 < 70; ++k) z.u[k] = z.u[k + 1];
+      z.u[69] = {log.Column("tau")[start + 69], log.Column("theta")[start + 69]};
+      z.x[70] = window.Transition<double>(z.x[69], z.u[69](0), z.u[69](1), z.rho.data());
+    }
+    if (start == target) break;
+    ASSERT_TRUE(sqp.Solve(window, &z).converged()) << start;
+    ArrivalCost next;
+    ASSERT_TRUE(UpdatedArrival(window, z, &next)) << start;
+    window.SetArrival(next);
+  }
+  ASSERT_GT(window.arrival().information(2, 2), 1e7);
+  MheVariables reference = z;
+  ASSERT_TRUE(sqp.Solve(window, &reference).converged());
+  IpoptOptions options;
+  MheVariables scaled = z;
+  const SolverSummary user = IpoptWindowSolver(70, 1, options).Solve(window, &scaled);
+  EXPECT_TRUE(user.converged()) << user.FullReport();
+  EXPECT_EQ(user.backend.status_text, "Solve_Succeeded");
+  EXPECT_NEAR(scaled.rho(0), reference.rho(0), kEstimateTolerance * reference.rho(0));
+  options.user_scaling = false;
+  MheVariables unscaled = z;
+  const SolverSummary gradient = IpoptWindowSolver(70, 1, options).Solve(window, &unscaled);
+  EXPECT_EQ(gradient.status, SolverStatus::kLineSearchFailed) << gradient.FullReport();
+  EXPECT_EQ(gradient.backend.status_text, "Search_Direction_Becomes_Too_Small");
 }
 
 // A measurement that is not finite: every back end reports kNonFinite and leaves z alone.
