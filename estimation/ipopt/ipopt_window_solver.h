@@ -7,7 +7,7 @@
 // or limited-memory, and "nlp_scaling_method user-scaling" with every variable and constraint in
 // units of its deviation (WindowNlp::get_scaling_parameters): under the strong arrival of a long
 // run (Π ≈ 1e7–1e9 on C_roll) Ipopt's default gradient-based scaling leaves round-off in the dual
-// infeasibility near tol and stops with Search_Direction_Becomes_Too_Small (38 of 5301 windows
+// infeasibility near tol and stops with Search_Direction_Becomes_Too_Small (38 of 5931 windows
 // of a 600 s log); scaled, none does. Each Solve() starts from *z (primal only).
 //
 // Status: Ipopt's ApplicationReturnStatus onto the common summary —

@@ -291,7 +291,7 @@ TEST(MheRunnerBackends, EveryBackendGivesTheSqpTrajectory) {
 // A strong arrival (the updated arrival cost after 28 s: Π ≈ 3e7 on C_roll, i.e. σ ≈ 1.9e-4)
 // makes the gradient entries of C_roll large and their round-off comparable to Ipopt's tol in
 // Ipopt's own gradient-based scaling: on this window it stops with
-// Search_Direction_Becomes_Too_Small (measured: 5 of 431 windows of a 50 s log, 38 of 5301 of a
+// Search_Direction_Becomes_Too_Small (measured: 5 of 431 windows of a 50 s log, 38 of 5931 of a
 // 600 s log). Scaled by the deviations (IpoptOptions::user_scaling, the default) it converges
 // to the SQP's optimum.
 TEST(IpoptScaling, UserScalingConvergesUnderAStrongArrival) {
@@ -357,9 +357,10 @@ TEST(WindowSolverFailures, NonFiniteDataIsAStatus) {
 }
 
 // An iteration limit is reported with the back end's own code: Ceres NO_CONVERGENCE, Ipopt
-// Maximum_Iterations_Exceeded (−1). Ipopt's limited-memory Hessian is the case in point: on
-// this ill-conditioned window L-BFGS is still 5 % off after 500 iterations (measured); here it
-// is stopped at 30.
+// Maximum_Iterations_Exceeded (−1). Ipopt's limited-memory Hessian is slow on this
+// ill-conditioned window (measured: Solved_To_Acceptable_Level after 50 iterations with the
+// user scaling, 7.7e-7 from the SQP's estimates; 41 % off after 500 with Ipopt's own scaling);
+// here it is stopped at 30.
 TEST(WindowSolverFailures, IterationLimitsAreReported) {
   const MheWindow window = JointWindow();
   WindowSolverOptions options;
