@@ -145,7 +145,8 @@ void Run(const DemoArguments& a) {
   std::ostringstream md;
   md << "# longhaul demo report\n\n"
      << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
-     << "`. Every number below is computed by this run; the same seed gives the same files.\n\n";
+     << "`. Every number below is computed by this run; with the same seed the data, estimates "
+        "and predictions repeat exactly, while measured times vary from run to run.\n\n";
   for (std::size_t i = 0; i < sections.size(); ++i) {
     Progress("demo", "[" + std::to_string(i + 1) + "/" + std::to_string(sections.size()) + "] " +
                          sections[i].name);
