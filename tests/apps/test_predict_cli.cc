@@ -2,12 +2,8 @@
 // computes, the horizon cut reported, one error line with exit 1 (data, failed computation) or 2
 // (usage), and no output file after a failure.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -20,50 +16,22 @@
 #include "prediction/thesis_integrator.h"
 #include "problems/atomic_file.h"
 #include "problems/default_road.h"
+#include "tests/support/cli_testing.h"
 
 namespace longhaul {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string out;
-  std::string err;
-};
+using Result = testing::CliResult;
+using testing::RunCli;
 
-Result RunCli(const std::string& arguments) {
-  const fs::path err_file =
-      fs::path(::testing::TempDir()) / ("predict_err_" + std::to_string(::getpid()) + ".txt");
-  const std::string command =
-      std::string("'") + LONGHAUL_CLI + "' " + arguments + " 2> '" + err_file.string() + "'";
-  Result result;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-    result.out.append(buffer.data(), n);
-  }
-  const int status = ::pclose(pipe);
-  result.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.err = ReadWholeFile(err_file);
-  fs::remove(err_file);
-  return result;
-}
+fs::path Scratch(const std::string& name) { return testing::Scratch("predict_" + name); }
 
-fs::path Scratch(const std::string& name) {
-  const fs::path folder = fs::path(::testing::TempDir()) / ("longhaul_predict_" + name);
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
-}
-
-void ExpectOneErrorLine(const Result& r, const std::string& fragment) {
-  EXPECT_EQ(r.err.rfind("longhaul: error: ", 0), 0u) << r.err;
+// Exactly one stderr line, the error (predict prints no progress).
+void ExpectOnlyErrorLine(const Result& r, const std::string& fragment) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_NE(r.err.find(fragment), std::string::npos)
-      << "expected '" << fragment << "' in " << r.err;
+  testing::ExpectOneErrorLine(r, fragment);
 }
 
 // The prediction file as columns: '#' comments, a header, rows of numbers. (Not ParseLog: a
@@ -196,7 +164,7 @@ TEST(PredictCli, AStopCutsTheHorizonAndCannotBeAStart) {
   r = RunCli("predict --road " + road + " --s0 600 --v0 16 --out '" + (folder / "q.csv").string() +
              "'");
   EXPECT_EQ(r.code, 2);
-  ExpectOneErrorLine(r, "inside the stop at 500 m");
+  ExpectOnlyErrorLine(r, "inside the stop at 500 m");
   EXPECT_NE(r.err.find("start at or after 700 m"), std::string::npos);
   EXPECT_FALSE(fs::exists(folder / "q.csv"));
 }
@@ -221,7 +189,7 @@ TEST(PredictCli, BadUsageExitsTwo) {
         Case{road + " --v0 20 --integrator euler", "--integrator"}, Case{" --v0 20", "--road"}}) {
     const Result r = RunCli("predict" + c.arguments + out);
     EXPECT_EQ(r.code, 2) << c.arguments << ": " << r.err;
-    ExpectOneErrorLine(r, c.fragment);
+    ExpectOnlyErrorLine(r, c.fragment);
     EXPECT_FALSE(fs::exists(folder / "p.csv")) << c.arguments;
   }
 }
@@ -232,20 +200,20 @@ TEST(PredictCli, BadDataAndFailedPredictionsExitOne) {
   Result r = RunCli("predict --road '" + (folder / "bad.csv").string() + "' --v0 20 --out '" +
                     (folder / "p.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
-  ExpectOneErrorLine(r, "bad.csv:3:2:");
+  ExpectOnlyErrorLine(r, "bad.csv:3:2:");
   // A truck that cannot climb: the speed falls below the floor; nothing is written, and an
   // existing output stays as it was.
   std::ofstream(folder / "p.csv") << "keep me\n";
   r = RunCli("predict --road '" + kDefaultRoad + "' --s0 2000 --v0 20 --pmax 1e4 --out '" +
              (folder / "p.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
-  ExpectOneErrorLine(r, "below the floor 1 m/s");
+  ExpectOnlyErrorLine(r, "below the floor 1 m/s");
   EXPECT_EQ(ReadWholeFile(folder / "p.csv"), "keep me\n");
   // An output folder that does not exist.
   r = RunCli("predict --road '" + kDefaultRoad + "' --v0 20 --out '" +
              (folder / "missing" / "p.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
-  ExpectOneErrorLine(r, "does not exist");
+  ExpectOnlyErrorLine(r, "does not exist");
 }
 
 }  // namespace
