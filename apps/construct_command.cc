@@ -20,36 +20,49 @@ struct ConstructArguments {
   std::string truck;
   std::string noise = "table63";
   std::string out;
+  double speed_noise = -1.0;  // driver kinds; < 0: the kind's default
 };
 
 std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFile& truck) {
   const models::TruckParams& p = truck.params;
   return {
-      "longhaul construct --kind " + a.kind + " --duration " + FormatNumber(a.duration) +
-          " --dt " + FormatNumber(a.dt) + " --seed " + std::to_string(a.seed) + " --noise " +
-          a.noise + (a.truck.empty() ? "" : " --truck " + a.truck),
+      "longhaul construct --kind " + a.kind + " --duration " + FormatNumber(a.duration) + " --dt " +
+          FormatNumber(a.dt) + " --seed " + std::to_string(a.seed) + " --noise " + a.noise +
+          (a.truck.empty() ? "" : " --truck " + a.truck),
       "truth: truck model (2.4), forward Euler (2.5); m=" + FormatNumber(p.m) +
           " J_wheel=" + FormatNumber(p.J_wheel) + " r_wheel=" + FormatNumber(p.r_wheel) +
           " CdAf=" + FormatNumber(p.CdAf) + " C_roll=" + FormatNumber(p.C_roll) +
-          " rho_a=" + FormatNumber(p.rho_a) + " g=" + FormatNumber(p.g) +
-          " W=" + FormatNumber(p.W),
+          " rho_a=" + FormatNumber(p.rho_a) + " g=" + FormatNumber(p.g) + " W=" + FormatNumber(p.W),
   };
 }
 
 void Run(const ConstructArguments& a) {
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
-  if (a.kind == "driver1") {
+  if (a.kind == "driver1" || a.kind == "driver2") {
+    const bool second = a.kind == "driver2";
     DriverDataOptions driver_options;
     driver_options.duration = a.duration;
     driver_options.dt = a.dt;
     driver_options.seed = a.seed;
-    if (a.noise == "none") driver_options.power_noise = 0.0;
+    // Driver #2 is the Fig. 6.19 setup: the MHE's own model, speed noise 0.05 m/s.
+    driver_options.speed_noise = a.speed_noise >= 0.0 ? a.speed_noise : (second ? 0.05 : 0.0);
+    if (second) {
+      driver_options.model = models::DriverModel::kModel2;
+      driver_options.saturation = models::Saturation::kSmooth;
+    }
+    if (a.noise == "none") driver_options.power_noise = driver_options.speed_noise = 0.0;
     const models::DriverParams driver;
+    const std::string loop =
+        second ? "closed loop #2 in time (4.18): (4.2) with driver #2 (4.15)-(4.16) and the "
+                 "smooth saturation (4.17), Kb=" +
+                     FormatNumber(driver.Kb) + " a=" + FormatNumber(driver.smoothness)
+               : std::string("closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5)");
     WriteLog(a.out, ConstructDriverData(truck.params, driver, driver_options),
              {DescribeRun(a, truck)[0],
-              "closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5), Kp=" +
-                  FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
-                  " pmax=" + FormatNumber(driver.pmax) + ", 2 kW power noise"});
+              loop + ", Kp=" + FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
+                  " pmax=" + FormatNumber(driver.pmax) + ", power noise " +
+                  FormatNumber(driver_options.power_noise) + " W, speed noise " +
+                  FormatNumber(driver_options.speed_noise) + " m/s"});
     return;
   }
   ConstructOptions options;
@@ -70,10 +83,13 @@ void AddConstructCommand(CLI::App& app) {
       "construct",
       "Constructed data (Section 6.1): the truck model (2.4) driven by rich or poor inputs, with\n"
       "Table 6.3 sensor noise; writes a measurement log with the truth columns.");
-  command->add_option("--kind", arguments->kind,
-                      "rich: fluctuating torque and slope; poor: constant; driver1: closed loop #1 "
-                      "with stepwise limits and hills (for fit-driver)")
-      ->check(CLI::IsMember({"rich", "poor", "driver1"}))
+  command
+      ->add_option("--kind", arguments->kind,
+                   "rich: fluctuating torque and slope; poor: constant; driver1: closed loop #1 "
+                   "with stepwise limits and hills (for fit-driver); driver2: closed loop #2 with "
+                   "the smooth "
+                   "saturation (for driver-mhe, Fig. 6.19)")
+      ->check(CLI::IsMember({"rich", "poor", "driver1", "driver2"}))
       ->capture_default_str();
   command->add_option("--duration", arguments->duration, "length of the log [s]")
       ->check(CLI::Range(1e-3, 1e6))
@@ -88,6 +104,10 @@ void AddConstructCommand(CLI::App& app) {
   command->add_option("--noise", arguments->noise, "table63: Table 6.3 deviations; none: no noise")
       ->check(CLI::IsMember({"table63", "none"}))
       ->capture_default_str();
+  command
+      ->add_option("--speed-noise", arguments->speed_noise,
+                   "driver kinds: speed noise [m/s] (default: 0 for driver1, 0.05 for driver2)")
+      ->check(CLI::Range(0.0, 10.0));
   command->add_option("--out", arguments->out, "the measurement log to write (CSV)")->required();
   command->callback([arguments] { Run(*arguments); });
 }

@@ -5,6 +5,7 @@ add_library(longhaul_estimation
   ceres/ceres_window_solver.cc
   ceres/window_residuals.cc
   driver_fit.cc
+  driver_mhe.cc
   ipopt/ipopt_window_solver.cc
   ipopt/window_nlp.cc
   kkt.cc
@@ -14,6 +15,7 @@ add_library(longhaul_estimation
   kkt_sparse.cc
   mhe_runner.cc
   solver_summary.cc
+  stage_riccati.cc
   sqp.cc
   window_solver.cc
 )

@@ -5,6 +5,7 @@ add_library(longhaul_problems
   constructed.cc
   default_road.cc
   driver_data.cc
+  driver_mhe_window.cc
   errors.cc
   measurement_log.cc
   plant.cc

@@ -52,7 +52,9 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
       integral(rows);
   // Start at the first limit, with the integrator that holds it on the first slope.
   models::TimeLoopState<double> x(0.0, SpeedLimit(0.0), 0.0);
-  x(2) = models::SteadyStateTorque(truck, x(1), Slope(0.0)) / truck.r_wheel * x(1) / driver.Ki;
+  const double hold_power =
+      models::SteadyStateTorque(truck, x(1), Slope(0.0)) / truck.r_wheel * x(1);
+  x(2) = options.model == models::DriverModel::kModel1 ? hold_power / driver.Ki : hold_power;
   for (std::size_t k = 0; k < rows; ++k) {
     t[k] = static_cast<double>(k) * options.dt;
     s[k] = x(0);
@@ -60,15 +62,15 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
     integral[k] = x(2);
     vref[k] = SpeedLimit(t[k]);
     theta[k] = Slope(x(0));
-    const models::DriverOutput<double> out = models::EvaluateDriver(
-        driver, models::DriverModel::kModel1, models::Saturation::kHard, vref[k] - x(1), x(2));
+    const models::DriverOutput<double> out =
+        models::EvaluateDriver(driver, options.model, options.saturation, vref[k] - x(1), x(2));
     p[k] = out.saturated_power;
     tau[k] = models::TorqueFromPower(truck, x(1), out.saturated_power);
     const double limit = vref[k], slope = theta[k];
     x = models::EulerStep(
         [&](double, const models::TimeLoopState<double>& state) {
-          return models::ClosedLoopTimeDynamics(truck, driver, models::DriverModel::kModel1,
-                                                models::Saturation::kHard, state, limit, slope);
+          return models::ClosedLoopTimeDynamics(truck, driver, options.model, options.saturation,
+                                                state, limit, slope);
         },
         x, options.dt);
   }
@@ -106,8 +108,8 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
   return log;
 }
 
-DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin,
-                               double from, double to) {
+DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin, double from,
+                               double to) {
   if (!(p_max > 0.0) || !(margin >= 0.0) || margin >= p_max) {
     throw OptionError("--pmax must be positive and larger than the saturation margin");
   }

@@ -1,13 +1,14 @@
 // Driver identification data and the open-loop fit problem of driver model #1 (Section 4.1.1).
 //
-// Constructed closed-loop #1 data: the truck (4.2) driven by driver #1 (4.3)–(4.5) in time,
+// Constructed closed-loop data: the truck (4.2) driven by driver #1 (4.3)–(4.5) in time (or, with
+// DriverDataOptions::model, by driver #2 (4.13)–(4.16), closed loop (4.18), I then in watts),
 // forward Euler (2.5) at the log's step on the state (s, v, I):
 //   e_k = v_ref,k − v_k,  p_k = K_p e_k + K_i I_k,  p_sat,k = sat(p_k),
 //   I_{k+1} = I_k + Δt·(e_k if |p_k| < p_max else 0),  v_{k+1} = v_k + Δt·v̇(p_sat,k, θ_k),
 // with stepwise speed limits and hills (so that the power saturates uphill and is negative —
 // braking — downhill), Gaussian noise on the measured wheel power (2 kW) and optionally on the
-// speed, and optional gross dips of the measured power where the truck accelerates. Columns t,s,v,tau,theta,p,vref and the truth s_true,v_true,tau_true,theta_true,p_true,
-// I_true.
+// speed, and optional gross dips of the measured power where the truck accelerates. Columns
+// t,s,v,tau,theta,p,vref and the truth s_true,v_true,tau_true,theta_true,p_true, I_true.
 //
 // The open-loop fit (4.11) of samples k in a time range:
 //   p̂_k = K_p e^m_k + K_i (I_0 + Σ_{j<k} ē_j Δt),                                    (4.7), (4.9)
@@ -31,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "models/closed_loop.h"
 #include "models/driver.h"
 #include "models/truck.h"
 #include "problems/measurement_log.h"
@@ -46,11 +48,17 @@ struct DriverDataOptions {
   double outlier_fraction = 0.0;  // share of all samples with a gross dip, placed where the
                                   // truck accelerates (e > 0.05 m/s), as gear shifts are
   double outlier_depth = 1.0e5;   // mean depth of a dip [W] (uniform in [0.5, 1.5] × this)
+  // Which driver closes the loop and how it saturates. Driver #2 with the smooth saturation
+  // (4.17) is the thesis's closed-loop identification setup (Fig. 6.19: data from the same model
+  // as the MHE's).
+  models::DriverModel model = models::DriverModel::kModel1;
+  models::Saturation saturation = models::Saturation::kHard;
 
   bool IsValid(std::string* why) const;
 };
 
-// The constructed closed-loop #1 log. Throws OptionError for invalid options.
+// The constructed closed-loop log (#1 unless options.model says #2). Throws OptionError for invalid
+// options.
 MeasurementLog ConstructDriverData(const models::TruckParams& truck,
                                    const models::DriverParams& driver,
                                    const DriverDataOptions& options);
@@ -58,20 +66,20 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
 // The samples of one open-loop fit, prepared from a log (columns t, v, p, vref).
 struct DriverFitData {
   double dt = 0.0;
-  std::vector<double> error;        // e^m_k = v_ref − v [m/s]
-  std::vector<double> integral;     // Σ_{j<k} ē_j Δt, from 0 at the first sample [m]
-  std::vector<double> power;        // p^m_k [W]
-  std::vector<bool> fitted;         // η_k
-  std::vector<bool> saturated;      // |p^m_k| ≥ p_max − margin
-  std::vector<int> segment;         // 0, 1, …: a new one after every saturated run
+  std::vector<double> error;     // e^m_k = v_ref − v [m/s]
+  std::vector<double> integral;  // Σ_{j<k} ē_j Δt, from 0 at the first sample [m]
+  std::vector<double> power;     // p^m_k [W]
+  std::vector<bool> fitted;      // η_k
+  std::vector<bool> saturated;   // |p^m_k| ≥ p_max − margin
+  std::vector<int> segment;      // 0, 1, …: a new one after every saturated run
   int segments = 0;
-  double first_time = 0.0;          // t of the first sample [s]
+  double first_time = 0.0;  // t of the first sample [s]
 };
 
 // Rows with from ≤ t ≤ to (all rows when from > to). Throws InputError naming the log if fewer
 // than 10 samples remain or no sample has η = 1.
-DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin,
-                               double from, double to);
+DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin, double from,
+                               double to);
 
 // The four kinds of window of the thesis's open-loop study (Figs. 6.15–6.18), found in a log with
 // columns t, p and gear. In a window of `length` seconds, "saturated" is |p| ≥ p_max − margin,

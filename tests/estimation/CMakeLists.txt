@@ -5,3 +5,4 @@ longhaul_add_test(test_driver_fit SOURCES test_driver_fit.cc LIBS longhaul_estim
 longhaul_add_test(test_window_solvers SOURCES test_window_solvers.cc LIBS longhaul_estimation)
 longhaul_add_test(test_ceres_residuals SOURCES test_ceres_residuals.cc LIBS longhaul_estimation)
 longhaul_add_test(test_ipopt_adapter SOURCES test_ipopt_adapter.cc LIBS longhaul_estimation PkgConfig::IPOPT)
+longhaul_add_test(test_driver_mhe SOURCES test_driver_mhe.cc LIBS longhaul_estimation)

@@ -1,0 +1,398 @@
+#include "estimation/driver_mhe.h"
+
+#include <ceres/jet.h>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MicrosecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+}
+
+void Resimulate(const DriverMheWindow& window, DriverMheVariables* z) {
+  for (int k = 0; k < window.horizon(); ++k) {
+    z->x[k + 1] = window.Transition<double>(z->x[k], z->u[k](0), z->u[k](1), z->rho.data());
+  }
+}
+
+bool Finite(const DriverMheVariables& z) {
+  for (const auto& x : z.x) {
+    if (!x.allFinite()) return false;
+  }
+  for (const auto& u : z.u) {
+    if (!u.allFinite()) return false;
+  }
+  return z.rho.allFinite();
+}
+
+}  // namespace
+
+bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMheVariables& z,
+                                  SolverSummary* summary) {
+  if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
+    qp_ = window.MakeQp();
+  }
+  const auto linearize_start = Clock::now();
+  window.Linearize(z, &qp_);
+  summary->linearize_us += MicrosecondsSince(linearize_start);
+  const auto kkt_start = Clock::now();
+  const KktStatus status = riccati_.Solve(qp_, &step_);
+  summary->kkt_us += MicrosecondsSince(kkt_start);
+  if (status == KktStatus::kOk) return true;
+  summary->status =
+      status == KktStatus::kSingular ? SolverStatus::kSingularKkt : SolverStatus::kNonFinite;
+  summary->message =
+      std::string("the driver window's Riccati recursion failed: ") + KktStatusName(status);
+  return false;
+}
+
+double DriverSqpSolver::ScaledStepNorm(const DriverMheWindow& window) const {
+  const Eigen::Vector3d state_sigma = window.state_sigma();
+  const Eigen::Vector2d input_sigma = window.input_sigma();
+  double norm = step_.dxi[0].tail(window.num_parameters()).lpNorm<Eigen::Infinity>();
+  for (int k = 0; k <= window.horizon(); ++k) {
+    norm =
+        std::max(norm, step_.dxi[k].head<3>().cwiseQuotient(state_sigma).lpNorm<Eigen::Infinity>());
+    if (k < window.horizon()) {
+      norm = std::max(
+          norm, Eigen::Vector2d(step_.du[k]).cwiseQuotient(input_sigma).lpNorm<Eigen::Infinity>());
+    }
+  }
+  return norm;
+}
+
+void DriverSqpSolver::ApplyStep(const DriverMheWindow& window, double gamma,
+                                const DriverMheVariables& from, bool resimulate,
+                                DriverMheVariables* to) const {
+  const int np = window.num_parameters();
+  *to = from;
+  for (int k = 0; k <= window.horizon(); ++k) to->x[k] += gamma * step_.dxi[k].head<3>();
+  for (int k = 0; k < window.horizon(); ++k) to->u[k] += gamma * Eigen::Vector2d(step_.du[k]);
+  to->rho += gamma * step_.dxi[0].tail(np);
+  if (resimulate) Resimulate(window, to);
+}
+
+SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheVariables* z,
+                                       int steps) {
+  const auto start = Clock::now();
+  SolverSummary summary;
+  summary.solver = "rti";
+  summary.backend.name = "riccati";
+  summary.initial_cost = window.Objective(*z);
+  summary.status = SolverStatus::kMaxIterations;
+  for (int i = 0; i < steps; ++i) {
+    if (!ComputeStep(window, *z, &summary)) break;
+    ApplyStep(window, 1.0, *z, false, &trial_);
+    if (!Finite(trial_)) {
+      summary.status = SolverStatus::kNonFinite;
+      summary.message = "the Gauss-Newton step made the driver window non-finite";
+      break;
+    }
+    std::swap(*z, trial_);
+    ++summary.iterations;
+    summary.last_step = ScaledStepNorm(window);
+    if (summary.last_step <= options_.step_tolerance) {
+      summary.status = SolverStatus::kConverged;
+      break;
+    }
+  }
+  summary.final_cost = window.Objective(*z);
+  summary.max_defect = window.MaxDefect(*z);
+  summary.time_us = MicrosecondsSince(start);
+  return summary;
+}
+
+SolverSummary DriverSqpSolver::Solve(const DriverMheWindow& window, DriverMheVariables* z) {
+  const auto start = Clock::now();
+  SolverSummary summary;
+  summary.solver = "sqp";
+  summary.backend.name = "riccati";
+  Resimulate(window, z);
+  double cost = window.Objective(*z);
+  summary.initial_cost = cost;
+  summary.status = SolverStatus::kMaxIterations;
+  if (!std::isfinite(cost)) {
+    summary.status = SolverStatus::kNonFinite;
+    summary.message = "the driver window's objective is not finite at the start";
+  }
+  for (int i = 0; i < options_.max_iterations && std::isfinite(cost); ++i) {
+    if (!ComputeStep(window, *z, &summary)) break;
+    summary.last_step = ScaledStepNorm(window);
+    // The directional derivative of ½J along the step (the states follow the linearized
+    // dynamics, which is exact to first order for the re-simulated iterates).
+    double derivative = qp_.terminal_gradient.dot(step_.dxi[window.horizon()]);
+    for (int k = 0; k < window.horizon(); ++k) {
+      StageVector w(qp_.state_size + qp_.input_size);
+      w << step_.dxi[k], step_.du[k];
+      derivative += qp_.gradient[k].dot(w);
+    }
+    if (summary.last_step <= options_.step_tolerance) {
+      summary.status = SolverStatus::kConverged;
+      break;
+    }
+    double gamma = 1.0;
+    bool accepted = false;
+    for (int b = 0; b <= options_.max_backtracks; ++b, gamma *= options_.backtracking_factor) {
+      ApplyStep(window, gamma, *z, true, &trial_);
+      const double trial_cost = Finite(trial_) ? window.Objective(trial_) : NAN;
+      if (std::isfinite(trial_cost) &&
+          0.5 * trial_cost <= 0.5 * cost + options_.armijo * gamma * std::min(derivative, 0.0)) {
+        std::swap(*z, trial_);
+        cost = trial_cost;
+        accepted = true;
+        break;
+      }
+    }
+    ++summary.iterations;
+    if (!accepted) {
+      // At a minimum the cost cannot decrease measurably: that is success.
+      if (std::abs(derivative) <= 1e-12 * std::max(1.0, cost)) {
+        summary.status = SolverStatus::kConverged;
+      } else {
+        summary.status = SolverStatus::kLineSearchFailed;
+        summary.message = "no step length decreased the driver window's objective";
+      }
+      break;
+    }
+  }
+  summary.final_cost = window.Objective(*z);
+  summary.max_defect = window.MaxDefect(*z);
+  summary.time_us = MicrosecondsSince(start);
+  return summary;
+}
+
+KktStatus DriverSqpSolver::Covariance(const DriverMheWindow& window, const DriverMheVariables& z,
+                                      ParameterMatrix* covariance) {
+  if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
+    qp_ = window.MakeQp();
+  }
+  window.Linearize(z, &qp_);
+  const KktStatus status = riccati_.Solve(qp_, &step_);
+  if (status != KktStatus::kOk) return status;
+  const int np = window.num_parameters();
+  const int nx = window.state_size();
+  const Eigen::LLT<StageStateMatrix> llt(riccati_.initial_information());
+  if (llt.info() != Eigen::Success) return KktStatus::kSingular;
+  const StageStateMatrix inverse = llt.solve(StageStateMatrix::Identity(nx, nx));
+  const ParameterVector scale = window.Physical(ParameterVector::Ones(np));
+  *covariance = scale.asDiagonal() * inverse.bottomRightCorner(np, np) * scale.asDiagonal();
+  return covariance->allFinite() ? KktStatus::kOk : KktStatus::kNonFinite;
+}
+
+DriverArrival FixedDriverArrival(const DriverMheWindow& window, const DriverMheVariables& z,
+                                 const ParameterVector& parameter_information) {
+  const int nx = window.state_size();
+  DriverArrival arrival;
+  arrival.mean = StageStateVector(nx);
+  arrival.mean << z.x[1], z.rho;
+  arrival.information = StageStateMatrix::Zero(nx, nx);
+  const Eigen::Vector3d sigma = window.state_sigma();
+  for (int i = 0; i < 3; ++i) arrival.information(i, i) = 1.0 / (sigma(i) * sigma(i));
+  arrival.information.bottomRightCorner(window.num_parameters(), window.num_parameters()) =
+      parameter_information.asDiagonal();
+  return arrival;
+}
+
+bool UpdatedDriverArrival(const DriverMheWindow& window, const DriverMheVariables& z,
+                          const ParameterVector& drift, DriverArrival* next) {
+  using Jet = ceres::Jet<double, kMaxStageVariables>;
+  const int np = window.num_parameters();
+  const int nx = window.state_size();
+  const int nw = nx + DriverMheWindow::kInputs;
+  Eigen::Matrix<Jet, 3, 1> x;
+  for (int i = 0; i < 3; ++i) x(i) = Jet(z.x[0](i), i);
+  Jet rho[kMaxEstimated];
+  for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), 3 + j);
+  const Jet v_ref(z.u[0](0), nx), theta(z.u[0](1), nx + 1);
+  Jet r[DriverMheWindow::kStageResiduals];
+  window.StageResiduals<Jet>(0, x, v_ref, theta, rho, r);
+  const Eigen::Matrix<Jet, 3, 1> x1 = window.Transition<Jet>(x, v_ref, theta, rho);
+
+  StageMatrix J = StageMatrix::Zero(DriverMheWindow::kStageResiduals, nw);
+  StageVector residual(DriverMheWindow::kStageResiduals);
+  for (int i = 0; i < DriverMheWindow::kStageResiduals; ++i) {
+    residual(i) = r[i].a;
+    for (int c = 0; c < nw; ++c) J(i, c) = r[i].v(c);
+  }
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStageState, kMaxStageVariables> M =
+      Eigen::MatrixXd::Zero(nx, nw);
+  StageStateVector f_bar(nx);
+  for (int i = 0; i < 3; ++i) {
+    for (int c = 0; c < nw; ++c) M(i, c) = x1(i).v(c);
+    f_bar(i) = x1(i).a;
+  }
+  for (int j = 0; j < np; ++j) {
+    M(3 + j, 3 + j) = 1.0;
+    f_bar(3 + j) = z.rho(j);
+  }
+  StageVector w_bar(nw);
+  w_bar << z.x[0], z.rho, z.u[0];
+
+  // C(w) = wᵀHw − 2hᵀw + const.
+  const DriverArrival& arrival = window.arrival();
+  StageMatrix H = J.transpose() * J;
+  StageVector h = H * w_bar - J.transpose() * residual;
+  H.topLeftCorner(nx, nx) += arrival.information;
+  h.head(nx) += arrival.information * arrival.mean;
+  const Eigen::LLT<StageMatrix> llt(H);
+  if (llt.info() != Eigen::Success) return false;
+  const StageVector w_hat = llt.solve(h);
+  StageStateMatrix covariance = M * llt.solve(M.transpose());
+  for (int j = 0; j < np && j < drift.size(); ++j) covariance(3 + j, 3 + j) += drift(j) * drift(j);
+  const Eigen::LLT<StageStateMatrix> cov_llt(covariance);
+  if (cov_llt.info() != Eigen::Success) return false;
+  StageStateMatrix information = cov_llt.solve(StageStateMatrix::Identity(nx, nx));
+  information = 0.5 * (information + information.transpose()).eval();
+  const StageStateVector mean = f_bar + M * (w_hat - w_bar);
+  if (!information.allFinite() || !mean.allFinite()) return false;
+  next->information = information;
+  next->mean = mean;
+  return true;
+}
+
+bool DriverMheOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& reason) {
+    if (why != nullptr) *why = reason;
+    return false;
+  };
+  if (horizon < 1) return fail("--horizon must be at least 1");
+  if (iterations < 1) return fail("--iterations must be at least 1");
+  if (!(prior_relative_std > 0.0) || !std::isfinite(prior_relative_std)) {
+    return fail("the prior deviation of the parameters must be positive");
+  }
+  if (!(parameter_drift >= 0.0) || !std::isfinite(parameter_drift)) {
+    return fail("the parameter drift must be non-negative");
+  }
+  if (estimated.empty() || estimated.size() > static_cast<std::size_t>(kMaxEstimated)) {
+    return fail("estimate between 1 and 3 of Kp, Ki, Kb");
+  }
+  return sigma.IsValid(why);
+}
+
+DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParams& truck,
+                             const DriverMheOptions& options,
+                             const std::function<void(std::size_t, std::size_t)>& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) throw OptionError(why);
+  DriverMheData data = DriverMheData::FromLog(log);
+  const auto N = static_cast<std::size_t>(options.horizon);
+  if (data.rows() < N + 1) {
+    throw InputError(log.source(), 0, 0,
+                     "the log has " + std::to_string(data.rows()) +
+                         " rows; one window of --horizon " + std::to_string(N) + " needs " +
+                         std::to_string(N + 1));
+  }
+  DriverMheWindow window(truck, options.initial, options.estimated, options.method, options.horizon,
+                         data.dt, options.sigma);
+  const bool thesis = options.method == DriverMheMethod::kThesis;
+  const DriverArrivalMode arrival_mode =
+      options.arrival_given ? options.arrival
+                            : (thesis ? DriverArrivalMode::kFixed : DriverArrivalMode::kUpdated);
+  const int np = window.num_parameters();
+  const double prior_weight = 1.0 / (options.prior_relative_std * options.prior_relative_std);
+  const ParameterVector prior_information = ParameterVector::Constant(np, prior_weight);
+  const ParameterVector drift = ParameterVector::Constant(np, options.parameter_drift);
+
+  // The first window: x_0 from the measurements and (5.9), ρ = 1 (the initial driver).
+  if (thesis) data.ExtendThesisIntegrator(N + 1, options.initial);
+  const double integrator0 =
+      models::Driver2IntegratorFromPower(options.initial, data.p[0], data.vref[0] - data.v[0]);
+  const double integrator0_sigma =
+      thesis ? options.sigma.I : std::hypot(options.sigma.p, options.initial.Kp * options.sigma.v);
+  const Eigen::Vector3d x0(data.s[0], data.v[0], integrator0 / DriverMheWindow::kPowerScale);
+  DriverArrival arrival;
+  arrival.mean = StageStateVector(window.state_size());
+  arrival.mean << x0, ParameterVector::Ones(np);
+  arrival.information = StageStateMatrix::Zero(window.state_size(), window.state_size());
+  const double initial_sigma[3] = {options.sigma.s, options.sigma.v,
+                                   integrator0_sigma / DriverMheWindow::kPowerScale};
+  for (int i = 0; i < 3; ++i)
+    arrival.information(i, i) = 1.0 / (initial_sigma[i] * initial_sigma[i]);
+  arrival.information.bottomRightCorner(np, np) = prior_information.asDiagonal();
+
+  window.SetMeasurements(data, 0);
+  DriverMheVariables z = window.Rollout(x0, ParameterVector::Ones(np));
+  DriverSqpSolver solver;
+  DriverMheResult result;
+  const std::size_t windows = data.rows() - N;
+  result.samples.reserve(windows);
+  for (std::size_t start = 0; start < windows; ++start) {
+    if (thesis) {
+      models::DriverParams arrival_driver = options.initial;
+      const ParameterVector physical = window.Physical(arrival.mean.tail(np));
+      for (int j = 0; j < np; ++j) {
+        DriverParameterField(arrival_driver, options.estimated[j]) = physical(j);
+      }
+      data.ExtendThesisIntegrator(start + N + 1, arrival_driver);
+    }
+    window.SetMeasurements(data, start);
+    window.SetArrival(arrival);
+    if (start > 0) {
+      // Warm start: the previous solution shifted by one sample.
+      for (int k = 0; k < options.horizon; ++k) z.x[k] = z.x[k + 1];
+      for (int k = 0; k + 1 < options.horizon; ++k) z.u[k] = z.u[k + 1];
+      z.u[N - 1] = window.measured_input(options.horizon - 1);
+      z.x[N] = window.Transition<double>(z.x[N - 1], z.u[N - 1](0), z.u[N - 1](1), z.rho.data());
+    }
+    const DriverMheVariables warm = z;
+    const auto step_start = Clock::now();
+    const SolverSummary summary = options.converge ? solver.Solve(window, &z)
+                                                   : solver.Iterate(window, &z, options.iterations);
+    DriverMheSample sample;
+    sample.step_time_us = MicrosecondsSince(step_start);
+    sample.t = data.t[start + N];
+    sample.status = summary.status;
+    if (!summary.usable() || !Finite(z)) {
+      ++result.failed_steps;
+      if (result.first_failure.empty()) {
+        result.first_failure = "t = " + std::to_string(sample.t) + " s: " + summary.message;
+      }
+      z = warm;
+    }
+    sample.estimate = window.Physical(z.rho);
+    sample.integrator = z.x[N](2) * DriverMheWindow::kPowerScale;
+    ParameterMatrix covariance;
+    if (solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
+      sample.deviation = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+    } else {
+      sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
+    }
+    result.samples.push_back(sample);
+    // The next window's arrival.
+    if (arrival_mode == DriverArrivalMode::kUpdated) {
+      if (!UpdatedDriverArrival(window, z, drift, &arrival)) {
+        ++result.failed_arrival;
+        arrival = FixedDriverArrival(window, z, prior_information);
+      }
+    } else {
+      arrival = FixedDriverArrival(window, z, prior_information);
+    }
+    if (progress && (start % 500 == 0 || start + 1 == windows)) progress(start + 1, windows);
+  }
+
+  // Settled: every window solved and the last settle_window seconds within tolerance.
+  result.converged = result.failed_steps == 0 && !result.samples.empty();
+  const DriverMheSample& last = result.samples.back();
+  for (const DriverMheSample& sample : result.samples) {
+    if (sample.t < last.t - result.settle_window) continue;
+    for (int j = 0; j < np; ++j) {
+      if (!std::isfinite(sample.estimate(j)) ||
+          std::abs(sample.estimate(j) - last.estimate(j)) >
+              result.settle_tolerance * std::abs(last.estimate(j))) {
+        result.converged = false;
+      }
+    }
+  }
+  return result;
+}
+
+}  // namespace longhaul

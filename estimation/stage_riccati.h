@@ -1,0 +1,45 @@
+// Solvers of the stage-structured QP (problems/stage_qp.h): the Riccati recursion that the RTI
+// uses, and a dense reference that assembles the whole KKT system for tests.
+//
+// Backward (k = N−1..0), with the cost-to-go V_{k+1}(ξ) = ½ξᵀP_{k+1}ξ + p_{k+1}ᵀξ, P_N = H_N,
+// p_N = g_N, and H_k = [H_ξξ H_ξu; H_uξ H_uu], g_k = (g_ξ, g_u):
+//   r = P c + p,  Q_uu = H_uu + BᵀPB,  Q_uξ = H_uξ + BᵀPA,  Q_ξξ = H_ξξ + AᵀPA
+//   q_u = g_u + Bᵀr,  q_ξ = g_ξ + Aᵀr
+//   K_k = −Q_uu⁻¹Q_uξ,  k_k = −Q_uu⁻¹q_u,  P_k = Q_ξξ + Q_uξᵀK_k,  p_k = q_ξ + Q_uξᵀk_k
+// then Δξ_0 = −P_0⁻¹p_0 and forward Δu_k = K_kΔξ_k + k_k, Δξ_{k+1} = AΔξ_k + BΔu_k + c_k.
+// P_0 is the information on ξ_0 with every other variable minimized out; its inverse is the
+// covariance of ξ_0, whose parameter block is the null-space covariance (3.33) of the estimate.
+// This is the same recursion as the truck window's Riccati back end (kkt_riccati.cc), written for
+// dense stage blocks; O(N), nothing allocated after construction.
+#pragma once
+
+#include "estimation/kkt.h"
+#include "problems/stage_qp.h"
+
+namespace longhaul {
+
+class StageRiccatiSolver {
+ public:
+  StageRiccatiSolver() = default;
+
+  // Solves `qp` into *step (resized if its sizes differ). kSingular if a Q_uu or P_0 is not
+  // positive definite, kNonFinite on a NaN or an infinity.
+  KktStatus Solve(const StageQp& qp, StageStep* step);
+
+  // After a successful Solve: P_0, the information on ξ_0.
+  const StageStateMatrix& initial_information() const { return information_; }
+
+ private:
+  KktStatus Backward(const StageQp& qp);
+
+  std::vector<StageMatrix> feedback_;  // K_k (input rows × state columns, in a StageMatrix)
+  std::vector<StageInputVector> feedforward_;
+  StageStateMatrix information_;
+  StageStateVector linear_;
+};
+
+// The reference: the KKT matrix of the whole QP, variables (ξ_0, u_0, …, u_{N−1}, ξ_N) and one
+// multiplier per dynamics row, factorized by dense LU with full pivoting. O(N³); for tests.
+KktStatus SolveStageQpDense(const StageQp& qp, StageStep* step);
+
+}  // namespace longhaul

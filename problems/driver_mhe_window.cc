@@ -1,0 +1,291 @@
+#include "problems/driver_mhe_window.h"
+
+#include <ceres/jet.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+// Automatic differentiation with respect to w = (x, ρ, u): 3 states, ≤ 3 parameters, 2 inputs.
+constexpr int kJetSize = kMaxStageVariables;
+using Jet = ceres::Jet<double, kJetSize>;
+
+bool Positive(double x) { return x > 0.0 && std::isfinite(x); }
+
+}  // namespace
+
+const char* DriverMheMethodName(DriverMheMethod method) {
+  return method == DriverMheMethod::kThesis ? "thesis" : "augmented";
+}
+
+DriverMheMethod ParseDriverMheMethod(const std::string& name) {
+  if (name == "thesis") return DriverMheMethod::kThesis;
+  if (name == "augmented") return DriverMheMethod::kAugmented;
+  throw OptionError("--method: unknown method '" + name + "' (allowed: thesis, augmented)");
+}
+
+const char* DriverParameterName(DriverParameter parameter) {
+  switch (parameter) {
+    case DriverParameter::kKp:
+      return "Kp";
+    case DriverParameter::kKi:
+      return "Ki";
+    case DriverParameter::kKb:
+      break;
+  }
+  return "Kb";
+}
+
+DriverParameter ParseDriverParameter(const std::string& name) {
+  if (name == "Kp") return DriverParameter::kKp;
+  if (name == "Ki") return DriverParameter::kKi;
+  if (name == "Kb") return DriverParameter::kKb;
+  throw OptionError("unknown driver parameter '" + name + "' (allowed: Kp, Ki, Kb)");
+}
+
+double& DriverParameterField(models::DriverParams& driver, DriverParameter parameter) {
+  switch (parameter) {
+    case DriverParameter::kKp:
+      return driver.Kp;
+    case DriverParameter::kKi:
+      return driver.Ki;
+    case DriverParameter::kKb:
+      break;
+  }
+  return driver.Kb;
+}
+
+double DriverParameterField(const models::DriverParams& driver, DriverParameter parameter) {
+  return DriverParameterField(const_cast<models::DriverParams&>(driver), parameter);
+}
+
+bool DriverMheSigma::IsValid(std::string* why) const {
+  if (Positive(s) && Positive(v) && Positive(p) && Positive(vref) && Positive(theta) &&
+      Positive(I)) {
+    return true;
+  }
+  if (why != nullptr) *why = "every measurement deviation (--sigma) must be positive and finite";
+  return false;
+}
+
+DriverMheData DriverMheData::FromLog(const MeasurementLog& log) {
+  DriverMheData data;
+  data.t = log.Column("t");
+  data.s = log.Column("s");
+  data.v = log.Column("v");
+  data.p = log.Column("p");
+  data.vref = log.Column("vref");
+  data.theta = log.Column("theta");
+  data.dt = log.dt();
+  data.integrator.assign(data.rows(), 0.0);
+  return data;
+}
+
+void DriverMheData::ExtendThesisIntegrator(std::size_t rows_wanted,
+                                           const models::DriverParams& arrival) {
+  rows_wanted = std::min(rows_wanted, rows());
+  if (integrator_rows == 0 && rows_wanted > 0) {
+    integrator[0] = models::Driver2IntegratorFromPower(arrival, p[0], vref[0] - v[0]);
+    integrator_rows = 1;
+  }
+  for (std::size_t k = integrator_rows; k < rows_wanted; ++k) {
+    const double error = vref[k - 1] - v[k - 1];
+    const double power = models::Driver2Power(arrival, error, integrator[k - 1]);
+    const double delivered = models::SaturatePower(arrival, power, models::Saturation::kSmooth);
+    integrator[k] =
+        integrator[k - 1] + dt * models::Driver2IntegratorRate(arrival, error, power, delivered);
+  }
+  integrator_rows = std::max(integrator_rows, rows_wanted);
+}
+
+DriverMheWindow::DriverMheWindow(const models::TruckParams& truck,
+                                 const models::DriverParams& nominal,
+                                 std::vector<DriverParameter> estimated, DriverMheMethod method,
+                                 int horizon, double dt, const DriverMheSigma& sigma)
+    : truck_(truck),
+      nominal_(nominal),
+      estimated_(std::move(estimated)),
+      method_(method),
+      horizon_(horizon),
+      dt_(dt),
+      sigma_(sigma) {
+  if (horizon_ < 1) throw OptionError("the horizon must be at least 1 sample");
+  if (!Positive(dt_)) throw OptionError("the time step must be positive");
+  std::string why;
+  if (!sigma_.IsValid(&why)) throw OptionError(why);
+  if (estimated_.empty() || num_parameters() > kMaxEstimated) {
+    throw OptionError("estimate between 1 and 3 of Kp, Ki, Kb");
+  }
+  for (std::size_t i = 0; i < estimated_.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (estimated_[i] == estimated_[j]) {
+        throw OptionError(std::string("driver parameter ") + DriverParameterName(estimated_[i]) +
+                          " named twice");
+      }
+    }
+  }
+  if (!Positive(nominal_.pmax) || !Positive(nominal_.smoothness) || !Positive(nominal_.Kb) ||
+      !(nominal_.Kp >= 0.0) || !(nominal_.Ki >= 0.0)) {
+    throw OptionError("the driver needs pmax, smoothness and Kb > 0 and Kp, Ki >= 0");
+  }
+  nominal_values_.resize(num_parameters());
+  for (int j = 0; j < num_parameters(); ++j) {
+    nominal_values_(j) = DriverParameterField(nominal_, estimated_[j]);
+    if (!Positive(nominal_values_(j))) {
+      throw OptionError(std::string("the initial ") + DriverParameterName(estimated_[j]) +
+                        " must be positive (the estimate is scaled by it)");
+    }
+  }
+  measured_s_.assign(horizon_ + 1, 0.0);
+  measured_v_ = measured_p_ = measured_I_ = measured_vref_ = measured_theta_ = measured_s_;
+  arrival_.mean = StageStateVector::Zero(state_size());
+  arrival_.mean.tail(num_parameters()).setOnes();
+  arrival_.information = StageStateMatrix::Zero(state_size(), state_size());
+}
+
+void DriverMheWindow::SetMeasurements(const DriverMheData& data, std::size_t start) {
+  const std::size_t end = start + static_cast<std::size_t>(horizon_);
+  if (end >= data.rows()) {
+    throw InputError("the window at row " + std::to_string(start) + " runs past the log's " +
+                     std::to_string(data.rows()) + " rows");
+  }
+  if (method_ == DriverMheMethod::kThesis && end >= data.integrator_rows) {
+    throw InputError("the constructed integrator measurement does not reach the window's end");
+  }
+  for (int k = 0; k <= horizon_; ++k) {
+    const std::size_t row = start + static_cast<std::size_t>(k);
+    measured_s_[k] = data.s[row];
+    measured_v_[k] = data.v[row];
+    measured_p_[k] = data.p[row];
+    measured_I_[k] = data.integrator[row];
+    measured_vref_[k] = data.vref[row];
+    measured_theta_[k] = data.theta[row];
+  }
+}
+
+Eigen::Vector3d DriverMheWindow::state_sigma() const {
+  const double integrator_sigma =
+      (method_ == DriverMheMethod::kThesis ? sigma_.I : sigma_.p) / kPowerScale;
+  return {sigma_.s, sigma_.v, integrator_sigma};
+}
+
+int DriverMheWindow::TerminalResiduals(const Eigen::Vector3d& x, double* r) const {
+  r[0] = (x(0) - measured_s_[horizon_]) / sigma_.s;
+  r[1] = (x(1) - measured_v_[horizon_]) / sigma_.v;
+  if (method_ == DriverMheMethod::kAugmented) return 2;
+  r[2] = (x(2) * kPowerScale - measured_I_[horizon_]) / sigma_.I;
+  return 3;
+}
+
+double DriverMheWindow::Objective(const DriverMheVariables& z) const {
+  double total = 0.0;
+  double r[kStageResiduals];
+  for (int k = 0; k < horizon_; ++k) {
+    StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
+    for (double value : r) total += value * value;
+  }
+  const int terminal = TerminalResiduals(z.x[horizon_], r);
+  for (int i = 0; i < terminal; ++i) total += r[i] * r[i];
+  StageStateVector xi(state_size());
+  xi << z.x[0], z.rho;
+  const StageStateVector delta = xi - arrival_.mean;
+  total += delta.dot(arrival_.information * delta);
+  return total;
+}
+
+double DriverMheWindow::MaxDefect(const DriverMheVariables& z) const {
+  double worst = 0.0;
+  for (int k = 0; k < horizon_; ++k) {
+    const Eigen::Vector3d next = Transition<double>(z.x[k], z.u[k](0), z.u[k](1), z.rho.data());
+    worst = std::max(worst, (next - z.x[k + 1]).lpNorm<Eigen::Infinity>());
+  }
+  return worst;
+}
+
+StageQp DriverMheWindow::MakeQp() const {
+  StageQp qp;
+  qp.Resize(horizon_, state_size(), kInputs);
+  return qp;
+}
+
+void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
+  const int np = num_parameters();
+  const int nx = state_size();
+  const int nw = nx + kInputs;
+  Eigen::Matrix<double, kStageResiduals, Eigen::Dynamic, 0, kStageResiduals, kMaxStageVariables>
+      jacobian(kStageResiduals, nw);
+  Eigen::Matrix<double, kStageResiduals, 1> residual;
+  for (int k = 0; k < horizon_; ++k) {
+    Eigen::Matrix<Jet, 3, 1> x;
+    for (int i = 0; i < kStates; ++i) x(i) = Jet(z.x[k](i), i);
+    Jet rho[kMaxEstimated];
+    for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), kStates + j);
+    const Jet v_ref(z.u[k](0), nx), theta(z.u[k](1), nx + 1);
+    Jet r[kStageResiduals];
+    StageResiduals<Jet>(k, x, v_ref, theta, rho, r);
+    for (int i = 0; i < kStageResiduals; ++i) {
+      residual(i) = r[i].a;
+      for (int c = 0; c < nw; ++c) jacobian(i, c) = r[i].v(c);
+    }
+    StageMatrix& H = qp->hessian[k];
+    StageVector& g = qp->gradient[k];
+    H.noalias() = jacobian.transpose() * jacobian;
+    g.noalias() = jacobian.transpose() * residual;
+    const Eigen::Matrix<Jet, 3, 1> next = Transition<Jet>(x, v_ref, theta, rho);
+    StageStateMatrix& A = qp->A[k];
+    StageInputMatrix& B = qp->B[k];
+    StageStateVector& c = qp->c[k];
+    A.setZero();
+    B.setZero();
+    c.setZero();
+    for (int i = 0; i < kStates; ++i) {
+      for (int col = 0; col < nx; ++col) A(i, col) = next(i).v(col);
+      for (int col = 0; col < kInputs; ++col) B(i, col) = next(i).v(nx + col);
+      c(i) = next(i).a - z.x[k + 1](i);
+    }
+    for (int j = 0; j < np; ++j) A(kStates + j, kStates + j) = 1.0;
+  }
+  // The arrival cost on ξ_0.
+  StageStateVector xi(nx);
+  xi << z.x[0], z.rho;
+  qp->hessian[0].topLeftCorner(nx, nx) += arrival_.information;
+  qp->gradient[0].head(nx) += arrival_.information * (xi - arrival_.mean);
+  // The terminal residuals are linear with a diagonal Jacobian 1/σ (I scaled).
+  qp->terminal_hessian.setZero();
+  qp->terminal_gradient.setZero();
+  double r[3];
+  const int terminal = TerminalResiduals(z.x[horizon_], r);
+  const double inverse_sigma[3] = {1.0 / sigma_.s, 1.0 / sigma_.v, kPowerScale / sigma_.I};
+  for (int i = 0; i < terminal; ++i) {
+    qp->terminal_hessian(i, i) = inverse_sigma[i] * inverse_sigma[i];
+    qp->terminal_gradient(i) = inverse_sigma[i] * r[i];
+  }
+}
+
+DriverMheVariables DriverMheWindow::Rollout(const Eigen::Vector3d& x0,
+                                            const ParameterVector& rho) const {
+  DriverMheVariables z;
+  z.rho = rho;
+  z.x.resize(horizon_ + 1);
+  z.u.resize(horizon_);
+  z.x[0] = x0;
+  for (int k = 0; k < horizon_; ++k) {
+    z.u[k] = measured_input(k);
+    z.x[k + 1] = Transition<double>(z.x[k], z.u[k](0), z.u[k](1), z.rho.data());
+  }
+  return z;
+}
+
+ParameterVector DriverMheWindow::Physical(const ParameterVector& rho) const {
+  return rho.cwiseProduct(nominal_values_);
+}
+
+ParameterVector DriverMheWindow::Scaled(const ParameterVector& physical) const {
+  return physical.cwiseQuotient(nominal_values_);
+}
+
+}  // namespace longhaul

@@ -1,0 +1,408 @@
+// Closed-loop driver identification (Section 4.2.2, Fig. 6.19): the stage-structured Riccati
+// solver against a dense KKT solve and against the truck window's own Riccati back end, the
+// driver window's derivatives against finite differences, exact recovery on noise-free data,
+// and the Fig. 6.19 experiment: the augmented MHE converges, the thesis method does not.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "estimation/driver_mhe.h"
+#include "estimation/kkt.h"
+#include "problems/driver_data.h"
+#include "problems/errors.h"
+#include "window_fixtures.h"
+
+namespace longhaul {
+namespace {
+
+const models::DriverParams kDriver;  // K_p = 7.5832e5, K_i = 2.6019e5, K_b = 1 s
+const std::vector<DriverParameter> kGains = {DriverParameter::kKp, DriverParameter::kKi};
+
+// The Fig. 6.19 data: closed loop #2 with the smooth saturation (the MHE's own model), 900 s,
+// speed noise 0.05 m/s and power noise 2 kW; θ and v_ref are exact.
+MeasurementLog Fig619Data(std::uint64_t seed = 1, double speed_noise = 0.05,
+                          double power_noise = 2000.0) {
+  DriverDataOptions options;
+  options.model = models::DriverModel::kModel2;
+  options.saturation = models::Saturation::kSmooth;
+  options.speed_noise = speed_noise;
+  options.power_noise = power_noise;
+  options.seed = seed;
+  return ConstructDriverData(models::TruckParams{}, kDriver, options);
+}
+
+// The weights of the data's own noise: θ and v_ref are exact in the constructed data, so their
+// deviations are set far below anything that matters (1e-5 rad moves v by 1e-5 m/s per step).
+DriverMheSigma DataSigma(double speed_noise = 0.05) {
+  DriverMheSigma sigma;
+  sigma.v = speed_noise;
+  sigma.theta = 1e-5;
+  sigma.vref = 1e-4;
+  return sigma;
+}
+
+DriverMheOptions Fig619Options(DriverMheMethod method) {
+  DriverMheOptions options;
+  options.method = method;
+  options.estimated = kGains;
+  options.initial = kDriver;
+  options.initial.Kp *= 0.9;  // the thesis's start: 90 % of the true gains
+  options.initial.Ki *= 0.9;
+  options.sigma = DataSigma();
+  return options;
+}
+
+double Relative(double estimate, double truth) { return estimate / truth - 1.0; }
+
+// A random stage QP with dense, positive definite stage blocks and parameters in the state.
+StageQp RandomQp(int horizon, int state_size, int input_size, std::mt19937_64& rng) {
+  std::normal_distribution<double> normal;
+  auto random_matrix = [&](int rows, int cols) {
+    Eigen::MatrixXd m(rows, cols);
+    for (int i = 0; i < rows; ++i) {
+      for (int j = 0; j < cols; ++j) m(i, j) = normal(rng);
+    }
+    return m;
+  };
+  StageQp qp;
+  qp.Resize(horizon, state_size, input_size);
+  const int nw = state_size + input_size;
+  for (int k = 0; k < horizon; ++k) {
+    const Eigen::MatrixXd J = random_matrix(nw + 2, nw);
+    qp.hessian[k] = J.transpose() * J;
+    qp.gradient[k] = random_matrix(nw, 1);
+    qp.A[k] = Eigen::MatrixXd::Identity(state_size, state_size) +
+              0.1 * random_matrix(state_size, state_size);
+    qp.B[k] = random_matrix(state_size, input_size);
+    qp.c[k] = 0.1 * random_matrix(state_size, 1);
+  }
+  const Eigen::MatrixXd J = random_matrix(state_size, state_size);
+  qp.terminal_hessian = J.transpose() * J;
+  qp.terminal_gradient = random_matrix(state_size, 1);
+  return qp;
+}
+
+// Riccati and the dense KKT solve agree to rounding: 1e-9 of the step's size, far above the
+// ≈ 1e-13 that double precision leaves on these well-conditioned random problems and far below
+// any real discrepancy (a wrong sign or a missing cross term changes the step at O(1)).
+TEST(StageRiccati, MatchesTheDenseKktSolve) {
+  std::mt19937_64 rng(7);
+  for (int state_size : {2, 4, 6}) {
+    for (int horizon : {1, 5, 30}) {
+      const StageQp qp = RandomQp(horizon, state_size, 2, rng);
+      StageStep riccati, dense;
+      StageRiccatiSolver solver;
+      ASSERT_EQ(solver.Solve(qp, &riccati), KktStatus::kOk);
+      ASSERT_EQ(SolveStageQpDense(qp, &dense), KktStatus::kOk);
+      double scale = 0.0, worst = 0.0;
+      for (int k = 0; k <= horizon; ++k) {
+        scale = std::max(scale, dense.dxi[k].lpNorm<Eigen::Infinity>());
+        worst = std::max(worst, (riccati.dxi[k] - dense.dxi[k]).lpNorm<Eigen::Infinity>());
+        if (k < horizon) {
+          worst = std::max(worst, (riccati.du[k] - dense.du[k]).lpNorm<Eigen::Infinity>());
+        }
+      }
+      EXPECT_LE(worst, 1e-9 * scale) << "state " << state_size << " horizon " << horizon;
+    }
+  }
+}
+
+// The truck window (3.17) written as a stage QP gives the step of its own Riccati back end:
+// the generic solver is the same machinery, with dense blocks.
+TEST(StageRiccati, ReproducesTheTruckWindowStep) {
+  const std::vector<TruckParameter> estimated = {TruckParameter::kRollingResistance,
+                                                 TruckParameter::kDragArea, TruckParameter::kWind};
+  const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 20.0, 3);
+  const models::TruckParams guess = testing::TruckWithGuess(estimated, {0.006, 6.0, 1.0});
+  const int N = 40;
+  const MheWindow window = testing::MakeWindow(log, estimated, guess, N, 10);
+  WindowQp truck_qp = window.MakeQp();
+  window.Linearize(window.InitialGuess(), &truck_qp);
+  WindowStep truck_step;
+  truck_step.Resize(N, 3);
+  ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, N, 3)->Solve(truck_qp, &truck_step),
+            KktStatus::kOk);
+
+  StageQp qp;
+  qp.Resize(N, 5, 2);
+  for (int k = 0; k < N; ++k) {
+    qp.hessian[k].diagonal().head<2>() = truck_qp.state_weight;
+    qp.hessian[k].diagonal().tail<2>() = truck_qp.input_weight;
+    qp.gradient[k].head<2>() = truck_qp.state_gradient[k];
+    qp.gradient[k].tail<2>() = truck_qp.input_gradient[k];
+    const StageLinearization& stage = truck_qp.dynamics[k];
+    qp.A[k].setIdentity();
+    qp.A[k].topLeftCorner<2, 2>() = stage.A;
+    qp.A[k].topRightCorner(2, 3) = stage.E;
+    qp.B[k].topRows<2>() = stage.B;
+    qp.c[k].head<2>() = stage.defect;
+  }
+  qp.hessian[0].topLeftCorner(5, 5) += truck_qp.arrival_information;
+  qp.gradient[0].head(5) += truck_qp.arrival_gradient;
+  qp.terminal_hessian.diagonal().head<2>() = truck_qp.state_weight;
+  qp.terminal_gradient.head<2>() = truck_qp.state_gradient[N];
+  StageStep step;
+  StageRiccatiSolver solver;
+  ASSERT_EQ(solver.Solve(qp, &step), KktStatus::kOk);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(step.dxi[0](2 + j), truck_step.drho(j), 1e-9 * std::abs(truck_step.drho(j)));
+  }
+  for (int k = 0; k <= N; ++k) {
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_NEAR(step.dxi[k](i), truck_step.dx[k](i),
+                  1e-9 * (1.0 + std::abs(truck_step.dx[k](i))));
+    }
+  }
+}
+
+TEST(StageRiccati, IndefiniteIsSingularAndNaNIsNonFinite) {
+  std::mt19937_64 rng(1);
+  StageQp qp = RandomQp(5, 4, 2, rng);
+  StageStep step;
+  StageRiccatiSolver solver;
+  StageQp bad = qp;
+  bad.hessian[2] = -bad.hessian[2];
+  EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kSingular);
+  bad = qp;
+  bad.c[3](0) = std::nan("");
+  EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kNonFinite);
+}
+
+// The constructed driver #2 data obey (4.18) with the smooth saturation (4.17).
+TEST(DriverData, SecondDriverObeysTheClosedLoop) {
+  const MeasurementLog log = Fig619Data(1, 0.0, 0.0);
+  const auto& v = log.Column("v_true");
+  const auto& vref = log.Column("vref");
+  const auto& I = log.Column("I_true");
+  const auto& p = log.Column("p_true");
+  std::size_t saturated = 0, braking = 0;
+  for (std::size_t k = 0; k + 1 < p.size(); ++k) {
+    const double error = vref[k] - v[k];
+    const double power = kDriver.Kp * error + I[k];
+    const double delivered = models::SmoothSaturation(power, kDriver.pmax, kDriver.smoothness);
+    ASSERT_NEAR(p[k], delivered, 1e-6 * kDriver.pmax) << k;
+    const double rate = kDriver.Ki * error + (delivered - power) / kDriver.Kb;
+    ASSERT_NEAR(I[k + 1], I[k] + 0.1 * rate, 1e-6 * kDriver.pmax) << k;
+    saturated += power > kDriver.pmax ? 1 : 0;
+    braking += delivered < 0.0 ? 1 : 0;
+  }
+  EXPECT_GT(saturated, p.size() / 100) << "the driver saturates";
+  EXPECT_GT(braking, p.size() / 20) << "and brakes";
+}
+
+// The window's gradient and dynamics Jacobians against central differences: relative 1e-5. The
+// objective is O(1e5) at this deliberately poor point, so the steps are 1e-4 of each variable's
+// scale: rounding then costs ≈ 1e5·1e-16/1e-4 = 1e-7 and truncation O(h²) less still.
+TEST(DriverMheWindow, LinearizationMatchesFiniteDifferences) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
+    const std::vector<DriverParameter> all = {DriverParameter::kKp, DriverParameter::kKi,
+                                              DriverParameter::kKb};
+    DriverMheWindow window(models::TruckParams{}, kDriver, all, method, 8, data.dt,
+                           DriverMheSigma{});
+    data.ExtendThesisIntegrator(data.rows(), kDriver);
+    window.SetMeasurements(data, 2000);
+    DriverArrival arrival;
+    arrival.mean = StageStateVector::Constant(6, 0.5);
+    arrival.information = StageStateMatrix::Identity(6, 6);
+    window.SetArrival(arrival);
+    const Eigen::Vector3d x0(data.s[2000] + 1.0, data.v[2000] - 0.2, 3.0);
+    ParameterVector rho(3);
+    rho << 0.9, 1.1, 1.3;
+    DriverMheVariables z = window.Rollout(x0, rho);
+    z.x[3](1) += 0.05;  // a defect, so c_k is exercised too
+    StageQp qp = window.MakeQp();
+    window.Linearize(z, &qp);
+    // ∂(½J)/∂x_k(i) = g_k(i) + (Aᵀ terms vanish: J has no dynamics), checked on a few entries.
+    auto half_cost = [&](const DriverMheVariables& trial) { return 0.5 * window.Objective(trial); };
+    for (int k : {0, 3, 7}) {
+      for (int i = 0; i < 3; ++i) {
+        DriverMheVariables plus = z, minus = z;
+        const double h = 1e-4 * (i == 0 ? 100.0 : 1.0);
+        plus.x[k](i) += h;
+        minus.x[k](i) -= h;
+        const double numeric = (half_cost(plus) - half_cost(minus)) / (2 * h);
+        EXPECT_NEAR(qp.gradient[k](i), numeric, 1e-5 * (1.0 + std::abs(numeric)))
+            << DriverMheMethodName(method) << " k " << k << " state " << i;
+      }
+      for (int i = 0; i < 2; ++i) {
+        DriverMheVariables plus = z, minus = z;
+        const double h = i == 0 ? 1e-4 : 1e-6;
+        plus.u[k](i) += h;
+        minus.u[k](i) -= h;
+        const double numeric = (half_cost(plus) - half_cost(minus)) / (2 * h);
+        EXPECT_NEAR(qp.gradient[k](6 + i), numeric, 1e-5 * (1.0 + std::abs(numeric)));
+      }
+    }
+    // The parameters: the sum of the stage gradients' ρ entries.
+    for (int j = 0; j < 3; ++j) {
+      double analytic = 0.0;
+      for (int k = 0; k < 8; ++k) analytic += qp.gradient[k](3 + j);
+      DriverMheVariables plus = z, minus = z;
+      plus.rho(j) += 1e-4;
+      minus.rho(j) -= 1e-4;
+      const double numeric = (half_cost(plus) - half_cost(minus)) / 2e-4;
+      EXPECT_NEAR(analytic, numeric, 1e-5 * (1.0 + std::abs(numeric))) << "parameter " << j;
+    }
+    // The dynamics: column j of A_k and B_k against differences of F.
+    const int k = 4;
+    for (int col = 0; col < 8; ++col) {
+      DriverMheVariables plus = z, minus = z;
+      const double h = 1e-6;
+      auto bump = [&](DriverMheVariables& w, double delta) {
+        if (col < 3)
+          w.x[k](col) += delta;
+        else if (col < 6)
+          w.rho(col - 3) += delta;
+        else
+          w.u[k](col - 6) += delta;
+      };
+      bump(plus, h);
+      bump(minus, -h);
+      const Eigen::Vector3d fp =
+          window.Transition<double>(plus.x[k], plus.u[k](0), plus.u[k](1), plus.rho.data());
+      const Eigen::Vector3d fm =
+          window.Transition<double>(minus.x[k], minus.u[k](0), minus.u[k](1), minus.rho.data());
+      const Eigen::Vector3d numeric = (fp - fm) / (2 * h);
+      for (int i = 0; i < 3; ++i) {
+        const double analytic = col < 6 ? qp.A[k](i, col) : qp.B[k](i, col - 6);
+        EXPECT_NEAR(analytic, numeric(i), 1e-5 * (1.0 + std::abs(numeric(i))))
+            << "row " << i << " column " << col;
+      }
+    }
+    // The defect.
+    const Eigen::Vector3d f2 =
+        window.Transition<double>(z.x[2], z.u[2](0), z.u[2](1), z.rho.data());
+    EXPECT_NEAR(qp.c[2](1), f2(1) - z.x[3](1), 1e-12);
+  }
+}
+
+// On noise-free data the true gains and states make every residual zero, so the window solved
+// to convergence from 10 % off must return the truth (to the solver's tolerance; 1e-6 is the
+// accuracy of the converged estimate on this 10 s window, dominated by the weak arrival pull).
+TEST(DriverSqp, RecoversTheTruthOnNoiseFreeData) {
+  const MeasurementLog log = Fig619Data(1, 0.0, 0.0);
+  DriverMheData data = DriverMheData::FromLog(log);
+  const int N = 100;
+  DriverMheSigma sigma = DataSigma(0.01);
+  models::DriverParams guess = kDriver;
+  guess.Kp *= 0.9;
+  guess.Ki *= 1.1;
+  DriverMheWindow window(models::TruckParams{}, guess, kGains, DriverMheMethod::kAugmented, N,
+                         data.dt, sigma);
+  const std::size_t start = 1500;
+  window.SetMeasurements(data, start);
+  DriverArrival arrival;  // a weak prior, centred 10 % off
+  arrival.mean = StageStateVector::Zero(5);
+  arrival.mean << data.s[start], data.v[start], 0.0, 1.0, 1.0;
+  arrival.information = StageStateMatrix::Zero(5, 5);
+  arrival.information(3, 3) = arrival.information(4, 4) = 1e-6;
+  window.SetArrival(arrival);
+  const double integrator = log.Column("I_true")[start];
+  DriverMheVariables z = window.Rollout(
+      {data.s[start], data.v[start] + 0.1, 0.8 * integrator / DriverMheWindow::kPowerScale},
+      ParameterVector::Ones(2));
+  DriverSqpSolver solver;
+  const SolverSummary summary = solver.Solve(window, &z);
+  ASSERT_TRUE(summary.converged()) << summary.FullReport();
+  const ParameterVector estimate = window.Physical(z.rho);
+  EXPECT_NEAR(estimate(0), kDriver.Kp, 1e-6 * kDriver.Kp);
+  EXPECT_NEAR(estimate(1), kDriver.Ki, 1e-6 * kDriver.Ki);
+  EXPECT_NEAR(z.x[0](2) * DriverMheWindow::kPowerScale, integrator, 1.0);
+  EXPECT_LE(summary.max_defect, 1e-9);
+}
+
+// The Fig. 6.19 experiment with the augmented MHE: from 90 % of the true K_p and K_i it converges
+// to within 2 % of both (the bound) and stays there for the rest of the 900 s log; every
+// window is solved. The settling time: 2 % is reached within 300 s on every seed tried.
+TEST(DriverMhe, AugmentedConvergesOnTheFig619Data) {
+  for (std::uint64_t seed : {1, 2, 3}) {
+    const MeasurementLog log = Fig619Data(seed);
+    const DriverMheResult result =
+        RunDriverMhe(log, models::TruckParams{}, Fig619Options(DriverMheMethod::kAugmented));
+    ASSERT_EQ(result.samples.size(), log.rows() - 50);
+    EXPECT_EQ(result.failed_steps, 0) << result.first_failure;
+    EXPECT_EQ(result.failed_arrival, 0);
+    EXPECT_TRUE(result.converged);
+    double worst_after_settling = 0.0;
+    for (const DriverMheSample& sample : result.samples) {
+      if (sample.t < 300.0) continue;
+      worst_after_settling =
+          std::max({worst_after_settling, std::abs(Relative(sample.estimate(0), kDriver.Kp)),
+                    std::abs(Relative(sample.estimate(1), kDriver.Ki))});
+    }
+    EXPECT_LE(worst_after_settling, 0.02) << "seed " << seed;
+    // The reported σ is consistent with the error: within 3σ at the end.
+    const DriverMheSample& last = result.samples.back();
+    EXPECT_LE(std::abs(last.estimate(0) - kDriver.Kp), 3.0 * last.deviation(0)) << seed;
+    EXPECT_LE(std::abs(last.estimate(1) - kDriver.Ki), 3.0 * last.deviation(1)) << seed;
+    // The unmeasured integrator is tracked: within 3 kW (1.5 σ_p) of the truth at the end.
+    EXPECT_NEAR(last.integrator, log.Column("I_true").back(), 3000.0) << seed;
+  }
+}
+
+// The same data with the Table 6.3 slope deviation (1.7e-3 rad) as the θ weight although θ is
+// exact: the free θ_k absorb the speed noise, the estimated speed follows the noisy measurement,
+// and the errors-in-variables bias of the open-loop fit returns in a small form, +1 to +1.3 %
+// on K_p. It stays inside the 2 % bound; the test pins that the bias is positive and larger
+// than with the data's own weights, so that the explanation in docs/results.md stays true.
+TEST(DriverMhe, SlopeWeightBelowTheDataBiasesTheGains) {
+  const MeasurementLog log = Fig619Data(1);
+  DriverMheOptions loose = Fig619Options(DriverMheMethod::kAugmented);
+  loose.sigma.theta = 1.7e-3;
+  loose.sigma.vref = 0.01;
+  const DriverMheResult biased = RunDriverMhe(log, models::TruckParams{}, loose);
+  const DriverMheResult matched =
+      RunDriverMhe(log, models::TruckParams{}, Fig619Options(DriverMheMethod::kAugmented));
+  const double biased_kp = Relative(biased.samples.back().estimate(0), kDriver.Kp);
+  const double matched_kp = Relative(matched.samples.back().estimate(0), kDriver.Kp);
+  std::printf("final K_p error: Table 6.3 slope weight %+.2f %%, the data's weight %+.2f %%\n",
+              100 * biased_kp, 100 * matched_kp);
+  EXPECT_GT(biased_kp, 0.005);
+  EXPECT_LT(biased_kp, 0.02);
+  EXPECT_LT(std::abs(matched_kp), 0.5 * biased_kp);
+}
+
+// The thesis method (4.19)–(4.23) on the same data, as a documented reproduction: the integrator
+// "measurement" built from the arrival gains feeds the gains' own error back, and the estimate
+// runs away, as the thesis found (Fig. 6.19). The test records it: the estimates leave the ±50 %
+// band and the run is not reported as converged.
+TEST(DriverMhe, ThesisMethodIsUnstableOnTheSameData) {
+  const MeasurementLog log = Fig619Data(1);
+  const DriverMheResult result =
+      RunDriverMhe(log, models::TruckParams{}, Fig619Options(DriverMheMethod::kThesis));
+  ASSERT_FALSE(result.samples.empty());
+  double worst = 0.0;
+  for (const DriverMheSample& sample : result.samples) {
+    worst = std::max({worst, std::abs(Relative(sample.estimate(0), kDriver.Kp)),
+                      std::abs(Relative(sample.estimate(1), kDriver.Ki))});
+  }
+  std::printf("thesis method: largest relative error %.1f, final K_p/K_p,true %.2f\n", worst,
+              result.samples.back().estimate(0) / kDriver.Kp);
+  EXPECT_GT(worst, 0.5);
+  EXPECT_FALSE(result.converged);
+}
+
+TEST(DriverMhe, RejectsBadOptionsAndShortLogs) {
+  const MeasurementLog log = Fig619Data(1);
+  DriverMheOptions options = Fig619Options(DriverMheMethod::kAugmented);
+  options.horizon = 0;
+  EXPECT_THROW(RunDriverMhe(log, models::TruckParams{}, options), OptionError);
+  options = Fig619Options(DriverMheMethod::kAugmented);
+  options.sigma.p = -1.0;
+  EXPECT_THROW(RunDriverMhe(log, models::TruckParams{}, options), OptionError);
+  options = Fig619Options(DriverMheMethod::kAugmented);
+  options.estimated = {DriverParameter::kKp, DriverParameter::kKp};
+  EXPECT_THROW(RunDriverMhe(log, models::TruckParams{}, options), OptionError);
+  options = Fig619Options(DriverMheMethod::kAugmented);
+  options.horizon = static_cast<int>(log.rows());
+  EXPECT_THROW(RunDriverMhe(log, models::TruckParams{}, options), InputError);
+  EXPECT_THROW(ParseDriverMheMethod("closed"), OptionError);
+  EXPECT_THROW(ParseDriverParameter("Kd"), OptionError);
+}
+
+}  // namespace
+}  // namespace longhaul
