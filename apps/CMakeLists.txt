@@ -9,6 +9,7 @@ add_executable(longhaul
   demo_plant.cc
   demo_prediction.cc
   demo_solvers.cc
+  driver_mhe_command.cc
   mhe_command.cc
   plot.cc
   predict_command.cc

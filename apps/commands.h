@@ -15,6 +15,7 @@ void AddMheCommand(CLI::App& app);
 void AddSolveWindowCommand(CLI::App& app);
 void AddCompareCommand(CLI::App& app);
 void AddFitDriverCommand(CLI::App& app);
+void AddDriverMheCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
 

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddSolveWindowCommand(app);
   longhaul::apps::AddCompareCommand(app);
   longhaul::apps::AddFitDriverCommand(app);
+  longhaul::apps::AddDriverMheCommand(app);
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);
   if (argc > 1 && argv[1][0] != '-') {

@@ -1,0 +1,243 @@
+// `longhaul driver-mhe`: closed-loop identification of driver model #2 (Section 4.2.2) by moving
+// horizon estimation over a whole log, the thesis method or the augmented one.
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "apps/commands.h"
+#include "estimation/driver_mhe.h"
+#include "problems/atomic_file.h"
+#include "problems/errors.h"
+#include "problems/measurement_log.h"
+#include "problems/truck_file.h"
+#include "problems/truck_parameters.h"
+
+namespace longhaul::apps {
+namespace {
+
+struct DriverMheArguments {
+  std::string data;
+  std::string truck;
+  std::string method = "augmented";
+  std::string init;
+  double Kb = 1.0;
+  bool Kb_given = false;
+  double pmax = 3.5e5;
+  double smoothness = 5e-6;
+  int horizon = 50;
+  int iterations = 1;
+  std::string solver = "rti";
+  std::string arrival;  // default: by method
+  std::string sigma;
+  double prior_std = 0.2;
+  double drift = 0.0;
+  std::string out;
+  std::string summary;
+};
+
+nlohmann::json Named(const std::vector<DriverParameter>& estimated, const ParameterVector& v) {
+  nlohmann::json object = nlohmann::json::object();
+  for (std::size_t j = 0; j < estimated.size(); ++j) {
+    const double value = v(static_cast<int>(j));
+    object[DriverParameterName(estimated[j])] =
+        std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
+  }
+  return object;
+}
+
+DriverMheOptions Resolve(const DriverMheArguments& a) {
+  DriverMheOptions options;
+  options.method = ParseDriverMheMethod(a.method);
+  options.initial.Kb = a.Kb;
+  options.initial.pmax = a.pmax;
+  options.initial.smoothness = a.smoothness;
+  options.estimated.clear();
+  const auto init = ParseNamedValues(a.init, {"Kp", "Ki", "Kb"}, "--init");
+  if (init.empty()) {
+    throw OptionError("--init: name the parameters to estimate with their initial values, e.g. "
+                      "Kp=6.8e5,Ki=2.3e5");
+  }
+  for (const char* name : {"Kp", "Ki", "Kb"}) {  // estimated in this order
+    const auto found = init.find(name);
+    if (found == init.end()) continue;
+    const double value = found->second;
+    if (!(value > 0.0)) throw OptionError(std::string("--init: ") + name + " must be positive");
+    const DriverParameter parameter = ParseDriverParameter(name);
+    if (parameter == DriverParameter::kKb && a.Kb_given) {
+      throw OptionError("--init names Kb, so it is estimated: drop --Kb (the fixed value)");
+    }
+    options.estimated.push_back(parameter);
+    DriverParameterField(options.initial, parameter) = value;
+  }
+  for (const auto& [name, value] :
+       ParseNamedValues(a.sigma, {"s", "v", "p", "vref", "theta", "I"}, "--sigma")) {
+    if (!(value > 0.0)) throw OptionError("--sigma: " + name + " must be positive");
+    double* field = name == "s"      ? &options.sigma.s
+                    : name == "v"    ? &options.sigma.v
+                    : name == "p"    ? &options.sigma.p
+                    : name == "vref" ? &options.sigma.vref
+                    : name == "theta" ? &options.sigma.theta
+                                      : &options.sigma.I;
+    *field = value;
+  }
+  options.horizon = a.horizon;
+  options.iterations = a.iterations;
+  options.converge = a.solver == "sqp";
+  if (!a.arrival.empty()) {
+    options.arrival_given = true;
+    options.arrival = a.arrival == "fixed" ? DriverArrivalMode::kFixed : DriverArrivalMode::kUpdated;
+  }
+  options.prior_relative_std = a.prior_std;
+  options.parameter_drift = a.drift;
+  return options;
+}
+
+void Run(const DriverMheArguments& a) {
+  const DriverMheOptions options = Resolve(a);
+  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p", "vref", "theta"});
+  std::string names;
+  for (DriverParameter p : options.estimated) {
+    names += (names.empty() ? "" : ",") + std::string(DriverParameterName(p));
+  }
+  Progress("driver-mhe", "estimating " + names + " over " + std::to_string(log.rows()) +
+                             " samples of " + a.data + " (" + a.method + ", " + a.solver +
+                             ", N = " + std::to_string(a.horizon) + ")");
+  const DriverMheResult result =
+      RunDriverMhe(log, truck.params, options, [](std::size_t done, std::size_t all) {
+        Progress("driver-mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
+      });
+  const int np = static_cast<int>(options.estimated.size());
+  if (!a.out.empty()) {
+    MeasurementLog table;
+    std::vector<double> t, integrator, failed;
+    for (const DriverMheSample& sample : result.samples) {
+      t.push_back(sample.t);
+      integrator.push_back(sample.integrator);
+      failed.push_back(sample.status == SolverStatus::kConverged ||
+                               sample.status == SolverStatus::kMaxIterations
+                           ? 0.0
+                           : 1.0);
+    }
+    table.AddColumn("t", t);
+    for (int j = 0; j < np; ++j) {
+      std::vector<double> estimate, deviation;
+      for (const DriverMheSample& sample : result.samples) {
+        estimate.push_back(sample.estimate(j));
+        deviation.push_back(std::isfinite(sample.deviation(j)) ? sample.deviation(j) : -1.0);
+      }
+      const std::string name = DriverParameterName(options.estimated[j]);
+      table.AddColumn(name, estimate);
+      table.AddColumn("std_" + name, deviation);
+    }
+    table.AddColumn("I", integrator);
+    table.AddColumn("failed", failed);
+    WriteLog(a.out, table,
+             {"longhaul driver-mhe --data " + a.data + " --method " + a.method + " --init " +
+                  a.init + " --horizon " + std::to_string(a.horizon) + " --solver " + a.solver,
+              "I = the integrator state at the window's end [W]; std_<name> = -1 where the "
+              "covariance could not be computed; failed = 1 where the step failed and the last "
+              "good estimate was kept"});
+  }
+  const DriverMheSample& last = result.samples.back();
+  if (!a.summary.empty()) {
+    std::vector<double> times;
+    for (const DriverMheSample& sample : result.samples) times.push_back(sample.step_time_us);
+    std::sort(times.begin(), times.end());
+    const auto rank = [&](double q) {
+      return times[std::min(times.size() - 1,
+                            static_cast<std::size_t>(std::ceil(q * times.size())) - 1)];
+    };
+    nlohmann::json summary = {
+        {"estimates", Named(options.estimated, last.estimate)},
+        {"std", Named(options.estimated, last.deviation)},
+        {"converged", result.converged},
+        {"method", a.method},
+        {"solver", a.solver},
+        {"horizon", a.horizon},
+        {"steps", result.samples.size()},
+        {"failed_steps", result.failed_steps},
+        {"failed_arrival_updates", result.failed_arrival},
+        {"final_integrator_W", last.integrator},
+        {"step_time_us", {{"median", rank(0.5)}, {"p90", rank(0.9)}, {"max", times.back()}}},
+        {"data", a.data},
+    };
+    if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
+    WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
+  }
+  std::string final_line;
+  for (int j = 0; j < np; ++j) {
+    final_line += std::string(j == 0 ? "" : ", ") + DriverParameterName(options.estimated[j]) +
+                  " " + FormatNumber(last.estimate(j), 6) + " ± " +
+                  FormatNumber(last.deviation(j), 2);
+  }
+  Progress("driver-mhe", final_line + (result.converged ? " (settled)" : " (not settled)"));
+  if (result.failed_steps > 0) {
+    Progress("driver-mhe", std::to_string(result.failed_steps) +
+                               " windows failed and kept the last good estimate; first: " +
+                               result.first_failure);
+  }
+}
+
+}  // namespace
+
+void AddDriverMheCommand(CLI::App& app) {
+  auto a = std::make_shared<DriverMheArguments>();
+  CLI::App* command = app.add_subcommand(
+      "driver-mhe",
+      "Closed-loop identification of driver model #2 (4.18) by moving horizon estimation:\n"
+      "--method thesis, the thesis's constructed integrator measurement (4.19)-(4.23), or\n"
+      "augmented, the integrator an unmeasured state and the wheel power measured (Section 7.4).");
+  command->add_option("--data", a->data, "log with t, s, v, p, vref, theta")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--truck", a->truck, "truck JSON (default: the Table 6.1 truck)")
+      ->check(CLI::ExistingFile);
+  command->add_option("--method", a->method, "thesis or augmented")
+      ->check(CLI::IsMember({"thesis", "augmented"}))
+      ->capture_default_str();
+  command->add_option("--init", a->init,
+                      "the parameters to estimate and their initial values, NAME=VAL,... of "
+                      "Kp, Ki, Kb")
+      ->required();
+  command->add_option("--Kb", a->Kb, "back-calculation gain K_b [s] when it is not estimated")
+      ->check(CLI::PositiveNumber)
+      ->each([a](const std::string&) { a->Kb_given = true; })
+      ->capture_default_str();
+  command->add_option("--pmax", a->pmax, "power limit p_max [W]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--smoothness", a->smoothness, "a of the smooth saturation (4.17) [1/W]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--horizon", a->horizon, "N, samples in the window after its first")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  command->add_option("--iterations", a->iterations, "rti: Gauss-Newton steps per sample")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  command->add_option("--solver", a->solver, "rti (one step per sample) or sqp (to convergence)")
+      ->check(CLI::IsMember({"rti", "sqp"}))
+      ->capture_default_str();
+  command->add_option("--arrival", a->arrival,
+                      "updated or fixed (default: updated for augmented, fixed for thesis)")
+      ->check(CLI::IsMember({"updated", "fixed"}));
+  command->add_option("--sigma", a->sigma,
+                      "measurement deviations s=,v=,p=,vref=,theta=,I= (defaults 7 m, 0.5 m/s, "
+                      "2000 W, 0.01 m/s, 1.7e-3 rad, 2000 W)");
+  command->add_option("--prior-std", a->prior_std,
+                      "σ of the first prior on each parameter, relative to its initial value")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--drift", a->drift,
+                      "random walk of the parameters per sample, relative (updated arrival)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  command->add_option("--out", a->out, "estimates over time (CSV: t, each name, std_<name>, I)");
+  command->add_option("--summary", a->summary, "JSON summary (keys estimates, converged)");
+  command->callback([a] { Run(*a); });
+}
+
+}  // namespace longhaul::apps

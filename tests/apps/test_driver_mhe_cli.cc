@@ -1,0 +1,84 @@
+// `longhaul construct --kind driver2` and `longhaul driver-mhe` as a user meets them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "problems/atomic_file.h"
+#include "problems/measurement_log.h"
+#include "tests/support/cli_testing.h"
+
+namespace longhaul {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CliResult;
+using testing::ExpectOneErrorLine;
+using testing::Q;
+using testing::RunCli;
+using testing::Scratch;
+
+constexpr double kKp = 7.5832e5, kKi = 2.6019e5;  // the constructed driver (Fig. 6.20 gains)
+// The data's own deviations: speed noise 0.05 m/s, θ and v_ref exact (tight weights).
+const char* const kSigma = " --sigma v=0.05,theta=1e-5,vref=1e-4";
+
+TEST(DriverMheCli, AugmentedIdentifiesTheGainsAndWritesTheFixedKeys) {
+  const fs::path folder = Scratch("driver_mhe");
+  ASSERT_EQ(RunCli("construct --kind driver2 --duration 900 --out " + Q(folder / "d.csv")).code,
+            0);
+  const CliResult r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
+                             " --init Kp=6.82488e5,Ki=2.34171e5" + kSigma + " --out " +
+                             Q(folder / "est.csv") + " --summary " + Q(folder / "s.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("windows"), std::string::npos) << "progress on stderr";
+  const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(folder / "s.json"));
+  ASSERT_TRUE(j.contains("estimates"));
+  ASSERT_TRUE(j.contains("converged"));
+  EXPECT_TRUE(j["converged"].get<bool>());
+  // Within the library test's 2 % (tests/estimation/test_driver_mhe.cc).
+  EXPECT_NEAR(j["estimates"]["Kp"].get<double>(), kKp, 0.02 * kKp);
+  EXPECT_NEAR(j["estimates"]["Ki"].get<double>(), kKi, 0.02 * kKi);
+  const MeasurementLog est = ReadLog(folder / "est.csv", {"t", "Kp", "std_Kp", "Ki", "std_Ki", "I"});
+  EXPECT_EQ(est.rows(), 9001u - 50u);
+  EXPECT_EQ(j["steps"].get<std::size_t>(), est.rows());
+}
+
+TEST(DriverMheCli, ThesisMethodRunsAndIsNotSettled) {
+  const fs::path folder = Scratch("driver_mhe_thesis");
+  ASSERT_EQ(RunCli("construct --kind driver2 --duration 300 --out " + Q(folder / "d.csv")).code,
+            0);
+  const CliResult r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
+                             " --method thesis --init Kp=6.82488e5,Ki=2.34171e5" + kSigma +
+                             " --summary " + Q(folder / "s.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(folder / "s.json"));
+  EXPECT_FALSE(j["converged"].get<bool>());
+  EXPECT_EQ(j["method"], "thesis");
+}
+
+TEST(DriverMheCli, BadInputGetsOneErrorLine) {
+  const fs::path folder = Scratch("driver_mhe_bad");
+  ASSERT_EQ(RunCli("construct --kind rich --duration 20 --out " + Q(folder / "rich.csv")).code, 0);
+  CliResult r = RunCli("driver-mhe --data " + Q(folder / "rich.csv") + " --init Kp=7e5");
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "column 'p' is missing");
+  ASSERT_EQ(RunCli("construct --kind driver2 --duration 20 --out " + Q(folder / "d.csv")).code, 0);
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kd=3");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "Kd");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5,Kb=2 --Kb 1");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "drop --Kb");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --sigma p=-2");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--sigma");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --horizon 500 --summary " +
+             Q(folder / "never.json"));
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "--horizon");
+  EXPECT_FALSE(fs::exists(folder / "never.json"));
+}
+
+}  // namespace
+}  // namespace longhaul
