@@ -5,6 +5,7 @@ add_executable(longhaul
   demo_command.cc
   demo_mhe.cc
   demo_driver.cc
+  demo_driver_mhe.cc
   fit_driver_command.cc
   demo_plant.cc
   demo_prediction.cc

@@ -36,6 +36,10 @@ std::string DemoPlant(const DemoContext& context);
 // The driver #1 open-loop fit on constructed closed-loop data (Figs. 6.15-6.18).
 std::string DemoDriverFit(const DemoContext& context);
 
+// Closed-loop driver identification, the thesis method and the augmented MHE (Fig. 6.19), with
+// predictions from the identified gains.
+std::string DemoDriverMhe(const DemoContext& context);
+
 // Predictions against the reference plant at 1-65 km and the sensitivity of Section 6.5.1
 // (Figs. 6.20-6.24).
 std::string DemoPrediction(const DemoContext& context);

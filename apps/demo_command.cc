@@ -24,6 +24,7 @@ namespace {
 struct DemoArguments {
   std::string out = "demo-output";
   std::uint64_t seed = 1;
+  std::string only;  // one section's name; empty: all
 };
 
 struct DataSection {
@@ -64,8 +65,9 @@ std::string DataTable(const std::vector<DataSection>& sections) {
     const std::vector<double>& t = section.log.Column("t");
     md << "| " << section.kind << " | " << section.log.rows() << " | "
        << FormatNumber(t.back() - t.front()) << " | " << FormatNumber(*low, 4) << " – "
-       << FormatNumber(*high, 4) << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "s"), 4)
-       << " | " << FormatNumber(MeasuredNoiseDeviation(section.log, "v"), 4) << " | "
+       << FormatNumber(*high, 4) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "s"), 4) << " | "
+       << FormatNumber(MeasuredNoiseDeviation(section.log, "v"), 4) << " | "
        << FormatNumber(MeasuredNoiseDeviation(section.log, "tau"), 4) << " | "
        << FormatNumber(MeasuredNoiseDeviation(section.log, "theta"), 4) << " |\n";
   }
@@ -87,9 +89,9 @@ std::string DemoConstructedData(const DemoContext& context) {
     options.seed = context.seed;
     DataSection section{name, name + ".csv", "fig_" + name + "_data.png",
                         ConstructData(context.truck.params, options)};
-    WriteLog(context.out / section.csv, section.log,
-             {"longhaul demo: constructed " + name + " data, seed " +
-              std::to_string(context.seed)});
+    WriteLog(
+        context.out / section.csv, section.log,
+        {"longhaul demo: constructed " + name + " data, seed " + std::to_string(context.seed)});
     Progress("demo", "drawing " + section.figure);
     RenderFigure(DataFigure("Constructed " + name + " data (Section 6.1, cf. Fig. " +
                                 (name == "rich" ? "6.1" : "6.7") + ")",
@@ -123,6 +125,7 @@ std::vector<DemoSection> DemoSections() {
       {"truck-parameter MHE", DemoMhe},
       {"window solvers", DemoSolvers},
       {"driver fit", DemoDriverFit},
+      {"driver MHE", DemoDriverMhe},
       {"reference plant", DemoPlant},
       {"prediction", DemoPrediction},
   };
@@ -141,7 +144,15 @@ void Run(const DemoArguments& a) {
   if (ec || !fs::is_directory(context.out)) {
     throw InputError(a.out, 0, 0, "cannot create the output folder: " + ec.message());
   }
-  const std::vector<DemoSection> sections = DemoSections();
+  std::vector<DemoSection> sections = DemoSections();
+  if (!a.only.empty()) {
+    std::string names;
+    for (const DemoSection& section : sections) names += (names.empty() ? "" : ", ") + section.name;
+    std::erase_if(sections, [&](const DemoSection& section) { return section.name != a.only; });
+    if (sections.empty()) {
+      throw OptionError("--only: no section '" + a.only + "' (sections: " + names + ")");
+    }
+  }
   std::ostringstream md;
   md << "# longhaul demo report\n\n"
      << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
@@ -166,6 +177,8 @@ void AddDemoCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--seed", arguments->seed, "seed of every random draw")
       ->capture_default_str();
+  command->add_option("--only", arguments->only,
+                      "run one section only, by name (e.g. \"driver MHE\"; default: all)");
   command->callback([arguments] { Run(*arguments); });
 }
 

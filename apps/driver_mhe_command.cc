@@ -56,8 +56,9 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
   options.estimated.clear();
   const auto init = ParseNamedValues(a.init, {"Kp", "Ki", "Kb"}, "--init");
   if (init.empty()) {
-    throw OptionError("--init: name the parameters to estimate with their initial values, e.g. "
-                      "Kp=6.8e5,Ki=2.3e5");
+    throw OptionError(
+        "--init: name the parameters to estimate with their initial values, e.g. "
+        "Kp=6.8e5,Ki=2.3e5");
   }
   for (const char* name : {"Kp", "Ki", "Kb"}) {  // estimated in this order
     const auto found = init.find(name);
@@ -74,10 +75,10 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
   for (const auto& [name, value] :
        ParseNamedValues(a.sigma, {"s", "v", "p", "vref", "theta", "I"}, "--sigma")) {
     if (!(value > 0.0)) throw OptionError("--sigma: " + name + " must be positive");
-    double* field = name == "s"      ? &options.sigma.s
-                    : name == "v"    ? &options.sigma.v
-                    : name == "p"    ? &options.sigma.p
-                    : name == "vref" ? &options.sigma.vref
+    double* field = name == "s"       ? &options.sigma.s
+                    : name == "v"     ? &options.sigma.v
+                    : name == "p"     ? &options.sigma.p
+                    : name == "vref"  ? &options.sigma.vref
                     : name == "theta" ? &options.sigma.theta
                                       : &options.sigma.I;
     *field = value;
@@ -87,7 +88,8 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
   options.converge = a.solver == "sqp";
   if (!a.arrival.empty()) {
     options.arrival_given = true;
-    options.arrival = a.arrival == "fixed" ? DriverArrivalMode::kFixed : DriverArrivalMode::kUpdated;
+    options.arrival =
+        a.arrival == "fixed" ? DriverArrivalMode::kFixed : DriverArrivalMode::kUpdated;
   }
   options.prior_relative_std = a.prior_std;
   options.parameter_drift = a.drift;
@@ -175,9 +177,9 @@ void Run(const DriverMheArguments& a) {
   }
   Progress("driver-mhe", final_line + (result.converged ? " (settled)" : " (not settled)"));
   if (result.failed_steps > 0) {
-    Progress("driver-mhe", std::to_string(result.failed_steps) +
-                               " windows failed and kept the last good estimate; first: " +
-                               result.first_failure);
+    Progress("driver-mhe",
+             std::to_string(result.failed_steps) +
+                 " windows failed and kept the last good estimate; first: " + result.first_failure);
   }
 }
 
@@ -198,9 +200,10 @@ void AddDriverMheCommand(CLI::App& app) {
   command->add_option("--method", a->method, "thesis or augmented")
       ->check(CLI::IsMember({"thesis", "augmented"}))
       ->capture_default_str();
-  command->add_option("--init", a->init,
-                      "the parameters to estimate and their initial values, NAME=VAL,... of "
-                      "Kp, Ki, Kb")
+  command
+      ->add_option("--init", a->init,
+                   "the parameters to estimate and their initial values, NAME=VAL,... of "
+                   "Kp, Ki, Kb")
       ->required();
   command->add_option("--Kb", a->Kb, "back-calculation gain K_b [s] when it is not estimated")
       ->check(CLI::PositiveNumber)
@@ -221,18 +224,21 @@ void AddDriverMheCommand(CLI::App& app) {
   command->add_option("--solver", a->solver, "rti (one step per sample) or sqp (to convergence)")
       ->check(CLI::IsMember({"rti", "sqp"}))
       ->capture_default_str();
-  command->add_option("--arrival", a->arrival,
-                      "updated or fixed (default: updated for augmented, fixed for thesis)")
+  command
+      ->add_option("--arrival", a->arrival,
+                   "updated or fixed (default: updated for augmented, fixed for thesis)")
       ->check(CLI::IsMember({"updated", "fixed"}));
   command->add_option("--sigma", a->sigma,
                       "measurement deviations s=,v=,p=,vref=,theta=,I= (defaults 7 m, 0.5 m/s, "
                       "2000 W, 0.01 m/s, 1.7e-3 rad, 2000 W)");
-  command->add_option("--prior-std", a->prior_std,
-                      "σ of the first prior on each parameter, relative to its initial value")
+  command
+      ->add_option("--prior-std", a->prior_std,
+                   "σ of the first prior on each parameter, relative to its initial value")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  command->add_option("--drift", a->drift,
-                      "random walk of the parameters per sample, relative (updated arrival)")
+  command
+      ->add_option("--drift", a->drift,
+                   "random walk of the parameters per sample, relative (updated arrival)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   command->add_option("--out", a->out, "estimates over time (CSV: t, each name, std_<name>, I)");

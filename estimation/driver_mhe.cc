@@ -376,7 +376,8 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
     } else {
       arrival = FixedDriverArrival(window, z, prior_information);
     }
-    if (progress && ((start + 1) % std::max<std::size_t>(1, windows / 10) == 0 || start + 1 == windows)) {
+    if (progress &&
+        ((start + 1) % std::max<std::size_t>(1, windows / 10) == 0 || start + 1 == windows)) {
       progress(start + 1, windows);
     }
   }

@@ -8,6 +8,7 @@
 // (closed-loop driver MHE, first-order uncertainty propagation).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -35,6 +36,26 @@ T SmoothSaturation(const T& power, const T& p_max, const T& a) {
   const T upper = power + p_max;
   const T lower = power - p_max;
   return upper * atan(a * upper) * inv_pi - lower * atan(a * lower) * inv_pi;
+}
+
+// The inverse of (4.17) on doubles: the p with sat_a(p) = y, for |y| < p_max (sat_a maps the
+// real line onto (−p_max, p_max), increasing). Newton's method from p = y; y at or beyond the
+// limits is first moved 1/(π a)·1e-3 inside them. Used to start a smooth-saturated loop from a
+// measured power by (5.9).
+inline double SmoothSaturationInverse(double y, double p_max, double a) {
+  const double inside = 1e-3 / (std::numbers::pi * a);
+  y = std::clamp(y, -p_max + inside, p_max - inside);
+  double p = y;
+  for (int i = 0; i < 100; ++i) {
+    const double upper = a * (p + p_max), lower = a * (p - p_max);
+    const double slope =
+        (std::atan(upper) - std::atan(lower)) / std::numbers::pi +
+        (upper / (1.0 + upper * upper) - lower / (1.0 + lower * lower)) / std::numbers::pi;
+    const double step = (SmoothSaturation(p, p_max, a) - y) / slope;
+    p -= step;
+    if (std::abs(step) <= 1e-9 * (1.0 + std::abs(p))) break;
+  }
+  return p;
 }
 
 }  // namespace longhaul::models

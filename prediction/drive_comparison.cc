@@ -19,9 +19,18 @@ bool PredictFrom(const Road& road, const ClosedLoop& loop, const ReferenceDrive&
   if (BuildRoadPlan(road, {s0, horizon, ds}, plan) != RoadPlanStatus::kOk) return false;
   InitialState start;
   start.v = drive.SpeedAt(s0);
-  start.I = IntegratorFromPower(loop, drive.PowerAt(s0), plan->vlim.front() - start.v);
+  double power = drive.PowerAt(s0);
+  if (integrator == IntegratorKind::kThesisSmooth) {
+    // (5.9) wants the power before saturation: invert (4.17).
+    power = models::SmoothSaturationInverse(power, loop.driver.pmax, loop.driver.smoothness);
+  }
+  start.I = IntegratorFromPower(loop, power, plan->vlim.front() - start.v);
   if (integrator == IntegratorKind::kThesis) {
     PredictThesisForm(*plan, loop, start, out);
+  } else if (integrator == IntegratorKind::kThesisSmooth) {
+    ThesisIntegratorOptions options;
+    options.saturation = models::Saturation::kSmooth;
+    PredictThesisForm(*plan, loop, start, out, options);
   } else {
     FastIntegrator().Predict(*plan, loop, start, out);
   }

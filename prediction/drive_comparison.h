@@ -44,7 +44,11 @@ class ReferenceDrive {
   std::vector<double> s_, t_, v_, tau_, p_;
 };
 
-enum class IntegratorKind { kThesis, kFast };
+enum class IntegratorKind {
+  kThesis,        // Function 1 with the clamp, as `longhaul predict --integrator thesis`
+  kFast,          // the fast form (fast_integrator.h)
+  kThesisSmooth,  // Function 1 with the smooth saturation (4.17), for loops identified with it
+};
 
 struct TrackingErrors {
   double horizon = 0.0;          // requested [m]

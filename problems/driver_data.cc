@@ -108,6 +108,27 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
   return log;
 }
 
+Road RoadOfDriverLog(const MeasurementLog& log) {
+  const auto& s = log.Column("s_true");
+  const auto& vref = log.Column("vref");
+  const auto& theta = log.Column("theta_true");
+  Road road;
+  road.source = log.source();
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    if (!road.s.empty() && !(s[k] > road.s.back())) continue;
+    const double alt =
+        road.s.empty() ? 0.0 : road.alt.back() + (s[k] - road.s.back()) * std::tan(theta[k - 1]);
+    road.s.push_back(s[k]);
+    road.vlim.push_back(vref[k]);
+    road.alt.push_back(alt);
+    road.stop.push_back(0.0);
+  }
+  if (road.size() < 2) {
+    throw InputError(log.source(), 0, 0, "the truck never moves, so the log gives no road");
+  }
+  return road;
+}
+
 DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin, double from,
                                double to) {
   if (!(p_max > 0.0) || !(margin >= 0.0) || margin >= p_max) {

@@ -36,6 +36,7 @@
 #include "models/driver.h"
 #include "models/truck.h"
 #include "problems/measurement_log.h"
+#include "problems/road.h"
 
 namespace longhaul {
 
@@ -62,6 +63,13 @@ struct DriverDataOptions {
 MeasurementLog ConstructDriverData(const models::TruckParams& truck,
                                    const models::DriverParams& driver,
                                    const DriverDataOptions& options);
+
+// The road a constructed driver log was driven on, for predictions along it: the points are the
+// rows where the truck advances (s_true), vlim = vref there, and the altitude integrated from the
+// slope, alt_{k+1} = alt_k + (s_{k+1} − s_k)·tan θ_k, so that the road plan (5.2.1) gives back
+// θ to within the slope's change over one sample (≈ 2 m). Throws InputError naming the log if a
+// column is missing or the truck never moves.
+Road RoadOfDriverLog(const MeasurementLog& log);
 
 // The samples of one open-loop fit, prepared from a log (columns t, v, p, vref).
 struct DriverFitData {

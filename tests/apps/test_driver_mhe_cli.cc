@@ -25,11 +25,10 @@ const char* const kSigma = " --sigma v=0.05,theta=1e-5,vref=1e-4";
 
 TEST(DriverMheCli, AugmentedIdentifiesTheGainsAndWritesTheFixedKeys) {
   const fs::path folder = Scratch("driver_mhe");
-  ASSERT_EQ(RunCli("construct --kind driver2 --duration 900 --out " + Q(folder / "d.csv")).code,
-            0);
-  const CliResult r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
-                             " --init Kp=6.82488e5,Ki=2.34171e5" + kSigma + " --out " +
-                             Q(folder / "est.csv") + " --summary " + Q(folder / "s.json"));
+  ASSERT_EQ(RunCli("construct --kind driver2 --duration 900 --out " + Q(folder / "d.csv")).code, 0);
+  const CliResult r =
+      RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=6.82488e5,Ki=2.34171e5" +
+             kSigma + " --out " + Q(folder / "est.csv") + " --summary " + Q(folder / "s.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("windows"), std::string::npos) << "progress on stderr";
   const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(folder / "s.json"));
@@ -39,15 +38,15 @@ TEST(DriverMheCli, AugmentedIdentifiesTheGainsAndWritesTheFixedKeys) {
   // Within the library test's 2 % (tests/estimation/test_driver_mhe.cc).
   EXPECT_NEAR(j["estimates"]["Kp"].get<double>(), kKp, 0.02 * kKp);
   EXPECT_NEAR(j["estimates"]["Ki"].get<double>(), kKi, 0.02 * kKi);
-  const MeasurementLog est = ReadLog(folder / "est.csv", {"t", "Kp", "std_Kp", "Ki", "std_Ki", "I"});
+  const MeasurementLog est =
+      ReadLog(folder / "est.csv", {"t", "Kp", "std_Kp", "Ki", "std_Ki", "I"});
   EXPECT_EQ(est.rows(), 9001u - 50u);
   EXPECT_EQ(j["steps"].get<std::size_t>(), est.rows());
 }
 
 TEST(DriverMheCli, ThesisMethodRunsAndIsNotSettled) {
   const fs::path folder = Scratch("driver_mhe_thesis");
-  ASSERT_EQ(RunCli("construct --kind driver2 --duration 300 --out " + Q(folder / "d.csv")).code,
-            0);
+  ASSERT_EQ(RunCli("construct --kind driver2 --duration 300 --out " + Q(folder / "d.csv")).code, 0);
   const CliResult r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
                              " --method thesis --init Kp=6.82488e5,Ki=2.34171e5" + kSigma +
                              " --summary " + Q(folder / "s.json"));
@@ -73,8 +72,8 @@ TEST(DriverMheCli, BadInputGetsOneErrorLine) {
   r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --sigma p=-2");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "--sigma");
-  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --horizon 500 --summary " +
-             Q(folder / "never.json"));
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
+             " --init Kp=7e5 --horizon 500 --summary " + Q(folder / "never.json"));
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, "--horizon");
   EXPECT_FALSE(fs::exists(folder / "never.json"));

@@ -246,5 +246,23 @@ TEST(SmoothSaturation, TendsToTheHardSaturationAsOneOverA) {
               -SmoothSaturation(2e5, d.pmax, d.smoothness), roundoff);
 }
 
+// The inverse of (4.17) gives back p: sat_a(inverse(sat_a(p))) = sat_a(p) to 1e-6 W, and p itself
+// to 1e-6 relative where sat_a is not flat (|p| ≤ 2 p_max; beyond, sat_a's slope ~1e-2 turns
+// the 1e-9 W rounding into larger changes of p, which then no longer matter).
+TEST(SmoothSaturation, InverseGivesThePowerBack) {
+  const DriverParams d;
+  for (double p = -2.0 * d.pmax; p <= 2.0 * d.pmax; p += 0.05 * d.pmax) {
+    const double y = SmoothSaturation(p, d.pmax, d.smoothness);
+    const double back = models::SmoothSaturationInverse(y, d.pmax, d.smoothness);
+    EXPECT_NEAR(back, p, 1e-6 * d.pmax) << p;
+    EXPECT_NEAR(SmoothSaturation(back, d.pmax, d.smoothness), y, 1e-6) << p;
+  }
+  // At and beyond the limits the answer is finite and maps just inside them.
+  const double top = models::SmoothSaturationInverse(d.pmax, d.pmax, d.smoothness);
+  EXPECT_TRUE(std::isfinite(top));
+  EXPECT_LT(SmoothSaturation(top, d.pmax, d.smoothness), d.pmax);
+  EXPECT_GT(SmoothSaturation(top, d.pmax, d.smoothness), 0.99 * d.pmax);
+}
+
 }  // namespace
 }  // namespace longhaul
