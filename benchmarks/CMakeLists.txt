@@ -10,3 +10,6 @@ target_link_libraries(bench_window_solvers PRIVATE longhaul_estimation benchmark
 
 add_executable(bench_prediction bench_prediction.cc)
 target_link_libraries(bench_prediction PRIVATE longhaul_prediction benchmark::benchmark)
+
+add_executable(bench_driver_mhe bench_driver_mhe.cc)
+target_link_libraries(bench_driver_mhe PRIVATE longhaul_estimation benchmark::benchmark)

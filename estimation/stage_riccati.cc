@@ -100,11 +100,15 @@ KktStatus SolveStageQpDense(const StageQp& qp, StageStep* step) {
     K.block(0, row, variables, nx) = G.transpose();
     rhs.segment(row, nx) = -qp.c[k];
   }
-  if (!K.allFinite() || !rhs.allFinite()) return KktStatus::kNonFinite;
-  const Eigen::FullPivLU<Eigen::MatrixXd> lu(K);
-  if (!lu.isInvertible()) return KktStatus::kSingular;
-  const Eigen::VectorXd solution = lu.solve(rhs);
   step->Resize(qp);
+  if (!K.allFinite() || !rhs.allFinite()) return KktStatus::kNonFinite;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(K);
+  const Eigen::VectorXd solution = lu.solve(rhs);
+  if (!solution.allFinite()) return KktStatus::kNonFinite;
+  // A singular matrix shows as a solution that does not solve the system.
+  if ((K * solution - rhs).norm() > 1e-8 * (rhs.norm() + K.norm() * solution.norm())) {
+    return KktStatus::kSingular;
+  }
   for (int k = 0; k < N; ++k) {
     step->dxi[k] = solution.segment(k * nw, nx);
     if (nu > 0) step->du[k] = solution.segment(k * nw + nx, nu);

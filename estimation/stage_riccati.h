@@ -39,7 +39,8 @@ class StageRiccatiSolver {
 };
 
 // The reference: the KKT matrix of the whole QP, variables (ξ_0, u_0, …, u_{N−1}, ξ_N) and one
-// multiplier per dynamics row, factorized by dense LU with full pivoting. O(N³); for tests.
+// multiplier per dynamics row, factorized by dense LU with partial pivoting (the thesis's
+// baseline). O(N³); for tests and the benchmark's baseline.
 KktStatus SolveStageQpDense(const StageQp& qp, StageStep* step);
 
 }  // namespace longhaul

@@ -1,0 +1,100 @@
+// One RTI step of the closed-loop driver MHE (linearize (4.18) by automatic differentiation, solve
+// the stage QP, update) with the Riccati recursion, against the same step with the stage QP
+// solved by a dense LU of the whole KKT matrix (the thesis's layout and factorization) as the
+// baseline in the same binary; and the whole 900 s Fig. 6.19 run.
+//
+//   build/benchmarks/bench_driver_mhe --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// Realistic state: the Fig. 6.19 data (closed loop #2, speed noise 0.05 m/s, power noise 2 kW), K_p
+// and K_i estimated, the window at t = 100 s warm-started from a converged solution.
+#include <benchmark/benchmark.h>
+
+#include "estimation/driver_mhe.h"
+#include "problems/driver_data.h"
+
+namespace {
+
+using namespace longhaul;
+
+MeasurementLog Fig619Data() {
+  DriverDataOptions options;
+  options.model = models::DriverModel::kModel2;
+  options.saturation = models::Saturation::kSmooth;
+  options.speed_noise = 0.05;
+  return ConstructDriverData(models::TruckParams{}, models::DriverParams{}, options);
+}
+
+DriverMheSigma DataSigma() {
+  DriverMheSigma sigma;
+  sigma.v = 0.05;
+  sigma.theta = 1e-5;
+  sigma.vref = 1e-4;
+  return sigma;
+}
+
+struct Fixture {
+  MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  DriverMheWindow window;
+  DriverMheVariables warm;
+
+  explicit Fixture(int horizon)
+      : window(models::TruckParams{}, models::DriverParams{},
+               {DriverParameter::kKp, DriverParameter::kKi}, DriverMheMethod::kAugmented, horizon,
+               0.1, DataSigma()) {
+    window.SetMeasurements(data, 1000);
+    DriverArrival arrival;
+    arrival.mean = StageStateVector::Zero(5);
+    arrival.mean << data.s[1000], data.v[1000], log.Column("I_true")[1000] / 1e4, 1.0, 1.0;
+    arrival.information = StageStateMatrix::Identity(5, 5);
+    window.SetArrival(arrival);
+    warm = window.Rollout(arrival.mean.head<3>(), ParameterVector::Ones(2));
+    DriverSqpSolver().Solve(window, &warm);
+    for (auto& x : warm.x) x(1) += 0.01;  // as a shifted window: not yet fitted
+  }
+};
+
+void BM_DriverRtiStep(benchmark::State& state, bool dense) {
+  const int horizon = static_cast<int>(state.range(0));
+  Fixture fixture(horizon);
+  DriverSqpSolver solver;
+  StageQp qp = fixture.window.MakeQp();
+  StageStep step;
+  StageRiccatiSolver riccati;
+  for (auto _ : state) {
+    DriverMheVariables z = fixture.warm;
+    if (dense) {
+      fixture.window.Linearize(z, &qp);
+      if (SolveStageQpDense(qp, &step) != KktStatus::kOk) {
+        state.SkipWithError("the dense KKT solve failed");
+        break;
+      }
+      for (int k = 0; k <= horizon; ++k) z.x[k] += step.dxi[k].head<3>();
+    } else {
+      benchmark::DoNotOptimize(solver.Iterate(fixture.window, &z, 1));
+    }
+    benchmark::DoNotOptimize(z.rho.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_DriverRtiStep, dense, true)->Arg(50)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DriverRtiStep, riccati, false)
+    ->Arg(50)
+    ->Arg(200)
+    ->Unit(benchmark::kMicrosecond);
+
+// The whole Fig. 6.19 run: 8951 windows of N = 50, one RTI step each, with covariance and arrival.
+void BM_DriverMheRun(benchmark::State& state) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheOptions options;
+  options.initial.Kp *= 0.9;
+  options.initial.Ki *= 0.9;
+  options.sigma = DataSigma();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(RunDriverMhe(log, models::TruckParams{}, options).converged);
+  }
+}
+BENCHMARK(BM_DriverMheRun)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
