@@ -33,6 +33,7 @@ struct DriverMheArguments {
   std::string sigma;
   double prior_std = 0.2;
   double drift = 0.0;
+  double speed_floor = 1.0;
   std::string out;
   std::string summary;
 };
@@ -93,6 +94,7 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
   }
   options.prior_relative_std = a.prior_std;
   options.parameter_drift = a.drift;
+  options.speed_floor = a.speed_floor;
   return options;
 }
 
@@ -114,12 +116,13 @@ void Run(const DriverMheArguments& a) {
   const int np = static_cast<int>(options.estimated.size());
   if (!a.out.empty()) {
     MeasurementLog table;
-    std::vector<double> t, integrator, failed;
+    std::vector<double> t, integrator, failed, skipped;
     for (const DriverMheSample& sample : result.samples) {
       t.push_back(sample.t);
-      integrator.push_back(sample.integrator);
-      failed.push_back(sample.status == SolverStatus::kConverged ||
-                               sample.status == SolverStatus::kMaxIterations
+      integrator.push_back(std::isfinite(sample.integrator) ? sample.integrator : 0.0);
+      skipped.push_back(sample.skipped ? 1.0 : 0.0);
+      failed.push_back(!sample.skipped && (sample.status == SolverStatus::kConverged ||
+                                           sample.status == SolverStatus::kMaxIterations)
                            ? 0.0
                            : 1.0);
     }
@@ -136,12 +139,14 @@ void Run(const DriverMheArguments& a) {
     }
     table.AddColumn("I", integrator);
     table.AddColumn("failed", failed);
-    WriteLog(a.out, table,
-             {"longhaul driver-mhe --data " + a.data + " --method " + a.method + " --init " +
-                  a.init + " --horizon " + std::to_string(a.horizon) + " --solver " + a.solver,
-              "I = the integrator state at the window's end [W]; std_<name> = -1 where the "
-              "covariance could not be computed; failed = 1 where the step failed and the last "
-              "good estimate was kept"});
+    table.AddColumn("skipped", skipped);
+    WriteLog(
+        a.out, table,
+        {"longhaul driver-mhe --data " + a.data + " --method " + a.method + " --init " + a.init +
+             " --horizon " + std::to_string(a.horizon) + " --solver " + a.solver,
+         "I = the integrator state at the window's end [W]; std_<name> = -1 where the "
+         "covariance could not be computed; failed = 1 where the step failed and the last "
+         "good estimate was kept; skipped = 1 where the measured speed fell below --speed-floor"});
   }
   const DriverMheSample& last = result.samples.back();
   if (!a.summary.empty()) {
@@ -162,6 +167,7 @@ void Run(const DriverMheArguments& a) {
         {"steps", result.samples.size()},
         {"failed_steps", result.failed_steps},
         {"failed_arrival_updates", result.failed_arrival},
+        {"skipped_windows", result.skipped_windows},
         {"final_integrator_W", last.integrator},
         {"step_time_us", {{"median", rank(0.5)}, {"p90", rank(0.9)}, {"max", times.back()}}},
         {"data", a.data},
@@ -176,6 +182,10 @@ void Run(const DriverMheArguments& a) {
                   FormatNumber(last.deviation(j), 2);
   }
   Progress("driver-mhe", final_line + (result.converged ? " (settled)" : " (not settled)"));
+  if (result.skipped_windows > 0) {
+    Progress("driver-mhe", std::to_string(result.skipped_windows) +
+                               " windows came below the speed floor and were skipped");
+  }
   if (result.failed_steps > 0) {
     Progress("driver-mhe",
              std::to_string(result.failed_steps) +
@@ -240,6 +250,11 @@ void AddDriverMheCommand(CLI::App& app) {
       ->add_option("--drift", a->drift,
                    "random walk of the parameters per sample, relative (updated arrival)")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  command
+      ->add_option("--speed-floor", a->speed_floor,
+                   "windows with a measured speed below this are skipped [m/s]")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   command->add_option("--out", a->out, "estimates over time (CSV: t, each name, std_<name>, I)");
   command->add_option("--summary", a->summary, "JSON summary (keys estimates, converged)");

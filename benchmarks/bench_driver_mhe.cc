@@ -3,7 +3,8 @@
 // solved by a dense LU of the whole KKT matrix (the thesis's layout and factorization) as the
 // baseline in the same binary; and the whole 900 s Fig. 6.19 run.
 //
-//   build/benchmarks/bench_driver_mhe --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   build/benchmarks/bench_driver_mhe --benchmark_repetitions=5
+//   --benchmark_report_aggregates_only=true
 //
 // Realistic state: the Fig. 6.19 data (closed loop #2, speed noise 0.05 m/s, power noise 2 kW), K_p
 // and K_i estimated, the window at t = 100 s warm-started from a converged solution.

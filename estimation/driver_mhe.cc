@@ -3,6 +3,7 @@
 #include <ceres/jet.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -269,6 +270,9 @@ bool DriverMheOptions::IsValid(std::string* why) const {
   if (!(prior_relative_std > 0.0) || !std::isfinite(prior_relative_std)) {
     return fail("the prior deviation of the parameters must be positive");
   }
+  if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
+    return fail("the speed floor must be positive");
+  }
   if (!(parameter_drift >= 0.0) || !std::isfinite(parameter_drift)) {
     return fail("the parameter drift must be non-negative");
   }
@@ -302,25 +306,47 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
   const ParameterVector prior_information = ParameterVector::Constant(np, prior_weight);
   const ParameterVector drift = ParameterVector::Constant(np, options.parameter_drift);
 
-  // The first window: x_0 from the measurements and (5.9), ρ = 1 (the initial driver).
-  if (thesis) data.ExtendThesisIntegrator(N + 1, options.initial);
-  const double integrator0 =
-      models::Driver2IntegratorFromPower(options.initial, data.p[0], data.vref[0] - data.v[0]);
-  const double integrator0_sigma =
-      thesis ? options.sigma.I : std::hypot(options.sigma.p, options.initial.Kp * options.sigma.v);
-  const Eigen::Vector3d x0(data.s[0], data.v[0], integrator0 / DriverMheWindow::kPowerScale);
-  DriverArrival arrival;
-  arrival.mean = StageStateVector(window.state_size());
-  arrival.mean << x0, ParameterVector::Ones(np);
-  arrival.information = StageStateMatrix::Zero(window.state_size(), window.state_size());
-  const double initial_sigma[3] = {options.sigma.s, options.sigma.v,
-                                   integrator0_sigma / DriverMheWindow::kPowerScale};
-  for (int i = 0; i < 3; ++i)
-    arrival.information(i, i) = 1.0 / (initial_sigma[i] * initial_sigma[i]);
-  arrival.information.bottomRightCorner(np, np) = prior_information.asDiagonal();
+  // A window's start from its measurements: x_0 = (s^m_0, v^m_0, I_0 by (5.9) with the gains ρ),
+  // and an arrival with the measurement deviations on x_0 and `parameter_information` on ρ.
+  const auto fresh_start = [&](const ParameterVector& rho,
+                               const StageStateMatrix& parameter_information, std::size_t row,
+                               DriverArrival* arrival) {
+    models::DriverParams driver = window.Driver(rho.data());
+    const double error = data.vref[row] - data.v[row];
+    const double integrator = thesis
+                                  ? data.integrator[row]
+                                  : models::Driver2IntegratorFromPower(driver, data.p[row], error);
+    const double integrator_sigma =
+        thesis ? options.sigma.I : std::hypot(options.sigma.p, driver.Kp * options.sigma.v);
+    const Eigen::Vector3d x0(data.s[row], data.v[row], integrator / DriverMheWindow::kPowerScale);
+    arrival->mean = StageStateVector(window.state_size());
+    arrival->mean << x0, rho;
+    arrival->information = StageStateMatrix::Zero(window.state_size(), window.state_size());
+    const Eigen::Vector3d sigma(options.sigma.s, options.sigma.v,
+                                integrator_sigma / DriverMheWindow::kPowerScale);
+    arrival->information.topLeftCorner<3, 3>() = sigma.cwiseAbs2().cwiseInverse().asDiagonal();
+    arrival->information.bottomRightCorner(np, np) = parameter_information;
+    return x0;
+  };
+  // The information on ρ alone of an arrival (the states marginalized out), for a restart.
+  const auto parameter_marginal = [&](const DriverArrival& arrival) {
+    const StageStateMatrix& P = arrival.information;
+    const Eigen::Matrix3d xx = P.topLeftCorner<3, 3>();
+    const Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix3d> pseudo(xx);
+    const StageStateMatrix xr = P.topRightCorner(3, np);
+    StageStateMatrix marginal = P.bottomRightCorner(np, np) - xr.transpose() * pseudo.solve(xr);
+    return StageStateMatrix(0.5 * (marginal + marginal.transpose()));
+  };
 
+  // The first window: ρ = 1 (the initial driver), the prior on each gain.
+  if (thesis) data.ExtendThesisIntegrator(N + 1, options.initial);
+  DriverArrival arrival;
+  const StageStateMatrix prior = prior_information.asDiagonal();
   window.SetMeasurements(data, 0);
-  DriverMheVariables z = window.Rollout(x0, ParameterVector::Ones(np));
+  DriverMheVariables z;
+  bool restart = true;  // the next window starts from its measurements
+  ParameterVector rho = ParameterVector::Ones(np);
+  StageStateMatrix restart_information = prior;
   DriverSqpSolver solver;
   DriverMheResult result;
   const std::size_t windows = data.rows() - N;
@@ -328,15 +354,38 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
   for (std::size_t start = 0; start < windows; ++start) {
     if (thesis) {
       models::DriverParams arrival_driver = options.initial;
-      const ParameterVector physical = window.Physical(arrival.mean.tail(np));
+      const ParameterVector physical =
+          window.Physical(restart ? rho : ParameterVector(arrival.mean.tail(np)));
       for (int j = 0; j < np; ++j) {
         DriverParameterField(arrival_driver, options.estimated[j]) = physical(j);
       }
       data.ExtendThesisIntegrator(start + N + 1, arrival_driver);
     }
     window.SetMeasurements(data, start);
-    window.SetArrival(arrival);
-    if (start > 0) {
+    DriverMheSample sample;
+    sample.t = data.t[start + N];
+    // Space for v → 0: (4.2) divides by v, so windows that come near standstill are skipped.
+    double slowest = data.v[start];
+    for (std::size_t k = start; k <= start + N; ++k) slowest = std::min(slowest, data.v[k]);
+    if (!(slowest >= options.speed_floor)) {
+      if (!restart) restart_information = parameter_marginal(arrival);
+      restart = true;
+      ++result.skipped_windows;
+      sample.skipped = true;
+      sample.status = SolverStatus::kNonFinite;
+      sample.estimate = window.Physical(rho);
+      sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
+      sample.integrator = std::numeric_limits<double>::quiet_NaN();
+      result.samples.push_back(sample);
+      continue;
+    }
+    if (restart) {
+      const Eigen::Vector3d x0 = fresh_start(rho, restart_information, start, &arrival);
+      window.SetArrival(arrival);
+      z = window.Rollout(x0, rho);
+      restart = false;
+    } else {
+      window.SetArrival(arrival);
       // Warm start: the previous solution shifted by one sample.
       for (int k = 0; k < options.horizon; ++k) z.x[k] = z.x[k + 1];
       for (int k = 0; k + 1 < options.horizon; ++k) z.u[k] = z.u[k + 1];
@@ -347,28 +396,33 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
     const auto step_start = Clock::now();
     const SolverSummary summary = options.converge ? solver.Solve(window, &z)
                                                    : solver.Iterate(window, &z, options.iterations);
-    DriverMheSample sample;
     sample.step_time_us = MicrosecondsSince(step_start);
-    sample.t = data.t[start + N];
     sample.status = summary.status;
-    if (!summary.usable() || !Finite(z)) {
+    const bool failed = !summary.usable() || !Finite(z);
+    if (failed) {
       ++result.failed_steps;
       if (result.first_failure.empty()) {
-        result.first_failure = "t = " + std::to_string(sample.t) + " s: " + summary.message;
+        result.first_failure = "t = " + std::to_string(sample.t) + " s: " +
+                               (summary.message.empty() ? "non-finite estimate" : summary.message);
       }
       z = warm;
     }
-    sample.estimate = window.Physical(z.rho);
+    if (Finite(z)) rho = z.rho;
+    sample.estimate = window.Physical(rho);
     sample.integrator = z.x[N](2) * DriverMheWindow::kPowerScale;
     ParameterMatrix covariance;
-    if (solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
+    if (!failed && solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
       sample.deviation = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
     } else {
       sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
     }
     result.samples.push_back(sample);
-    // The next window's arrival.
-    if (arrival_mode == DriverArrivalMode::kUpdated) {
+    // The next window's arrival; after a failure the next window restarts from its measurements
+    // with the information on the gains kept.
+    if (failed || !Finite(z)) {
+      restart_information = parameter_marginal(window.arrival());
+      restart = true;
+    } else if (arrival_mode == DriverArrivalMode::kUpdated) {
       if (!UpdatedDriverArrival(window, z, drift, &arrival)) {
         ++result.failed_arrival;
         arrival = FixedDriverArrival(window, z, prior_information);
@@ -383,7 +437,8 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
   }
 
   // Settled: every window solved and the last settle_window seconds within tolerance.
-  result.converged = result.failed_steps == 0 && !result.samples.empty();
+  result.converged =
+      result.failed_steps == 0 && result.skipped_windows == 0 && !result.samples.empty();
   const DriverMheSample& last = result.samples.back();
   for (const DriverMheSample& sample : result.samples) {
     if (sample.t < last.t - result.settle_window) continue;

@@ -99,6 +99,9 @@ struct DriverMheOptions {
   // Random walk of the parameters per sample, relative σ (updated arrival only).
   double parameter_drift = 0.0;
   DriverMheSigma sigma;
+  // Windows whose measured speed falls below this are skipped [m/s] ((4.2) divides by v); the
+  // window after them starts afresh from its measurements, the information on the gains kept.
+  double speed_floor = 1.0;
 
   bool IsValid(std::string* why) const;
 };
@@ -110,12 +113,14 @@ struct DriverMheSample {
   double integrator = 0.0;    // I at the window's end [W]
   SolverStatus status = SolverStatus::kMaxIterations;
   double step_time_us = 0.0;
+  bool skipped = false;  // the window came below the speed floor and was not solved
 };
 
 struct DriverMheResult {
   std::vector<DriverMheSample> samples;
   int failed_steps = 0;
   int failed_arrival = 0;
+  int skipped_windows = 0;  // below the speed floor
   std::string first_failure;
   // Every window solved and the estimates settled: over the last `settle_window` seconds each
   // estimate moved by less than `settle_tolerance` of its final value, and stayed finite.

@@ -344,6 +344,31 @@ TEST(DriverMhe, AugmentedConvergesOnTheFig619Data) {
   }
 }
 
+// K_b named too (the thesis's ρ of (4.20)): from 90 %, 90 % and 80 % the three settle within
+// 2 % (the smooth saturation's leak (p_sat − p)/K_b acts on every sample, so K_b is observable
+// away from the limits too). And from half the true gains the two-gain MHE still converges.
+TEST(DriverMhe, EstimatesKbAndConvergesFromHalfTheGains) {
+  const MeasurementLog log = Fig619Data(1);
+  DriverMheOptions options = Fig619Options(DriverMheMethod::kAugmented);
+  options.estimated = {DriverParameter::kKp, DriverParameter::kKi, DriverParameter::kKb};
+  options.initial.Kb = 0.8 * kDriver.Kb;
+  DriverMheResult result = RunDriverMhe(log, models::TruckParams{}, options);
+  ASSERT_EQ(result.failed_steps, 0) << result.first_failure;
+  EXPECT_TRUE(result.converged);
+  const ParameterVector& three = result.samples.back().estimate;
+  EXPECT_NEAR(three(0), kDriver.Kp, 0.02 * kDriver.Kp);
+  EXPECT_NEAR(three(1), kDriver.Ki, 0.02 * kDriver.Ki);
+  EXPECT_NEAR(three(2), kDriver.Kb, 0.02 * kDriver.Kb);
+
+  options = Fig619Options(DriverMheMethod::kAugmented);
+  options.initial.Kp = 0.5 * kDriver.Kp;
+  options.initial.Ki = 0.5 * kDriver.Ki;
+  result = RunDriverMhe(log, models::TruckParams{}, options);
+  ASSERT_EQ(result.failed_steps, 0) << result.first_failure;
+  EXPECT_NEAR(result.samples.back().estimate(0), kDriver.Kp, 0.02 * kDriver.Kp);
+  EXPECT_NEAR(result.samples.back().estimate(1), kDriver.Ki, 0.02 * kDriver.Ki);
+}
+
 // The same data with the Table 6.3 slope deviation (1.7e-3 rad) as the θ weight although θ is
 // exact: the free θ_k absorb the speed noise, the estimated speed follows the noisy measurement,
 // and the errors-in-variables bias of the open-loop fit returns in a small form, +1 to +1.3 %
@@ -384,6 +409,27 @@ TEST(DriverMhe, ThesisMethodIsUnstableOnTheSameData) {
               result.samples.back().estimate(0) / kDriver.Kp);
   EXPECT_GT(worst, 0.5);
   EXPECT_FALSE(result.converged);
+}
+
+// Speed near zero is a reported status, not a crash: windows whose measured speed comes below the
+// floor are skipped and counted, the estimate is kept, and the window after them starts afresh
+// from its measurements with the information on the gains kept, so the estimate recovers.
+TEST(DriverMhe, SkipsWindowsBelowTheSpeedFloorAndRecovers) {
+  MeasurementLog log = Fig619Data(1);
+  std::vector<double>& v = log.MutableColumn("v");
+  for (std::size_t k = 4000; k < 4005; ++k) v[k] = 0.5;  // a sensor drop-out
+  const DriverMheResult result =
+      RunDriverMhe(log, models::TruckParams{}, Fig619Options(DriverMheMethod::kAugmented));
+  // Every window holding one of the 5 rows: 5 + N of them.
+  EXPECT_EQ(result.skipped_windows, 5 + 50);
+  EXPECT_EQ(result.failed_steps, 0) << result.first_failure;
+  EXPECT_FALSE(result.converged) << "a run with skipped windows is not reported as settled";
+  const DriverMheSample& skipped = result.samples[4000 - 50];
+  EXPECT_TRUE(skipped.skipped);
+  EXPECT_TRUE(std::isfinite(skipped.estimate(0)));
+  const DriverMheSample& last = result.samples.back();
+  EXPECT_NEAR(last.estimate(0), kDriver.Kp, 0.02 * kDriver.Kp);
+  EXPECT_NEAR(last.estimate(1), kDriver.Ki, 0.02 * kDriver.Ki);
 }
 
 TEST(DriverMhe, RejectsBadOptionsAndShortLogs) {
