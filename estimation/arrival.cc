@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 
+#include "estimation/marginalize.h"
 #include "problems/errors.h"
 
 namespace longhaul {
@@ -13,7 +14,8 @@ namespace {
 constexpr int kMaxStage = kMaxAugmented + 2;  // w = (ξ_0, u_0)
 using StageVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxStage, 1>;
 using StageMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStage, kMaxStage>;
-using MapMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAugmented, kMaxStage>;
+using MapMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAugmented, kMaxStage>;
 
 }  // namespace
 
@@ -80,20 +82,8 @@ bool UpdatedArrival(const MheWindow& window, const MheVariables& z, ArrivalCost*
     H(nx + i, nx + i) += qu(i);
     h(nx + i) += qu(i) * window.measured_input(0)(i);
   }
-  const Eigen::LLT<StageMatrix> llt(H);
-  if (llt.info() != Eigen::Success) return false;
-  const StageVector w_hat = llt.solve(h);
-  const MapMatrix H_inv_Mt = llt.solve(M.transpose()).transpose();  // (H⁻¹Mᵀ)ᵀ = M H⁻¹
-  const AugmentedMatrix covariance = H_inv_Mt * M.transpose();      // M H⁻¹ Mᵀ
-  const Eigen::LLT<AugmentedMatrix> cov_llt(covariance);
-  if (cov_llt.info() != Eigen::Success) return false;
-  AugmentedMatrix information = cov_llt.solve(AugmentedMatrix::Identity(nx, nx));
-  information = 0.5 * (information + information.transpose()).eval();
-  const AugmentedVector mean = f_bar + M * (w_hat - w_bar);
-  if (!information.allFinite() || !mean.allFinite()) return false;
-  next->information = information;
-  next->mean = mean;
-  return true;
+  return MarginalizeStageZero(H, h, M, f_bar, w_bar, AugmentedVector::Zero(nx).eval(),
+                              &next->information, &next->mean);
 }
 
 }  // namespace longhaul

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 
+#include "estimation/marginalize.h"
 #include "problems/errors.h"
 
 namespace longhaul {
@@ -224,8 +225,9 @@ bool UpdatedDriverArrival(const DriverMheWindow& window, const DriverMheVariable
     residual(i) = r[i].a;
     for (int c = 0; c < nw; ++c) J(i, c) = r[i].v(c);
   }
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStageState, kMaxStageVariables> M =
-      Eigen::MatrixXd::Zero(nx, nw);
+  using MapMatrix =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxStageState, kMaxStageVariables>;
+  MapMatrix M = MapMatrix::Zero(nx, nw);
   StageStateVector f_bar(nx);
   for (int i = 0; i < 3; ++i) {
     for (int c = 0; c < nw; ++c) M(i, c) = x1(i).v(c);
@@ -244,20 +246,10 @@ bool UpdatedDriverArrival(const DriverMheWindow& window, const DriverMheVariable
   StageVector h = H * w_bar - J.transpose() * residual;
   H.topLeftCorner(nx, nx) += arrival.information;
   h.head(nx) += arrival.information * arrival.mean;
-  const Eigen::LLT<StageMatrix> llt(H);
-  if (llt.info() != Eigen::Success) return false;
-  const StageVector w_hat = llt.solve(h);
-  StageStateMatrix covariance = M * llt.solve(M.transpose());
-  for (int j = 0; j < np && j < drift.size(); ++j) covariance(3 + j, 3 + j) += drift(j) * drift(j);
-  const Eigen::LLT<StageStateMatrix> cov_llt(covariance);
-  if (cov_llt.info() != Eigen::Success) return false;
-  StageStateMatrix information = cov_llt.solve(StageStateMatrix::Identity(nx, nx));
-  information = 0.5 * (information + information.transpose()).eval();
-  const StageStateVector mean = f_bar + M * (w_hat - w_bar);
-  if (!information.allFinite() || !mean.allFinite()) return false;
-  next->information = information;
-  next->mean = mean;
-  return true;
+  StageStateVector process_noise = StageStateVector::Zero(nx);
+  for (int j = 0; j < np && j < drift.size(); ++j) process_noise(3 + j) = drift(j) * drift(j);
+  return MarginalizeStageZero(H, h, M, f_bar, w_bar, process_noise, &next->information,
+                              &next->mean);
 }
 
 bool DriverMheOptions::IsValid(std::string* why) const {

@@ -47,22 +47,6 @@ DriverParameter ParseDriverParameter(const std::string& name) {
   throw OptionError("unknown driver parameter '" + name + "' (allowed: Kp, Ki, Kb)");
 }
 
-double& DriverParameterField(models::DriverParams& driver, DriverParameter parameter) {
-  switch (parameter) {
-    case DriverParameter::kKp:
-      return driver.Kp;
-    case DriverParameter::kKi:
-      return driver.Ki;
-    case DriverParameter::kKb:
-      break;
-  }
-  return driver.Kb;
-}
-
-double DriverParameterField(const models::DriverParams& driver, DriverParameter parameter) {
-  return DriverParameterField(const_cast<models::DriverParams&>(driver), parameter);
-}
-
 bool DriverMheSigma::IsValid(std::string* why) const {
   if (Positive(s) && Positive(v) && Positive(p) && Positive(vref) && Positive(theta) &&
       Positive(I)) {

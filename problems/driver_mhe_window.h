@@ -56,8 +56,24 @@ enum class DriverParameter { kKp, kKi, kKb };
 const char* DriverParameterName(DriverParameter parameter);  // "Kp", "Ki", "Kb"
 // Throws OptionError naming the allowed values.
 DriverParameter ParseDriverParameter(const std::string& name);
-double& DriverParameterField(models::DriverParams& driver, DriverParameter parameter);
-double DriverParameterField(const models::DriverParams& driver, DriverParameter parameter);
+// The driver's field of one parameter (for any scalar: double, ceres::Jet).
+template <typename T>
+T& DriverParameterField(models::BasicDriverParams<T>& driver, DriverParameter parameter) {
+  switch (parameter) {
+    case DriverParameter::kKp:
+      return driver.Kp;
+    case DriverParameter::kKi:
+      return driver.Ki;
+    case DriverParameter::kKb:
+      break;
+  }
+  return driver.Kb;
+}
+template <typename T>
+const T& DriverParameterField(const models::BasicDriverParams<T>& driver,
+                              DriverParameter parameter) {
+  return DriverParameterField(const_cast<models::BasicDriverParams<T>&>(driver), parameter);
+}
 
 // The measurement deviations behind the weights 1/σ².
 struct DriverMheSigma {
@@ -128,7 +144,7 @@ class DriverMheWindow {
   models::BasicDriverParams<T> Driver(const T* rho) const {
     models::BasicDriverParams<T> driver = nominal_.Cast<T>();
     for (int j = 0; j < num_parameters(); ++j) {
-      Field(driver, estimated_[j]) = rho[j] * T(nominal_values_(j));
+      DriverParameterField(driver, estimated_[j]) = rho[j] * T(nominal_values_(j));
     }
     return driver;
   }
@@ -201,19 +217,6 @@ class DriverMheWindow {
   Eigen::Vector2d input_sigma() const { return {sigma_.vref, sigma_.theta}; }
 
  private:
-  template <typename T>
-  static T& Field(models::BasicDriverParams<T>& driver, DriverParameter parameter) {
-    switch (parameter) {
-      case DriverParameter::kKp:
-        return driver.Kp;
-      case DriverParameter::kKi:
-        return driver.Ki;
-      case DriverParameter::kKb:
-        break;
-    }
-    return driver.Kb;
-  }
-
   models::TruckParams truck_;
   models::DriverParams nominal_;
   std::vector<DriverParameter> estimated_;
