@@ -11,6 +11,7 @@
 #include "problems/atomic_file.h"
 #include "problems/measurement_log.h"
 #include "tests/support/cli_testing.h"
+#include "tests/support/plant_truck_text.h"
 
 namespace longhaul {
 namespace {
@@ -31,28 +32,9 @@ const fs::path kData = fs::path(LONGHAUL_SOURCE_DIR) / "data";
 const std::string kShortRoad = "s,vlim,alt\n0,22.2222,100\n1500,22.2222,110\n3000,22.2222,115\n";
 
 // A valid plant truck whose parts the error tests change.
-const std::string kTruck = R"({
-  "m": 30000,
-  "powertrain": {
-    "engine": {
-      "idle_speed_rpm": 600,
-      "full_load": {
-        "speed_rpm": [600, 1000, 1500, 2000],
-        "torque": [1000, 2000, 2000, 1500],
-        "drag_torque": [-100, -150, -200, -250]
-      }
-    },
-    "gearbox": {"ratios": [12.0, 6.0, 3.0, 1.0]},
-    "axle": {"ratio": 3.0},
-    "shift": {"polygon": {"torque": [0, 2000], "down_rpm": [700, 1000], "up_rpm": [1400, 1800]}}
-  }
-})";
+const std::string& kTruck = testing::kSmallPlantTruck;
 
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const std::size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  return text.replace(at, from.size(), to);
-}
+using testing::ReplaceOnce;
 
 TEST(SimulateCli, HelpNamesTheFixedOptions) {
   const CliResult r = RunCli("simulate --help");
@@ -121,7 +103,7 @@ TEST(SimulateCli, GradientTooSteepExitsOneWithThePosition) {
 TEST(SimulateCli, NonMonotonicFullLoadCurveExitsOneWithLineAndColumn) {
   const fs::path folder = Scratch("simulate_curve");
   Write(folder / "truck.json",
-        Replace(kTruck, "[600, 1000, 1500, 2000]", "[600, 1000, 900, 2000]"));
+        ReplaceOnce(kTruck, "[600, 1000, 1500, 2000]", "[600, 1000, 900, 2000]"));
   const CliResult r =
       RunCli("simulate --truck " + Q(folder / "truck.json") + " --out " + Q(folder / "log.csv"));
   EXPECT_EQ(r.code, 1);
@@ -133,7 +115,7 @@ TEST(SimulateCli, NonMonotonicFullLoadCurveExitsOneWithLineAndColumn) {
 
 TEST(SimulateCli, MissingGearRatiosExitOne) {
   const fs::path folder = Scratch("simulate_ratios");
-  Write(folder / "truck.json", Replace(kTruck, R"({"ratios": [12.0, 6.0, 3.0, 1.0]})", "{}"));
+  Write(folder / "truck.json", ReplaceOnce(kTruck, R"({"ratios": [12.0, 6.0, 3.0, 1.0]})", "{}"));
   const CliResult r =
       RunCli("simulate --truck " + Q(folder / "truck.json") + " --out " + Q(folder / "log.csv"));
   EXPECT_EQ(r.code, 1);
@@ -142,7 +124,7 @@ TEST(SimulateCli, MissingGearRatiosExitOne) {
 
 TEST(SimulateCli, ZeroMassExitsOne) {
   const fs::path folder = Scratch("simulate_mass");
-  Write(folder / "truck.json", Replace(kTruck, "\"m\": 30000", "\"m\": 0"));
+  Write(folder / "truck.json", ReplaceOnce(kTruck, "\"m\": 30000", "\"m\": 0"));
   const CliResult r =
       RunCli("simulate --truck " + Q(folder / "truck.json") + " --out " + Q(folder / "log.csv"));
   EXPECT_EQ(r.code, 1);

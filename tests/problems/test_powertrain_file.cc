@@ -22,6 +22,7 @@
 #include "problems/atomic_file.h"
 #include "problems/powertrain_file.h"
 #include "tests/support/input_error_testing.h"
+#include "tests/support/plant_truck_text.h"
 
 namespace longhaul {
 namespace {
@@ -361,28 +362,9 @@ TEST(Powertrain, FormatReadsBackToTheSame) {
 constexpr const char* kFile = "plant.json";
 
 // A small valid plant truck; each error test changes one part of it.
-const std::string kValid = R"({
-  "m": 30000,
-  "powertrain": {
-    "engine": {
-      "idle_speed_rpm": 600,
-      "full_load": {
-        "speed_rpm": [600, 1000, 1500, 2000],
-        "torque": [1000, 2000, 2000, 1500],
-        "drag_torque": [-100, -150, -200, -250]
-      }
-    },
-    "gearbox": {"ratios": [12.0, 6.0, 3.0, 1.0]},
-    "axle": {"ratio": 3.0},
-    "shift": {"polygon": {"torque": [0, 2000], "down_rpm": [700, 1000], "up_rpm": [1400, 1800]}}
-  }
-})";
+const std::string& kValid = testing::kSmallPlantTruck;
 
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const std::size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  return text.replace(at, from.size(), to);
-}
+using testing::ReplaceOnce;
 
 // 1-based line and column of the first `token` after `anchor` in `text` (ASCII text).
 struct Where {
@@ -415,7 +397,7 @@ TEST(PowertrainErrors, TheValidExampleParses) {
 }
 
 TEST(PowertrainErrors, NonMonotonicFullLoadCurve) {
-  const std::string text = Replace(kValid, "[600, 1000, 1500, 2000]", "[600, 1000, 900, 2000]");
+  const std::string text = ReplaceOnce(kValid, "[600, 1000, 1500, 2000]", "[600, 1000, 900, 2000]");
   EXPECT_TRUE(FailsAt(text, Find(text, "speed_rpm", "900"),
                       "powertrain.engine.full_load.speed_rpm[2] = 900 is not above the previous "
                       "value 1000"));
@@ -423,59 +405,64 @@ TEST(PowertrainErrors, NonMonotonicFullLoadCurve) {
 }
 
 TEST(PowertrainErrors, MissingGearRatios) {
-  const std::string text = Replace(kValid, R"({"ratios": [12.0, 6.0, 3.0, 1.0]})", "{}");
+  const std::string text = ReplaceOnce(kValid, R"({"ratios": [12.0, 6.0, 3.0, 1.0]})", "{}");
   EXPECT_TRUE(FailsAt(text, Find(text, "", "\"gearbox\""),
                       "powertrain.gearbox has no 'ratios' (the gear ratios from 1st to top gear"));
 }
 
 TEST(PowertrainErrors, GearRatiosMustFallFromFirstToTop) {
-  const std::string text = Replace(kValid, "[12.0, 6.0, 3.0, 1.0]", "[12.0, 6.0, 6.5, 1.0]");
+  const std::string text = ReplaceOnce(kValid, "[12.0, 6.0, 3.0, 1.0]", "[12.0, 6.0, 6.5, 1.0]");
   EXPECT_TRUE(FailsAt(text, Find(text, "ratios", "6.5"),
                       "powertrain.gearbox.ratios[2] = 6.5 is not below gear 2's ratio 6"));
-  const std::string empty = Replace(kValid, "[12.0, 6.0, 3.0, 1.0]", "[]");
+  const std::string empty = ReplaceOnce(kValid, "[12.0, 6.0, 3.0, 1.0]", "[]");
   EXPECT_TRUE(FailsAt(empty, Find(empty, "", "\"ratios\""), "has 0 value(s)"));
-  const std::string text_type = Replace(kValid, "[12.0, 6.0, 3.0, 1.0]", "\"12\"");
+  const std::string text_type = ReplaceOnce(kValid, "[12.0, 6.0, 3.0, 1.0]", "\"12\"");
   EXPECT_TRUE(FailsAt(text_type, Find(text_type, "", "\"ratios\""),
                       "powertrain.gearbox.ratios must be an array of numbers"));
 }
 
 TEST(PowertrainErrors, UnknownKeyIsNamedWhereItIs) {
-  const std::string text = Replace(kValid, "\"idle_speed_rpm\": 600", "\"idle_rpm\": 600");
+  const std::string text = ReplaceOnce(kValid, "\"idle_speed_rpm\": 600", "\"idle_rpm\": 600");
   EXPECT_TRUE(FailsAt(text, Find(text, "", "\"idle_rpm\""),
                       "unknown key 'idle_rpm' in powertrain.engine (allowed: idle_speed_rpm"));
 }
 
 TEST(PowertrainErrors, DragTorqueMustNotBePositiveAndFullLoadMustBe) {
-  const std::string drag = Replace(kValid, "[-100, -150, -200, -250]", "[-100, 20, -200, -250]");
+  const std::string drag =
+      ReplaceOnce(kValid, "[-100, -150, -200, -250]", "[-100, 20, -200, -250]");
   EXPECT_TRUE(FailsAt(drag, Find(drag, "drag_torque", "20"),
                       "powertrain.engine.full_load.drag_torque[1] = 20 must not be positive"));
-  const std::string full = Replace(kValid, "[1000, 2000, 2000, 1500]", "[1000, -5, 2000, 1500]");
+  const std::string full =
+      ReplaceOnce(kValid, "[1000, 2000, 2000, 1500]", "[1000, -5, 2000, 1500]");
   EXPECT_TRUE(FailsAt(full, Find(full, "\"torque\"", "-5"),
                       "powertrain.engine.full_load.torque[1] = -5 must be positive"));
-  const std::string short_curve = Replace(kValid, "[1000, 2000, 2000, 1500]", "[1000, 2000, 2000]");
+  const std::string short_curve =
+      ReplaceOnce(kValid, "[1000, 2000, 2000, 1500]", "[1000, 2000, 2000]");
   EXPECT_TRUE(FailsAt(short_curve, Find(short_curve, "full_load", "\"torque\""),
                       "has 3 values but powertrain.engine.full_load.speed_rpm has 4"));
 }
 
 TEST(PowertrainErrors, ShiftPolygonUpMustBeAboveDown) {
-  const std::string text = Replace(kValid, "\"up_rpm\": [1400, 1800]", "\"up_rpm\": [650, 1800]");
+  const std::string text =
+      ReplaceOnce(kValid, "\"up_rpm\": [1400, 1800]", "\"up_rpm\": [650, 1800]");
   EXPECT_TRUE(FailsAt(text, Find(text, "up_rpm", "650"),
                       "powertrain.shift.polygon.up_rpm[0] = 650 rpm is not above the down-shift "
                       "speed 700 rpm"));
 }
 
 TEST(PowertrainErrors, IdleBelowTheCurveAndMaxBeyondIt) {
-  const std::string idle = Replace(kValid, "\"idle_speed_rpm\": 600", "\"idle_speed_rpm\": 500");
+  const std::string idle =
+      ReplaceOnce(kValid, "\"idle_speed_rpm\": 600", "\"idle_speed_rpm\": 500");
   EXPECT_TRUE(FailsAt(idle, Find(idle, "", "\"idle_speed_rpm\""),
                       "is below the full-load curve, which starts at 600 rpm"));
-  const std::string max = Replace(kValid, "\"idle_speed_rpm\": 600",
-                                  "\"idle_speed_rpm\": 600, \"max_speed_rpm\": 2500");
+  const std::string max = ReplaceOnce(kValid, "\"idle_speed_rpm\": 600",
+                                      "\"idle_speed_rpm\": 600, \"max_speed_rpm\": 2500");
   EXPECT_TRUE(FailsAt(max, Find(max, "", "\"max_speed_rpm\""),
                       "is beyond the full-load curve, which ends at 2000 rpm"));
 }
 
 TEST(PowertrainErrors, MissingPartsSayHowToGetTheDefault) {
-  const std::string text = Replace(kValid, R"("axle": {"ratio": 3.0},)", "");
+  const std::string text = ReplaceOnce(kValid, R"("axle": {"ratio": 3.0},)", "");
   EXPECT_TRUE(FailsAt(text, Find(text, "", "\"powertrain\""),
                       "powertrain has no 'axle' (the final drive; leave 'powertrain' out to use "
                       "the default VECTO 40 t powertrain)"));
@@ -483,25 +470,25 @@ TEST(PowertrainErrors, MissingPartsSayHowToGetTheDefault) {
 
 TEST(PowertrainErrors, LossesOnePerGearAndInRange) {
   const std::string count =
-      Replace(kValid, R"("ratios": [12.0, 6.0, 3.0, 1.0]})",
-              R"("ratios": [12.0, 6.0, 3.0, 1.0], "losses": [{"fraction": 0.02}]})");
+      ReplaceOnce(kValid, R"("ratios": [12.0, 6.0, 3.0, 1.0]})",
+                  R"("ratios": [12.0, 6.0, 3.0, 1.0], "losses": [{"fraction": 0.02}]})");
   EXPECT_TRUE(
       FailsAt(count, Find(count, "", "\"losses\""),
               "powertrain.gearbox.losses has 1 values but powertrain.gearbox.ratios has 4"));
-  const std::string range = Replace(kValid, R"("axle": {"ratio": 3.0})",
-                                    R"("axle": {"ratio": 3.0, "loss": {"fraction": 1.5}})");
+  const std::string range = ReplaceOnce(kValid, R"("axle": {"ratio": 3.0})",
+                                        R"("axle": {"ratio": 3.0, "loss": {"fraction": 1.5}})");
   EXPECT_TRUE(FailsAt(range, Find(range, "", "\"fraction\""),
                       "powertrain.axle.loss.fraction = 1.5 must be in [0, 1)"));
 }
 
 TEST(PowertrainErrors, ZeroMassIsTheTruckFilesError) {
-  const std::string text = Replace(kValid, "\"m\": 30000", "\"m\": 0");
+  const std::string text = ReplaceOnce(kValid, "\"m\": 30000", "\"m\": 0");
   EXPECT_TRUE(FailsAt(text, Find(text, "", "\"m\""), "'m' = 0 must be positive (the mass in kg)"));
 }
 
 TEST(PowertrainErrors, WrongTypes) {
   const std::string flag =
-      Replace(kValid, R"("shift": {"polygon")", R"("shift": {"skip_gears": 1, "polygon")");
+      ReplaceOnce(kValid, R"("shift": {"polygon")", R"("shift": {"skip_gears": 1, "polygon")");
   EXPECT_TRUE(FailsAt(flag, Find(flag, "", "\"skip_gears\""),
                       "powertrain.shift.skip_gears must be true or false, not number (1)"));
   const std::string engine = "{\"powertrain\": {\n  \"engine\": [7]}}";
