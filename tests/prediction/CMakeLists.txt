@@ -5,3 +5,6 @@ longhaul_add_test(test_prediction
 longhaul_add_test(test_drive_comparison
   SOURCES test_drive_comparison.cc
   LIBS longhaul_prediction)
+longhaul_add_test(test_uncertainty
+  SOURCES allocation_counter.cc test_uncertainty.cc
+  LIBS longhaul_prediction)

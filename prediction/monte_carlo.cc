@@ -1,0 +1,466 @@
+// The Monte Carlo of Section 5.4.1; uncertainty.h says what it computes.
+//
+// Layout. A batch is kMonteCarloLanes consecutive samples; every per-sample quantity is an array
+// over the lanes and every loop over the lanes is branch-free, so the compiler turns it into SIMD
+// instructions (a clone per instruction set, picked at load time). Batches are grouped into
+// chunks of kChunkBatches; worker threads take chunks in order from an atomic counter, sum their
+// rows into their own accumulator and add it into the result in chunk order. Every sum therefore
+// runs in the same order whatever the number of threads, and so the result is the same to the bit.
+// Sums are of the deviations from the nominal trajectory (v − v_nom, τ − τ_nom), which keeps the
+// one-pass variance free of cancellation.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include "prediction/counter_normal.h"
+#include "prediction/thesis_integrator.h"
+#include "prediction/uncertainty.h"
+
+namespace longhaul::prediction {
+namespace {
+
+constexpr std::size_t kLanes = kMonteCarloLanes;
+constexpr std::size_t kChunkBatches = 8;  // 128 samples per chunk
+constexpr std::size_t kNoiseBlock = 64;   // grid steps whose δθ are drawn at once (even)
+// Draw indices of a sample's stream (uncertainty.h).
+constexpr std::uint64_t kFirstSlopeDraw = 6;
+
+std::string Number(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+  return buffer;
+}
+
+// What every batch reads.
+struct Kernel {
+  models::DriverModel model = models::DriverModel::kModel1;
+  models::Saturation saturation = models::Saturation::kHard;
+  double Kp = 0.0, Ki = 0.0, inverse_Kb = 0.0, pmax = 0.0, smoothness = 0.0;
+  double inverse_mass = 0.0;  // 1/(m + J/r²)
+  double r_wheel = 0.0;
+  double weight = 0.0;  // m g [N]
+  double half_rho = 0.0;
+  double CdAf = 0.0, C_roll = 0.0, W = 0.0, v0 = 0.0, I0 = 0.0;
+  UncertaintyDeviations deviation;  // with I already in the driver's unit
+  double ds = 1.0;
+  std::size_t steps = 0;
+  std::size_t samples = 0;
+  std::uint64_t seed = 0;
+  const double* vlim = nullptr;       // n + 1
+  const double* cos_theta = nullptr;  // n
+  const double* sin_theta = nullptr;  // n
+  const double* v_nominal = nullptr;  // n + 1
+  const double* tau_nominal = nullptr;
+};
+
+// Row sums of one worker: Σ over its samples of (v − v_nom), (v − v_nom)², the same for τ, and
+// the count of saturated samples, per grid point.
+struct Accumulator {
+  std::vector<double> dv, dv2, dtau, dtau2, saturated;
+  void Resize(std::size_t rows) {
+    for (std::vector<double>* x : {&dv, &dv2, &dtau, &dtau2, &saturated}) x->assign(rows, 0.0);
+  }
+  void Zero() {
+    for (std::vector<double>* x : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
+      std::fill(x->begin(), x->end(), 0.0);
+    }
+  }
+  void Add(const Accumulator& other) {
+    for (std::size_t i = 0; i < dv.size(); ++i) {
+      dv[i] += other.dv[i];
+      dv2[i] += other.dv2[i];
+      dtau[i] += other.dtau[i];
+      dtau2[i] += other.dtau2[i];
+      saturated[i] += other.saturated[i];
+    }
+  }
+};
+
+struct alignas(64) BatchScratch {
+  double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
+};
+
+// Σ over the lanes in a fixed tree order (the same in every clone).
+[[gnu::always_inline]] inline double LaneSum(const double* x) {
+  double half[kLanes / 2];
+  for (std::size_t l = 0; l < kLanes / 2; ++l) half[l] = x[l] + x[l + kLanes / 2];
+  double quarter[kLanes / 4];
+  for (std::size_t l = 0; l < kLanes / 4; ++l) quarter[l] = half[l] + half[l + kLanes / 4];
+  double eighth[kLanes / 8];
+  for (std::size_t l = 0; l < kLanes / 8; ++l) eighth[l] = quarter[l] + quarter[l + kLanes / 8];
+  return eighth[0] + eighth[1];
+}
+static_assert(kLanes == 16, "LaneSum's tree is written for 16 lanes");
+
+// The state of the batch's lanes and the per-sample constants.
+struct alignas(64) Lanes {
+  double v[kLanes], I[kLanes], power_out[kLanes];
+  double rolling[kLanes], air[kLanes], wind[kLanes];
+  double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
+  double v_min[kLanes];
+  std::uint64_t key[kLanes];
+};
+
+// Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
+// `inverse_v` are this row's unsaturated power and 1/v.
+[[gnu::always_inline]] inline void AccumulateRow(const Kernel& k, const Lanes& x,
+                                                 const double* power, const double* inverse_v,
+                                                 std::size_t row, Accumulator* acc,
+                                                 double* tau_row) {
+  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
+  const double v_nominal = k.v_nominal[row];
+  const double tau_nominal = k.tau_nominal[row];
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    const double tau = x.power_out[l] * k.r_wheel * inverse_v[l];
+    tau_row[l] = tau;
+    const double a = (x.v[l] - v_nominal) * x.weight[l];
+    const double b = (tau - tau_nominal) * x.weight[l];
+    dv[l] = a;
+    dv2[l] = a * a;
+    dtau[l] = b;
+    dtau2[l] = b * b;
+    const bool at_limit = power[l] >= k.pmax || power[l] <= -k.pmax;
+    saturated[l] = at_limit ? x.weight[l] : 0.0;
+  }
+  acc->dv[row] += LaneSum(dv);
+  acc->dv2[row] += LaneSum(dv2);
+  acc->dtau[row] += LaneSum(dtau);
+  acc->dtau2[row] += LaneSum(dtau2);
+  acc->saturated[row] += LaneSum(saturated);
+}
+
+// p of (5.5)/(5.8) and p_sat for every lane.
+template <models::DriverModel kModel, models::Saturation kSaturation>
+[[gnu::always_inline]] inline void LanePowers(const Kernel& k, const Lanes& x, double v_limit,
+                                              double* error, double* power,
+                                              double* saturated_power) {
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    error[l] = v_limit - x.v[l];
+    power[l] = kModel == models::DriverModel::kModel1 ? k.Kp * error[l] + k.Ki * x.I[l]
+                                                      : k.Kp * error[l] + x.I[l];
+    if constexpr (kSaturation == models::Saturation::kHard) {
+      saturated_power[l] = std::min(std::max(power[l], -k.pmax), k.pmax);
+    }
+  }
+  if constexpr (kSaturation == models::Saturation::kSmooth) {
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      saturated_power[l] = models::SmoothSaturation(power[l], k.pmax, k.smoothness);
+    }
+  }
+}
+
+// One batch: samples first..first + kLanes − 1 over the whole plan.
+template <models::DriverModel kModel, models::Saturation kSaturation>
+[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& k, std::uint64_t first,
+                                                      BatchScratch* scratch, Accumulator* acc,
+                                                      double* final_v, double* final_tau,
+                                                      double* v_min) {
+  Lanes x;
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    const std::uint64_t sample = first + l;
+    x.key[l] = StreamKey(k.seed, sample);
+    double z[6];
+    for (std::uint64_t pair = 0; pair < 3; ++pair) {
+      NormalPair(x.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
+    }
+    x.air[l] = k.half_rho * (k.CdAf + k.deviation.CdAf * z[0]);
+    x.rolling[l] = k.weight * (k.C_roll + k.deviation.C_roll * z[1]);
+    x.wind[l] = k.W + k.deviation.W * z[2];
+    x.v[l] = k.v0 + k.deviation.v * z[3];
+    x.I[l] = k.I0 + k.deviation.I * z[4];
+    x.weight[l] = sample < k.samples ? 1.0 : 0.0;
+    x.v_min[l] = x.v[l];
+  }
+  double error[kLanes], power[kLanes], saturated_power[kLanes], inverse_v[kLanes], tau[kLanes];
+  const double sigma_theta = k.deviation.theta;
+  for (std::size_t block = 0; block < k.steps; block += kNoiseBlock) {
+    const std::size_t block_steps = std::min(kNoiseBlock, k.steps - block);
+    // δθ for the block: draws 6 + i, pairs 3 + i/2.
+    for (std::size_t b = 0; b < block_steps; b += 2) {
+      const std::uint64_t pair = (kFirstSlopeDraw + block + b) / 2;
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        double z0, z1;
+        NormalPair(x.key[l], pair, &z0, &z1);
+        scratch->noise[b][l] = sigma_theta * z0;
+        scratch->noise[b + 1][l] = sigma_theta * z1;
+      }
+    }
+    for (std::size_t j = 0; j < block_steps; ++j) {
+      const std::size_t i = block + j;
+      LanePowers<kModel, kSaturation>(k, x, k.vlim[i], error, power, saturated_power);
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        inverse_v[l] = 1.0 / x.v[l];
+        // Line 1 of Function 1: row 0's power is p_sat of the first step.
+        if (i == 0) x.power_out[l] = saturated_power[l];
+      }
+      AccumulateRow(k, x, power, inverse_v, i, acc, tau);
+      const double c = k.cos_theta[i];
+      const double s = k.sin_theta[i];
+      const double* noise = scratch->noise[j];
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        const double d = noise[l];
+        const double d2 = d * d;
+        const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+        const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+        // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
+        const double grade =
+            x.rolling[l] * (c * cos_d - s * sin_d) + k.weight * (s * cos_d + c * sin_d);
+        const double relative_air = x.v[l] - x.wind[l];
+        const double iv = inverse_v[l];
+        // (5.2) with p_sat.
+        const double dv_ds =
+            (saturated_power[l] * iv - grade - x.air[l] * relative_air * relative_air) * iv *
+            k.inverse_mass;
+        double dI_ds;
+        if constexpr (kModel == models::DriverModel::kModel1) {
+          // (4.4)/v: integrate only while unsaturated.
+          const bool free = power[l] < k.pmax && power[l] > -k.pmax;
+          dI_ds = (free ? error[l] : 0.0) * iv;
+        } else {
+          // (5.6): back-calculation.
+          dI_ds = (k.Ki * error[l] + (saturated_power[l] - power[l]) * k.inverse_Kb) * iv;
+        }
+        x.v[l] = x.v[l] + k.ds * dv_ds;
+        x.I[l] = x.I[l] + k.ds * dI_ds;
+        x.power_out[l] = saturated_power[l];
+        x.v_min[l] = std::min(x.v_min[l], x.v[l]);
+      }
+    }
+  }
+  // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.
+  LanePowers<kModel, kSaturation>(k, x, k.vlim[k.steps], error, power, saturated_power);
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    inverse_v[l] = 1.0 / x.v[l];
+    if (k.steps == 0) x.power_out[l] = saturated_power[l];
+  }
+  AccumulateRow(k, x, power, inverse_v, k.steps, acc, tau);
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    final_v[l] = x.v[l];
+    final_tau[l] = tau[l];
+    v_min[l] = x.v_min[l];
+  }
+}
+
+using BatchFunction = void (*)(const Kernel&, std::uint64_t, BatchScratch*, Accumulator*, double*,
+                               double*, double*);
+
+#define LONGHAUL_BATCH_CLONE(NAME, MODEL, SATURATION)                                         \
+  __attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void NAME(              \
+      const Kernel& k, std::uint64_t first, BatchScratch* scratch, Accumulator* acc,          \
+      double* final_v, double* final_tau, double* v_min) {                                    \
+    IntegrateBatchImpl<MODEL, SATURATION>(k, first, scratch, acc, final_v, final_tau, v_min); \
+  }
+LONGHAUL_BATCH_CLONE(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
+LONGHAUL_BATCH_CLONE(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
+LONGHAUL_BATCH_CLONE(BatchModel1Smooth, models::DriverModel::kModel1, models::Saturation::kSmooth)
+LONGHAUL_BATCH_CLONE(BatchModel2Smooth, models::DriverModel::kModel2, models::Saturation::kSmooth)
+#undef LONGHAUL_BATCH_CLONE
+
+BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturation) {
+  const bool first = model == models::DriverModel::kModel1;
+  if (saturation == models::Saturation::kHard) return first ? BatchModel1Hard : BatchModel2Hard;
+  return first ? BatchModel1Smooth : BatchModel2Smooth;
+}
+
+MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
+  result.status = status;
+  result.message = std::move(message);
+  return result;
+}
+
+}  // namespace
+
+bool MonteCarloOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (samples < 2) return fail("the Monte Carlo needs at least 2 samples, not " + Number(samples));
+  if (threads < 0) return fail("the number of threads must not be negative");
+  if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
+    return fail("the speed floor " + Number(speed_floor) + " m/s must be positive");
+  }
+  return true;
+}
+
+void SampleClosedLoop(const ClosedLoop& loop, const InitialState& initial,
+                      const UncertaintyDeviations& deviations, std::uint64_t seed,
+                      std::uint64_t sample, ClosedLoop* sample_loop, InitialState* sample_initial) {
+  const std::uint64_t key = StreamKey(seed, sample);
+  double z[6];
+  for (std::uint64_t pair = 0; pair < 3; ++pair) {
+    NormalPair(key, pair, &z[2 * pair], &z[2 * pair + 1]);
+  }
+  *sample_loop = loop;
+  *sample_initial = initial;
+  sample_loop->truck.CdAf += deviations.CdAf * z[0];
+  sample_loop->truck.C_roll += deviations.C_roll * z[1];
+  sample_loop->truck.W += deviations.W * z[2];
+  sample_initial->v += deviations.v * z[3];
+  sample_initial->I += deviations.IntegratorDeviation(loop) * z[4];
+}
+
+void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
+                std::uint64_t seed, std::uint64_t sample, RoadPlan* plan) {
+  *plan = nominal;
+  const std::uint64_t key = StreamKey(seed, sample);
+  for (std::size_t i = 0; i < plan->theta.size(); i += 2) {
+    double z0, z1;
+    NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
+    plan->theta[i] += deviations.theta * z0;
+    if (i + 1 < plan->theta.size()) plan->theta[i + 1] += deviations.theta * z1;
+  }
+}
+
+MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
+                               const InitialState& initial, const UncertaintyDeviations& deviations,
+                               const MonteCarloOptions& options) {
+  const auto start_time = std::chrono::steady_clock::now();
+  MonteCarloResult result;
+  std::string why;
+  if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
+    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
+  }
+  if (plan.s.empty()) {
+    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+  }
+  ThesisIntegratorOptions nominal_options;
+  nominal_options.speed_floor = options.speed_floor;
+  nominal_options.saturation = options.saturation;
+  PredictThesisForm(plan, loop, initial, &result.nominal, nominal_options);
+  if (!result.nominal.summary.ok()) {
+    const PredictionStatus s = result.nominal.summary.status;
+    return Fail(std::move(result),
+                s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
+                : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
+                                                        : UncertaintyStatus::kInvalidInput,
+                "the nominal prediction failed: " + result.nominal.summary.message);
+  }
+
+  const std::size_t n = plan.steps();
+  const std::size_t rows = n + 1;
+  std::vector<double> cos_theta(n), sin_theta(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cos_theta[i] = std::cos(plan.theta[i]);
+    sin_theta[i] = std::sin(plan.theta[i]);
+  }
+  Kernel k;
+  k.model = loop.model;
+  k.saturation = options.saturation;
+  k.Kp = loop.driver.Kp;
+  k.Ki = loop.driver.Ki;
+  k.inverse_Kb = 1.0 / loop.driver.Kb;
+  k.pmax = loop.driver.pmax;
+  k.smoothness = loop.driver.smoothness;
+  k.inverse_mass = 1.0 / models::EquivalentMass(loop.truck);
+  k.r_wheel = loop.truck.r_wheel;
+  k.weight = loop.truck.m * loop.truck.g;
+  k.half_rho = 0.5 * loop.truck.rho_a;
+  k.CdAf = loop.truck.CdAf;
+  k.C_roll = loop.truck.C_roll;
+  k.W = loop.truck.W;
+  k.v0 = initial.v;
+  k.I0 = initial.I;
+  k.deviation = deviations;
+  k.deviation.I = deviations.IntegratorDeviation(loop);
+  k.ds = plan.ds;
+  k.steps = n;
+  k.samples = options.samples;
+  k.seed = options.seed;
+  k.vlim = plan.vlim.data();
+  k.cos_theta = cos_theta.data();
+  k.sin_theta = sin_theta.data();
+  k.v_nominal = result.nominal.v.data();
+  k.tau_nominal = result.nominal.tau.data();
+
+  const std::size_t batches = (options.samples + kLanes - 1) / kLanes;
+  const std::size_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
+  const std::size_t padded = batches * kLanes;
+  int threads =
+      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(chunks, 1)));
+  result.threads = threads;
+  result.samples = options.samples;
+
+  // Everything the workers write is allocated here.
+  std::vector<double> final_v(padded), final_tau(padded), v_min(padded);
+  Accumulator total;
+  total.Resize(rows);
+  std::vector<Accumulator> local(static_cast<std::size_t>(threads));
+  for (Accumulator& a : local) a.Resize(rows);
+  std::vector<BatchScratch> scratch(static_cast<std::size_t>(threads));
+
+  const BatchFunction batch = ChooseBatch(loop.model, options.saturation);
+  std::atomic<std::size_t> next_chunk{0};
+  std::size_t merged = 0;  // chunks added into `total`, in order
+  std::mutex mutex;
+  std::condition_variable merged_changed;
+  auto work = [&](std::size_t worker) {
+    Accumulator& acc = local[worker];
+    for (;;) {
+      const std::size_t chunk = next_chunk.fetch_add(1);
+      if (chunk >= chunks) return;
+      acc.Zero();
+      const std::size_t end = std::min(batches, (chunk + 1) * kChunkBatches);
+      for (std::size_t b = chunk * kChunkBatches; b < end; ++b) {
+        const std::size_t first = b * kLanes;
+        batch(k, first, &scratch[worker], &acc, &final_v[first], &final_tau[first], &v_min[first]);
+      }
+      std::unique_lock<std::mutex> lock(mutex);
+      merged_changed.wait(lock, [&] { return merged == chunk; });
+      total.Add(acc);
+      ++merged;
+      merged_changed.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, static_cast<std::size_t>(t));
+  work(0);
+  for (std::thread& t : pool) t.join();
+
+  for (std::size_t sample = 0; sample < options.samples; ++sample) {
+    if (!std::isfinite(final_v[sample]) || !std::isfinite(final_tau[sample])) {
+      return Fail(std::move(result), UncertaintyStatus::kNonFinite,
+                  "sample " + Number(static_cast<double>(sample)) +
+                      " became non-finite (its perturbed parameters are far out of range)");
+    }
+    if (!(v_min[sample] >= options.speed_floor)) {
+      return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
+                  "the speed of sample " + Number(static_cast<double>(sample)) + " fell to " +
+                      Number(v_min[sample]) + " m/s, below the floor " +
+                      Number(options.speed_floor) + " m/s");
+    }
+  }
+
+  final_v.resize(options.samples);
+  final_tau.resize(options.samples);
+  result.final_v = std::move(final_v);
+  result.final_tau = std::move(final_tau);
+  const double count = static_cast<double>(options.samples);
+  UncertaintyBands& bands = result.bands;
+  bands.s = plan.s;
+  bands.v_mean.resize(rows);
+  bands.v_std.resize(rows);
+  bands.tau_mean.resize(rows);
+  bands.tau_std.resize(rows);
+  result.saturated_fraction.resize(rows);
+  for (std::size_t i = 0; i < rows; ++i) {
+    bands.v_mean[i] = result.nominal.v[i] + total.dv[i] / count;
+    bands.tau_mean[i] = result.nominal.tau[i] + total.dtau[i] / count;
+    bands.v_std[i] =
+        std::sqrt(std::max(0.0, (total.dv2[i] - total.dv[i] * total.dv[i] / count) / (count - 1)));
+    bands.tau_std[i] = std::sqrt(
+        std::max(0.0, (total.dtau2[i] - total.dtau[i] * total.dtau[i] / count) / (count - 1)));
+    result.saturated_fraction[i] = total.saturated[i] / count;
+  }
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return result;
+}
+
+}  // namespace longhaul::prediction

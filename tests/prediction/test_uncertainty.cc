@@ -1,0 +1,465 @@
+// The uncertainty of the prediction (Section 5.4, prediction/uncertainty.h): the counter-based
+// normal draws, the Monte Carlo against the thesis form sample by sample, its determinism across
+// thread counts, the first-order propagation against the closed-form stationary covariance of a
+// loop at equilibrium on a constant slope, and both methods against each other on the default
+// road.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <vector>
+
+#include "models/closed_loop.h"
+#include "models/integrators.h"
+#include "prediction/counter_normal.h"
+#include "prediction/thesis_integrator.h"
+#include "prediction/uncertainty.h"
+#include "problems/default_road.h"
+#include "tests/prediction/prediction_testing.h"
+
+namespace longhaul::prediction {
+namespace {
+
+using models::DriverModel;
+using models::Saturation;
+
+// The standard error of a sample deviation of n normal values is σ/√(2n), of a mean σ/√n; the
+// statistical checks below allow 4 of them (a false failure about once in 16 000 runs per check,
+// and the seeds are fixed, so a pass is reproducible).
+constexpr double kStandardErrors = 4.0;
+
+double Relative(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+TEST(Uncertainty, DefaultsAreValidAndTable51) {
+  std::string why;
+  EXPECT_TRUE(UncertaintyDeviations{}.IsValid(&why)) << why;
+  EXPECT_TRUE(MonteCarloOptions{}.IsValid(&why)) << why;
+  EXPECT_TRUE(FirstOrderOptions{}.IsValid(&why)) << why;
+  const UncertaintyDeviations d;
+  EXPECT_EQ(d.CdAf, 1.29);
+  EXPECT_EQ(d.C_roll, 0.0012);
+  EXPECT_EQ(d.W, 1.25);
+  EXPECT_EQ(d.v, 0.47);
+  EXPECT_EQ(d.I, 0.30);
+  EXPECT_EQ(d.theta, 5.0e-4);
+  ClosedLoop loop;
+  EXPECT_EQ(d.IntegratorDeviation(loop), 0.30);
+  loop.model = DriverModel::kModel2;
+  EXPECT_DOUBLE_EQ(d.IntegratorDeviation(loop), 0.30 * loop.driver.Ki);
+}
+
+TEST(Uncertainty, BadInputIsAStatusWithAReason) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {0.0, 100.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  UncertaintyDeviations negative;
+  negative.W = -1.0;
+  MonteCarloResult r = RunMonteCarlo(plan, loop, start, negative);
+  EXPECT_EQ(r.status, UncertaintyStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("deviation of W"), std::string::npos) << r.message;
+  MonteCarloOptions one;
+  one.samples = 1;
+  r = RunMonteCarlo(plan, loop, start, {}, one);
+  EXPECT_EQ(r.status, UncertaintyStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("at least 2 samples"), std::string::npos) << r.message;
+  UncertaintyDeviations steep;
+  steep.theta = 0.1;
+  EXPECT_EQ(RunMonteCarlo(plan, loop, start, steep).status, UncertaintyStatus::kInvalidInput);
+  // The first-order propagation is for closed loop #2 only (Section 5.4.2).
+  const FirstOrderResult f = PropagateFirstOrder(plan, loop, start);
+  EXPECT_EQ(f.status, UncertaintyStatus::kInvalidInput);
+  EXPECT_NE(f.message.find("closed loop #2"), std::string::npos) << f.message;
+  // A sample below the floor: a start just above it, with the Table 5.1 spread of v0.
+  start.v = 1.2;
+  MonteCarloOptions few;
+  few.samples = 32;
+  r = RunMonteCarlo(plan, loop, start, {}, few);
+  EXPECT_EQ(r.status, UncertaintyStatus::kSpeedBelowFloor);
+  EXPECT_NE(r.message.find("below the floor"), std::string::npos) << r.message;
+}
+
+// ---- the draws -------------------------------------------------------------------------------
+
+TEST(CounterNormal, SeriesMatchTheLibrary) {
+  // Log: the series leaves out less than 2e-18 relative; the rest is rounding, a few ulp.
+  double worst_log = 0.0;
+  for (double x = 1e-16; x <= 1.0; x *= 1.0137) {
+    worst_log =
+        std::max(worst_log, std::abs(Log(x) - std::log(x)) / std::abs(std::log(x) + 1e-300));
+  }
+  EXPECT_LT(worst_log, 4e-16);
+  EXPECT_EQ(Log(1.0), 0.0);
+  double worst_trig = 0.0;
+  for (double a = -std::numbers::pi / 4; a <= std::numbers::pi / 4; a += 1e-4) {
+    double c, s;
+    QuarterTurnCosSin(a, &c, &s);
+    worst_trig = std::max({worst_trig, std::abs(c - std::cos(a)), std::abs(s - std::sin(a))});
+  }
+  EXPECT_LT(worst_trig, 4e-16);
+}
+
+TEST(CounterNormal, DrawsAreStandardNormal) {
+  // 200 000 draws spread over samples and indices: the moments within kStandardErrors of their
+  // standard errors (mean 1/√n, variance √(2/n), skewness √(6/n), excess kurtosis √(24/n)), and
+  // Kolmogorov–Smirnov against Φ: √n·D below 1.95, its 0.1 % critical value.
+  std::vector<double> z;
+  for (std::uint64_t sample = 0; sample < 200; ++sample) {
+    for (std::uint64_t index = 0; index < 1000; ++index)
+      z.push_back(CounterNormal(7, sample, index));
+  }
+  const double n = static_cast<double>(z.size());
+  const DistributionSummary d = Summarize(z);
+  EXPECT_LT(std::abs(d.mean), kStandardErrors / std::sqrt(n));
+  EXPECT_LT(std::abs(d.std * d.std - 1.0), kStandardErrors * std::sqrt(2.0 / n));
+  EXPECT_LT(std::abs(d.skewness), kStandardErrors * std::sqrt(6.0 / n));
+  EXPECT_LT(std::abs(d.excess_kurtosis), kStandardErrors * std::sqrt(24.0 / n));
+  std::sort(z.begin(), z.end());
+  double ks = 0.0;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    const double cdf = 0.5 * std::erfc(-z[i] / std::sqrt(2.0));
+    ks = std::max({ks, std::abs(cdf - static_cast<double>(i) / n),
+                   std::abs(cdf - static_cast<double>(i + 1) / n)});
+  }
+  EXPECT_LT(std::sqrt(n) * ks, 1.95);
+  // Neighbouring streams are uncorrelated: draw 0 of samples k and k + 1.
+  double product = 0.0;
+  for (std::uint64_t k = 0; k < 20000; ++k)
+    product += CounterNormal(7, k, 0) * CounterNormal(7, k + 1, 0);
+  EXPECT_LT(std::abs(product / 20000.0), kStandardErrors / std::sqrt(20000.0));
+  // Another seed gives other draws.
+  EXPECT_NE(CounterNormal(7, 3, 5), CounterNormal(8, 3, 5));
+}
+
+TEST(Summarize, KnownDistributions) {
+  // The n midpoints (i + ½)/n, a discrete uniform distribution: mean ½, skewness 0, unbiased
+  // variance (n + 1)/(12 n), excess kurtosis −6(n² + 1)/(5(n² − 1)). Tolerances: rounding of
+  // sums of 1e5 terms.
+  const int count = 100000;
+  const double n = count;
+  std::vector<double> uniform;
+  for (int i = 0; i < count; ++i) uniform.push_back((i + 0.5) / n);
+  const DistributionSummary u = Summarize(uniform);
+  EXPECT_NEAR(u.mean, 0.5, 1e-12);
+  EXPECT_NEAR(u.std, std::sqrt((n + 1) / (12 * n)), 1e-12);
+  EXPECT_NEAR(u.skewness, 0.0, 1e-9);
+  EXPECT_NEAR(u.excess_kurtosis, -6 * (n * n + 1) / (5 * (n * n - 1)), 1e-9);
+  EXPECT_LT(u.jarque_bera_p, 1e-10);  // not normal
+  const Histogram h = MakeHistogram(uniform, 10);
+  ASSERT_EQ(h.counts.size(), 10u);
+  for (std::size_t c : h.counts) EXPECT_EQ(c, 10000u);
+  EXPECT_EQ(h.edges.front(), uniform.front());
+  EXPECT_EQ(h.edges.back(), uniform.back());
+}
+
+// ---- the Monte Carlo against the thesis form ---------------------------------------------------
+
+struct Case {
+  DriverModel model;
+  Saturation saturation;
+};
+
+class MonteCarloSamples : public ::testing::TestWithParam<Case> {};
+
+// Each sample is Function 1 with its perturbations: the batched, lane-wise recursion (one
+// division per step, the slope's cos and sin by the angle sum) against PredictThesisForm on
+// SampleClosedLoop/SamplePlan. They differ by rounding only: 1e-9 relative on v and τ is 10⁶
+// times the rounding of one step and far below any difference of the model (a missing term of
+// the grade force moves v by 1e-3 within 100 m). 37 samples: two full batches and a partial one.
+TEST_P(MonteCarloSamples, EachSampleIsTheThesisFormWithItsPerturbations) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {10000.0, 3000.0, 1.0});
+  ClosedLoop loop;
+  loop.model = GetParam().model;
+  InitialState start;
+  start.v = plan.vlim.front() - 1.0;
+  start.I = IntegratorFromPower(loop, 1.5e5, 1.0);
+  MonteCarloOptions options;
+  options.samples = 37;
+  options.seed = 11;
+  options.saturation = GetParam().saturation;
+  const MonteCarloResult mc = RunMonteCarlo(plan, loop, start, {}, options);
+  ASSERT_TRUE(mc.ok()) << mc.message;
+  ASSERT_EQ(mc.final_v.size(), 37u);
+
+  ThesisIntegratorOptions thesis;
+  thesis.saturation = options.saturation;
+  const std::size_t rows = plan.s.size();
+  std::vector<double> sum_v(rows), sum_v2(rows), sum_tau(rows), sum_tau2(rows), saturated(rows);
+  RoadPlan sample_plan;
+  Prediction p;
+  for (std::uint64_t k = 0; k < options.samples; ++k) {
+    ClosedLoop sample_loop;
+    InitialState sample_start;
+    SampleClosedLoop(loop, start, {}, options.seed, k, &sample_loop, &sample_start);
+    SamplePlan(plan, {}, options.seed, k, &sample_plan);
+    ASSERT_TRUE(PredictThesisForm(sample_plan, sample_loop, sample_start, &p, thesis).ok());
+    EXPECT_LT(Relative(mc.final_v[k], p.v.back()), 1e-9) << "sample " << k;
+    EXPECT_LT(Relative(mc.final_tau[k], p.tau.back()), 1e-9) << "sample " << k;
+    for (std::size_t i = 0; i < rows; ++i) {
+      const double dv = p.v[i] - mc.nominal.v[i];
+      const double dtau = p.tau[i] - mc.nominal.tau[i];
+      sum_v[i] += dv;
+      sum_v2[i] += dv * dv;
+      sum_tau[i] += dtau;
+      sum_tau2[i] += dtau * dtau;
+      const double power =
+          loop.model == DriverModel::kModel1
+              ? sample_loop.driver.Kp * (plan.vlim[i] - p.v[i]) + sample_loop.driver.Ki * p.I[i]
+              : sample_loop.driver.Kp * (plan.vlim[i] - p.v[i]) + p.I[i];
+      saturated[i] += std::abs(power) >= loop.driver.pmax ? 1.0 : 0.0;
+    }
+  }
+  const double n = static_cast<double>(options.samples);
+  double saturated_rows = 0.0;
+  for (std::size_t i = 0; i < rows; i += 7) {
+    const double v_std = std::sqrt((sum_v2[i] - sum_v[i] * sum_v[i] / n) / (n - 1));
+    const double tau_std = std::sqrt((sum_tau2[i] - sum_tau[i] * sum_tau[i] / n) / (n - 1));
+    EXPECT_NEAR(mc.bands.v_mean[i], mc.nominal.v[i] + sum_v[i] / n, 1e-9) << "row " << i;
+    EXPECT_NEAR(mc.bands.tau_mean[i], mc.nominal.tau[i] + sum_tau[i] / n, 1e-5) << "row " << i;
+    EXPECT_NEAR(mc.bands.v_std[i], v_std, 1e-7 * v_std + 1e-12) << "row " << i;
+    EXPECT_NEAR(mc.bands.tau_std[i], tau_std, 1e-7 * tau_std + 1e-9) << "row " << i;
+    EXPECT_EQ(mc.saturated_fraction[i], saturated[i] / n) << "row " << i;
+    saturated_rows += saturated[i] > 0.0 ? 1.0 : 0.0;
+  }
+  EXPECT_GT(saturated_rows, 0.0) << "the case should reach the saturation";
+}
+
+INSTANTIATE_TEST_SUITE_P(ModelsAndSaturations, MonteCarloSamples,
+                         ::testing::Values(Case{DriverModel::kModel1, Saturation::kHard},
+                                           Case{DriverModel::kModel2, Saturation::kHard},
+                                           Case{DriverModel::kModel1, Saturation::kSmooth},
+                                           Case{DriverModel::kModel2, Saturation::kSmooth}));
+
+TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 2000.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  start.v = plan.vlim.front();
+  MonteCarloOptions options;
+  options.samples = 1000;  // 63 batches, 8 chunks: every thread count splits them differently
+  options.seed = 3;
+  options.threads = 1;
+  const MonteCarloResult one = RunMonteCarlo(plan, loop, start, {}, options);
+  ASSERT_TRUE(one.ok()) << one.message;
+  auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+  };
+  for (int threads : {2, 3, 5}) {
+    options.threads = threads;
+    const MonteCarloResult r = RunMonteCarlo(plan, loop, start, {}, options);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.threads, threads);
+    EXPECT_TRUE(same(r.final_v, one.final_v)) << threads << " threads";
+    EXPECT_TRUE(same(r.final_tau, one.final_tau)) << threads << " threads";
+    EXPECT_TRUE(same(r.bands.v_mean, one.bands.v_mean)) << threads << " threads";
+    EXPECT_TRUE(same(r.bands.v_std, one.bands.v_std)) << threads << " threads";
+    EXPECT_TRUE(same(r.bands.tau_mean, one.bands.tau_mean)) << threads << " threads";
+    EXPECT_TRUE(same(r.bands.tau_std, one.bands.tau_std)) << threads << " threads";
+    EXPECT_TRUE(same(r.saturated_fraction, one.saturated_fraction)) << threads << " threads";
+  }
+  options.seed = 4;
+  EXPECT_NE(RunMonteCarlo(plan, loop, start, {}, options).final_v, one.final_v);
+}
+
+TEST(MonteCarlo, InitialRowHasTheDrawnSpread) {
+  // Row 0's speed is v0 + 0.47 z: its sample mean and deviation are a known answer.
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 10.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  start.v = 20.0;
+  MonteCarloOptions options;
+  options.samples = 20000;
+  const MonteCarloResult r = RunMonteCarlo(plan, loop, start, {}, options);
+  ASSERT_TRUE(r.ok()) << r.message;
+  const double n = static_cast<double>(options.samples);
+  EXPECT_NEAR(r.bands.v_mean[0], 20.0, kStandardErrors * 0.47 / std::sqrt(n));
+  EXPECT_NEAR(r.bands.v_std[0], 0.47, kStandardErrors * 0.47 / std::sqrt(2.0 * n));
+}
+
+TEST(MonteCarlo, AllocatesNothingPerSample) {
+  // The allocations of a run do not grow with the number of samples: none inside the loop.
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 500.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  start.v = plan.vlim.front();
+  MonteCarloOptions options;
+  options.threads = 1;
+  std::size_t counts[2];
+  int c = 0;
+  for (std::size_t samples : {64u, 1280u}) {
+    options.samples = samples;
+    const std::size_t before = testing::AllocationCount();
+    const MonteCarloResult r = RunMonteCarlo(plan, loop, start, {}, options);
+    counts[c++] = testing::AllocationCount() - before;
+    ASSERT_TRUE(r.ok()) << r.message;
+  }
+  EXPECT_EQ(counts[0], counts[1]);
+}
+
+// ---- against the closed form on a constant slope -----------------------------------------------
+
+// A loop at its equilibrium on a constant slope, perturbed by the slope only, is a stationary
+// linear recursion to first order, Δx_{i+1} = A Δx_i + b Δθ_i with constant A, b (x = (v, I)).
+// Its covariance tends to the solution of the discrete Lyapunov equation P = A P Aᵀ + σ_θ² b bᵀ,
+// solved here in closed form, (I − A⊗A) vec P = σ_θ² vec(b bᵀ), with A and b by central
+// differences of one Euler step of the model (independent of the autodiff in first_order.cc).
+// The torque row τ_{i+1} = p_sat(x_i) r/v_{i+1} has σ² = g P gᵀ + h² σ_θ², g and h again by
+// central differences.
+struct Stationary {
+  double v_std = 0.0;
+  double tau_std = 0.0;
+};
+
+Stationary StationarySpread(const ClosedLoop& loop, Saturation saturation, double v, double I,
+                            double v_limit, double theta, double ds, double sigma_theta) {
+  auto step = [&](double v0, double I0, double th, double* tau) {
+    const models::SpaceLoopState<double> y(v0, I0, 0.0);
+    const models::DriverOutput<double> drive =
+        models::EvaluateDriver(loop.driver, loop.model, saturation, v_limit - v0, I0);
+    const models::SpaceLoopState<double> next = models::EulerStep(
+        [&](double, const models::SpaceLoopState<double>& x) {
+          return models::ClosedLoopSpaceDynamics(loop.truck, loop.driver, loop.model, saturation, x,
+                                                 v_limit, th);
+        },
+        y, ds);
+    *tau = drive.saturated_power * loop.truck.r_wheel / next(0);
+    return Eigen::Vector2d(next(0), next(1));
+  };
+  // Steps: the model varies on ~0.3 m/s in v (the smooth saturation, 1/(a K_p)), ~2e5 W in I
+  // (1/a; I in W for driver #2, 10 W of power for driver #1's I in m) and ~1 rad in θ; these steps
+  // keep truncation (h/L)² and rounding ε|F|/h below 1e-7.
+  const double power_per_I = loop.model == DriverModel::kModel1 ? loop.driver.Ki : 1.0;
+  const double h[3] = {1e-4, 10.0 / power_per_I, 1e-5};
+  Eigen::Matrix2d A;
+  Eigen::Vector2d b;
+  Eigen::Vector3d g;  // ∂τ/∂(v, I, θ)
+  for (int j = 0; j < 3; ++j) {
+    double tau_plus, tau_minus;
+    const Eigen::Vector2d plus =
+        step(v + (j == 0) * h[j], I + (j == 1) * h[j], theta + (j == 2) * h[j], &tau_plus);
+    const Eigen::Vector2d minus =
+        step(v - (j == 0) * h[j], I - (j == 1) * h[j], theta - (j == 2) * h[j], &tau_minus);
+    const Eigen::Vector2d column = (plus - minus) / (2 * h[j]);
+    if (j < 2)
+      A.col(j) = column;
+    else
+      b = column;
+    g(j) = (tau_plus - tau_minus) / (2 * h[j]);
+  }
+  Eigen::Matrix4d K = Eigen::Matrix4d::Identity();
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < 2; ++c)
+      K.block<2, 2>(2 * r, 2 * c) -= A(r, c) * A;  // A⊗A, vec column major
+  }
+  const Eigen::Matrix2d Q = sigma_theta * sigma_theta * b * b.transpose();
+  const Eigen::Vector4d vec_p = K.partialPivLu().solve(Eigen::Map<const Eigen::Vector4d>(Q.data()));
+  const Eigen::Matrix2d P = Eigen::Map<const Eigen::Matrix2d>(vec_p.data());
+  EXPECT_LT((A * P * A.transpose() + Q - P).norm(), 1e-12 * P.norm()) << "Lyapunov solve";
+  const Eigen::Vector2d gx = g.head<2>();
+  return {std::sqrt(P(0, 0)), std::sqrt(gx.dot(P * gx) + g(2) * g(2) * sigma_theta * sigma_theta)};
+}
+
+struct SlopeCase {
+  RoadPlan plan;
+  InitialState start;  // the equilibrium of the loop on the slope
+  double theta = 0.0;
+};
+
+SlopeCase ConstantSlope(const ClosedLoop& loop, Saturation saturation, double length) {
+  const double vlim = 80.0 / 3.6;
+  const double grade = 0.01;
+  const Road road = testing::MakeRoad({{0.0, vlim, 0.0}, {2 * length, vlim, 2 * length * grade}});
+  SlopeCase c;
+  // The equilibrium: the thesis form run on the slope until it stops moving (its slowest rate is
+  // ~2e-3 1/m, so 2·length = 40 km leaves e^-80 of the start).
+  ThesisIntegratorOptions options;
+  options.saturation = saturation;
+  Prediction settle;
+  InitialState start;
+  start.v = vlim;
+  EXPECT_TRUE(
+      PredictThesisForm(MakeRoadPlan(road, {0.0, 2 * length, 1.0}), loop, start, &settle, options)
+          .ok());
+  c.start.v = settle.v.back();
+  c.start.I = settle.I.back();
+  c.plan = MakeRoadPlan(road, {0.0, length, 1.0});
+  c.theta = std::atan(grade);
+  return c;
+}
+
+UncertaintyDeviations SlopeOnly() {
+  UncertaintyDeviations d;
+  d.CdAf = d.C_roll = d.W = d.v = d.I = 0.0;
+  return d;
+}
+
+TEST(FirstOrder, ReachesTheStationaryCovarianceOnAConstantSlope) {
+  ClosedLoop loop;
+  loop.model = DriverModel::kModel2;
+  const SlopeCase c = ConstantSlope(loop, Saturation::kSmooth, 20000.0);
+  const FirstOrderResult f = PropagateFirstOrder(c.plan, loop, c.start, SlopeOnly());
+  ASSERT_TRUE(f.ok()) << f.message;
+  const Stationary truth = StationarySpread(loop, Saturation::kSmooth, c.start.v, c.start.I,
+                                            c.plan.vlim[0], c.theta, 1.0, 5e-4);
+  // The differences' relative error (≤ 1e-7 in A) is amplified by 1/(1 − |λ|) ≈ 500 of the
+  // slowest mode in P: 1e-4 relative bounds it.
+  EXPECT_LT(Relative(f.bands.v_std.back(), truth.v_std), 1e-4)
+      << f.bands.v_std.back() << " vs " << truth.v_std;
+  EXPECT_LT(Relative(f.bands.tau_std.back(), truth.tau_std), 1e-4)
+      << f.bands.tau_std.back() << " vs " << truth.tau_std;
+  // The nominal stays at the equilibrium.
+  EXPECT_NEAR(f.nominal.v.back(), c.start.v, 1e-9);
+}
+
+TEST(MonteCarlo, MatchesTheStationaryCovarianceOnAConstantSlope) {
+  // Hard saturation, unsaturated at the equilibrium: the loop is smooth there and the slope's
+  // spread (5e-4 rad) is small enough for first order (its nonlinearity is O(σ_θ²)). The sample
+  // deviations of the final row agree with the closed form within kStandardErrors.
+  ClosedLoop loop;
+  const SlopeCase c = ConstantSlope(loop, Saturation::kHard, 20000.0);
+  MonteCarloOptions options;
+  options.samples = 4000;
+  const MonteCarloResult r = RunMonteCarlo(c.plan, loop, c.start, SlopeOnly(), options);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.saturated_fraction.back(), 0.0);
+  const Stationary truth = StationarySpread(loop, Saturation::kHard, c.start.v, c.start.I,
+                                            c.plan.vlim[0], c.theta, 1.0, 5e-4);
+  const double n = static_cast<double>(options.samples);
+  const DistributionSummary v = Summarize(r.final_v);
+  const DistributionSummary tau = Summarize(r.final_tau);
+  EXPECT_LT(Relative(v.std, truth.v_std), kStandardErrors / std::sqrt(2 * n))
+      << v.std << " vs " << truth.v_std;
+  EXPECT_LT(Relative(tau.std, truth.tau_std), kStandardErrors / std::sqrt(2 * n))
+      << tau.std << " vs " << truth.tau_std;
+  EXPECT_NEAR(v.mean, c.start.v, kStandardErrors * truth.v_std / std::sqrt(n));
+  // Final values of a linear recursion driven by normal noise are normal.
+  EXPECT_GT(v.jarque_bera_p, 1e-3);
+  EXPECT_GT(tau.jarque_bera_p, 1e-3);
+}
+
+TEST(FirstOrder, NominalIsTheThesisFormWithTheSmoothSaturation) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {10000.0, 3000.0, 1.0});
+  ClosedLoop loop;
+  loop.model = DriverModel::kModel2;
+  InitialState start;
+  start.v = plan.vlim.front() - 2.0;
+  start.I = IntegratorFromPower(loop, 1e5, 2.0);
+  const FirstOrderResult f = PropagateFirstOrder(plan, loop, start);
+  ASSERT_TRUE(f.ok()) << f.message;
+  ThesisIntegratorOptions options;
+  options.saturation = Saturation::kSmooth;
+  Prediction p;
+  ASSERT_TRUE(PredictThesisForm(plan, loop, start, &p, options).ok());
+  ASSERT_EQ(f.nominal.rows(), p.rows());
+  for (std::size_t i = 0; i < p.rows(); ++i) {
+    // The Jet's scalar parts round a division as a·(1/b): 1e-12 relative.
+    ASSERT_NEAR(f.nominal.v[i], p.v[i], 1e-12 * p.v[i]) << "row " << i;
+    ASSERT_NEAR(f.nominal.tau[i], p.tau[i], 1e-9 * (std::abs(p.tau[i]) + 1.0)) << "row " << i;
+  }
+  EXPECT_EQ(f.bands.v_std[0], 0.47);
+}
+
+}  // namespace
+}  // namespace longhaul::prediction
