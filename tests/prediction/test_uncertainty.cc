@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <vector>
@@ -459,6 +460,62 @@ TEST(FirstOrder, NominalIsTheThesisFormWithTheSmoothSaturation) {
     ASSERT_NEAR(f.nominal.tau[i], p.tau[i], 1e-9 * (std::abs(p.tau[i]) + 1.0)) << "row " << i;
   }
   EXPECT_EQ(f.bands.v_std[0], 0.47);
+}
+
+// ---- the two methods on the default road -----------------------------------------------------
+
+// Rows count as unsaturated where no Monte Carlo sample has |p| ≥ p_max at that row or within the
+// kSettling metres before it: after the loop leaves the limit its transient decays at the loop's
+// rate ρ ≈ 0.02–0.03 1/m, so 300 m (6–10 e-folds) leaves less than 1 % of it, while each sample
+// leaves the limit at its own position, a spread the linearization about the nominal cannot see.
+constexpr double kSettling = 300.0;  // [m]
+// The bound on |σ_linear/σ_MC − 1| where unsaturated. The Monte Carlo's own standard
+// error of σ is 1/√(2·2000) = 1.6 %; the rest is what first order leaves out (products of the
+// perturbations, e.g. CdAf's 27 % spread times the wind's in ½ CdAf ρ (v − W)², a few per cent).
+constexpr double kLinearTolerance = 0.10;
+
+TEST(Uncertainty, FirstOrderMatchesMonteCarloWhereUnsaturated) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {0.0, 65000.0, 1.0});
+  ClosedLoop loop;
+  loop.model = DriverModel::kModel2;
+  InitialState start;
+  start.v = plan.vlim.front();
+  start.I = IntegratorFromPower(loop, 6e4, 0.0);
+  MonteCarloOptions options;
+  options.samples = 2000;
+  options.saturation = Saturation::kSmooth;  // the model of the linearization
+  const MonteCarloResult mc = RunMonteCarlo(plan, loop, start, {}, options);
+  ASSERT_TRUE(mc.ok()) << mc.message;
+  const FirstOrderResult linear = PropagateFirstOrder(plan, loop, start);
+  ASSERT_TRUE(linear.ok()) << linear.message;
+  ASSERT_EQ(linear.bands.rows(), mc.bands.rows());
+
+  const std::size_t rows = plan.s.size();
+  const auto settling = static_cast<std::size_t>(kSettling / plan.ds);
+  std::size_t unsaturated = 0, since_saturated = rows;
+  double worst_v = 0.0, worst_tau = 0.0, worst_saturated_v = 0.0, worst_saturated_tau = 0.0;
+  for (std::size_t i = 0; i < rows; ++i) {
+    since_saturated = mc.saturated_fraction[i] > 0.0 ? 0 : since_saturated + 1;
+    const double v = std::abs(linear.bands.v_std[i] / mc.bands.v_std[i] - 1.0);
+    const double tau = std::abs(linear.bands.tau_std[i] / mc.bands.tau_std[i] - 1.0);
+    if (since_saturated > settling) {
+      ++unsaturated;
+      worst_v = std::max(worst_v, v);
+      worst_tau = std::max(worst_tau, tau);
+      EXPECT_LT(v, kLinearTolerance) << "speed σ at s = " << plan.s[i] << " m";
+      EXPECT_LT(tau, kLinearTolerance) << "torque σ at s = " << plan.s[i] << " m";
+      if (v >= kLinearTolerance || tau >= kLinearTolerance) break;
+    } else {
+      worst_saturated_v = std::max(worst_saturated_v, v);
+      worst_saturated_tau = std::max(worst_saturated_tau, tau);
+    }
+  }
+  // Most of the road is unsaturated, so the check covers it (70 % of the rows).
+  EXPECT_GT(unsaturated, rows * 7 / 10);
+  std::printf(
+      "unsaturated rows %zu of %zu: worst |σ_linear/σ_MC − 1| v %.3f, τ %.3f; at or "
+      "after the limit: v %.3f, τ %.3f\n",
+      unsaturated, rows, worst_v, worst_tau, worst_saturated_v, worst_saturated_tau);
 }
 
 }  // namespace
