@@ -12,7 +12,9 @@ add_executable(longhaul
   mhe_command.cc
   plot.cc
   predict_command.cc
+  prediction_options.cc
   simulate_command.cc
+  uncertainty_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
 if(TARGET CLI11::CLI11)

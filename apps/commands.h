@@ -17,6 +17,7 @@ void AddCompareCommand(CLI::App& app);
 void AddFitDriverCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
+void AddUncertaintyCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

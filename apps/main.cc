@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddFitDriverCommand(app);
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);
+  longhaul::apps::AddUncertaintyCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

@@ -4,11 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -34,34 +31,8 @@ void ExpectOnlyErrorLine(const Result& r, const std::string& fragment) {
   testing::ExpectOneErrorLine(r, fragment);
 }
 
-// The prediction file as columns: '#' comments, a header, rows of numbers. (Not ParseLog: a
-// prediction is sampled in s, so its t is not uniform.)
-struct Table {
-  std::vector<std::string> names;
-  std::map<std::string, std::vector<double>> columns;
-  std::size_t rows() const { return columns.empty() ? 0 : columns.begin()->second.size(); }
-  const std::vector<double>& Column(const std::string& name) const { return columns.at(name); }
-};
-
-Table ReadTable(const fs::path& path) {
-  std::istringstream text(ReadWholeFile(path));
-  Table table;
-  std::string line;
-  while (std::getline(text, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> fields;
-    std::stringstream row(line);
-    for (std::string field; std::getline(row, field, ',');) fields.push_back(field);
-    if (table.names.empty()) {
-      table.names = fields;
-      continue;
-    }
-    for (std::size_t j = 0; j < fields.size(); ++j) {
-      table.columns[table.names[j]].push_back(std::strtod(fields[j].c_str(), nullptr));
-    }
-  }
-  return table;
-}
+using testing::ReadTable;
+using testing::Table;
 
 const std::string kDefaultRoad = std::string(LONGHAUL_SOURCE_DIR) + "/data/roads/default.csv";
 

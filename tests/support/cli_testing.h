@@ -9,8 +9,12 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "problems/atomic_file.h"
 
@@ -67,6 +71,35 @@ inline void ExpectOneErrorLine(const CliResult& r, const std::string& fragment) 
   EXPECT_EQ(std::count(r.err.begin() + static_cast<long>(last), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find(fragment, last), std::string::npos)
       << "expected '" << fragment << "' in " << r.err;
+}
+
+// A CSV file the commands write, as columns: '#' comments, a header, rows of numbers. (Not
+// ParseLog: a prediction is sampled in s, so its t is not uniform.)
+struct Table {
+  std::vector<std::string> names;
+  std::map<std::string, std::vector<double>> columns;
+  std::size_t rows() const { return columns.empty() ? 0 : columns.begin()->second.size(); }
+  const std::vector<double>& Column(const std::string& name) const { return columns.at(name); }
+};
+
+inline Table ReadTable(const std::filesystem::path& path) {
+  std::istringstream text(ReadWholeFile(path));
+  Table table;
+  std::string line;
+  while (std::getline(text, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> fields;
+    std::stringstream row(line);
+    for (std::string field; std::getline(row, field, ',');) fields.push_back(field);
+    if (table.names.empty()) {
+      table.names = fields;
+      continue;
+    }
+    for (std::size_t j = 0; j < fields.size(); ++j) {
+      table.columns[table.names[j]].push_back(std::strtod(fields[j].c_str(), nullptr));
+    }
+  }
+  return table;
 }
 
 }  // namespace longhaul::testing

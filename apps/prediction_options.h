@@ -1,0 +1,53 @@
+// The options every prediction command shares (`predict`, `uncertainty`): the road, the truck,
+// the start, the horizon and grid, the closed loop; and what they turn into: the road plan
+// (5.2.1), the closed loop and the initial state (I0 given, or from --p0 by (5.9)).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+
+#include "models/driver.h"
+#include "prediction/prediction.h"
+#include "prediction/road_plan.h"
+#include "problems/truck_file.h"
+
+namespace longhaul::apps {
+
+struct PredictionArguments {
+  std::string road;
+  std::string truck;
+  std::optional<double> s0;
+  double v0 = 0.0;
+  std::optional<double> I0;
+  std::optional<double> p0;
+  double horizon = 3000.0;
+  double ds = 1.0;
+  int driver = 1;
+  models::DriverParams gains;
+  double speed_floor = prediction::kDefaultSpeedFloor;
+};
+
+// Adds --road --truck --s0 --v0 --I0 --p0 --horizon --ds --driver --Kp --Ki --Kb --pmax
+// --speed-floor to `command`, writing into `a` (which must outlive the parse).
+void AddPredictionOptions(CLI::App* command, PredictionArguments* a);
+
+struct PredictionSetup {
+  TruckFile truck;
+  prediction::ClosedLoop loop;
+  prediction::RoadPlan plan;
+  prediction::InitialState start;
+};
+
+// Checks the options (OptionError, exit 2), reads the road and the truck (InputError, exit 1),
+// builds the plan (a progress line of `command` says where a horizon is cut) and the start.
+PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string& command);
+
+// `--road R --s0 .. --v0 .. (--p0|--I0) .. --horizon .. --ds .. --driver .. --Kp .. --Ki ..
+// --Kb .. --pmax ..` and `--truck F` when given: the options that reproduce the setup.
+std::string PredictionCommandLine(const PredictionArguments& a, const PredictionSetup& setup);
+
+// "truck m=.. J_wheel=.. ..." for file comments.
+std::string DescribeTruck(const models::TruckParams& p);
+
+}  // namespace longhaul::apps
