@@ -10,3 +10,6 @@ target_link_libraries(bench_window_solvers PRIVATE longhaul_estimation benchmark
 
 add_executable(bench_prediction bench_prediction.cc)
 target_link_libraries(bench_prediction PRIVATE longhaul_prediction benchmark::benchmark)
+
+add_executable(bench_uncertainty bench_uncertainty.cc)
+target_link_libraries(bench_uncertainty PRIVATE longhaul_prediction benchmark::benchmark)

@@ -69,20 +69,32 @@ TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
   return xdot;
 }
 
+// (5.3) for driver #1 and (5.6) for driver #2: d/ds of (v, I, t); also the driver's output at y
+// into `drive` (the power the torque row needs, without evaluating the driver twice).
+template <typename T>
+SpaceLoopState<T> ClosedLoopSpaceDynamics(const BasicTruckParams<T>& truck,
+                                          const BasicDriverParams<T>& driver, DriverModel model,
+                                          Saturation saturation, const SpaceLoopState<T>& y,
+                                          const T& v_limit, const T& theta,
+                                          DriverOutput<T>* drive) {
+  const T& v = y(0);
+  *drive = EvaluateDriver(driver, model, saturation, T(v_limit - v), y(1));
+  const T inverse_speed = T(1.0) / v;
+  SpaceLoopState<T> ydot;
+  ydot(0) = TruckSpeedSlope(truck, v, drive->saturated_power, theta);
+  ydot(1) = drive->integrator_rate * inverse_speed;
+  ydot(2) = inverse_speed;
+  return ydot;
+}
+
 // (5.3) for driver #1 and (5.6) for driver #2: d/ds of (v, I, t).
 template <typename T>
 SpaceLoopState<T> ClosedLoopSpaceDynamics(const BasicTruckParams<T>& truck,
                                           const BasicDriverParams<T>& driver, DriverModel model,
                                           Saturation saturation, const SpaceLoopState<T>& y,
                                           const T& v_limit, const T& theta) {
-  const T& v = y(0);
-  const DriverOutput<T> out = EvaluateDriver(driver, model, saturation, T(v_limit - v), y(1));
-  const T inverse_speed = T(1.0) / v;
-  SpaceLoopState<T> ydot;
-  ydot(0) = TruckSpeedSlope(truck, v, out.saturated_power, theta);
-  ydot(1) = out.integrator_rate * inverse_speed;
-  ydot(2) = inverse_speed;
-  return ydot;
+  DriverOutput<T> drive;
+  return ClosedLoopSpaceDynamics(truck, driver, model, saturation, y, v_limit, theta, &drive);
 }
 
 }  // namespace longhaul::models

@@ -25,10 +25,11 @@ std::string Number(double value) {
   return buffer;
 }
 
-FirstOrderResult Fail(FirstOrderResult result, UncertaintyStatus status, std::string message) {
-  result.status = status;
-  result.message = std::move(message);
-  return result;
+const FirstOrderResult& Fail(FirstOrderResult* result, UncertaintyStatus status,
+                             std::string message) {
+  result->status = status;
+  result->message = std::move(message);
+  return *result;
 }
 
 Gradient StateGradient(const Jet& x) { return x.v.head<5>(); }
@@ -39,26 +40,38 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
                                      const InitialState& initial,
                                      const UncertaintyDeviations& deviations,
                                      const FirstOrderOptions& options) {
-  const auto start_time = std::chrono::steady_clock::now();
   FirstOrderResult result;
+  PropagateFirstOrder(plan, loop, initial, deviations, options, &result);
+  return result;
+}
+
+const FirstOrderResult& PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loop,
+                                            const InitialState& initial,
+                                            const UncertaintyDeviations& deviations,
+                                            const FirstOrderOptions& options,
+                                            FirstOrderResult* out) {
+  const auto start_time = std::chrono::steady_clock::now();
+  FirstOrderResult& result = *out;
+  result.status = UncertaintyStatus::kSuccess;
+  result.message.clear();
+  result.seconds = 0.0;
   std::string why;
   if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
+    return Fail(out, UncertaintyStatus::kInvalidInput, why);
   }
   if (loop.model != models::DriverModel::kModel2) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput,
+    return Fail(out, UncertaintyStatus::kInvalidInput,
                 "the first-order propagation is for closed loop #2 (5.6) with the smooth "
                 "saturation (4.17), as Section 5.4.2; use driver 2 or the Monte Carlo");
   }
   if (plan.s.empty()) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+    return Fail(out, UncertaintyStatus::kInvalidInput, "the road plan is empty");
   }
   if (!std::isfinite(initial.v) || !std::isfinite(initial.I) || !std::isfinite(initial.t)) {
-    return Fail(std::move(result), UncertaintyStatus::kNonFinite,
-                "the initial state is not finite");
+    return Fail(out, UncertaintyStatus::kNonFinite, "the initial state is not finite");
   }
   if (!(initial.v >= options.speed_floor)) {
-    return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
+    return Fail(out, UncertaintyStatus::kSpeedBelowFloor,
                 "the initial speed " + Number(initial.v) + " m/s is below the speed floor " +
                     Number(options.speed_floor) + " m/s");
   }
@@ -67,6 +80,7 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
   const std::size_t rows = n + 1;
   Prediction& nominal = result.nominal;
   nominal.Resize(rows);
+  nominal.summary = PredictionSummary{};
   UncertaintyBands& bands = result.bands;
   bands.s = plan.s;
   bands.v_std.resize(rows);
@@ -100,9 +114,22 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
     const Jet v_jet(v, 0);
     const Jet I_jet(I, 1);
     const Jet v_limit(plan.vlim[i]);
-    // p_sat_i as a function of x̃_i (5.15): row 0's torque, and every next row's power.
-    const models::DriverOutput<Jet> drive =
-        models::EvaluateDriver(driver, kModel, kSmooth, Jet(v_limit - v_jet), I_jet);
+    // p_sat_i as a function of x̃_i (5.15): row 0's torque, and every next row's power; from the
+    // right-hand side's own evaluation of the driver (or, at the last row, on its own).
+    models::DriverOutput<Jet> drive;
+    models::SpaceLoopState<Jet> next;
+    if (i < n) {
+      const Jet theta(plan.theta[i], kSlope);
+      // (5.10) with (5.12): one Euler step of the model's right-hand side.
+      next = models::EulerStep(
+          [&](double, const models::SpaceLoopState<Jet>& y) {
+            return models::ClosedLoopSpaceDynamics(truck, driver, kModel, kSmooth, y, v_limit,
+                                                   theta, &drive);
+          },
+          models::SpaceLoopState<Jet>(v_jet, I_jet, Jet(t)), plan.ds);
+    } else {
+      drive = models::EvaluateDriver(driver, kModel, kSmooth, Jet(v_limit - v_jet), I_jet);
+    }
     if (i == 0) {
       const Jet tau = models::TorqueFromPower(truck, v_jet, drive.saturated_power);
       nominal.p[0] = drive.saturated_power.a;
@@ -111,13 +138,6 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
       bands.tau_std[0] = std::sqrt(g.dot(P * g));
     }
     if (i == n) break;
-    const Jet theta(plan.theta[i], kSlope);
-    // (5.10) with (5.12): one Euler step of the model's right-hand side.
-    const models::SpaceLoopState<Jet> next = models::EulerStep(
-        [&](double, const models::SpaceLoopState<Jet>& y) {
-          return models::ClosedLoopSpaceDynamics(truck, driver, kModel, kSmooth, y, v_limit, theta);
-        },
-        models::SpaceLoopState<Jet>(v_jet, I_jet, Jet(t)), plan.ds);
     // Function 1, line 22: τ_{i+1} = p_sat_i r_wheel / v_{i+1}, through the step.
     const Jet tau = models::TorqueFromPower(truck, next(0), drive.saturated_power);
 
@@ -142,12 +162,12 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
     t = next(2).a;
     if (!std::isfinite(v) || !std::isfinite(I) || !P.allFinite()) {
       nominal.Resize(i + 1);
-      return Fail(std::move(result), UncertaintyStatus::kNonFinite,
+      return Fail(out, UncertaintyStatus::kNonFinite,
                   "the state became non-finite at s = " + Number(plan.s[i + 1]) + " m");
     }
     if (!(v >= options.speed_floor)) {
       nominal.Resize(i + 1);
-      return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
+      return Fail(out, UncertaintyStatus::kSpeedBelowFloor,
                   "the nominal speed fell to " + Number(v) + " m/s, below the floor " +
                       Number(options.speed_floor) + " m/s, at s = " + Number(plan.s[i + 1]) + " m");
     }

@@ -156,6 +156,12 @@ FirstOrderResult PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loo
                                      const InitialState& initial,
                                      const UncertaintyDeviations& deviations = {},
                                      const FirstOrderOptions& options = {});
+// The same into `out`, reusing its memory: no allocation once its columns have grown to the plan.
+const FirstOrderResult& PropagateFirstOrder(const RoadPlan& plan, const ClosedLoop& loop,
+                                            const InitialState& initial,
+                                            const UncertaintyDeviations& deviations,
+                                            const FirstOrderOptions& options,
+                                            FirstOrderResult* out);
 
 // The distribution of a set of values: moments and the Jarque–Bera test of normality,
 //   JB = n/6 · (S² + K²/4),  S the skewness, K the excess kurtosis (moment estimators),
