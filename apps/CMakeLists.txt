@@ -9,6 +9,7 @@ add_executable(longhaul
   demo_plant.cc
   demo_prediction.cc
   demo_solvers.cc
+  demo_uncertainty.cc
   mhe_command.cc
   plot.cc
   predict_command.cc

@@ -40,6 +40,10 @@ std::string DemoDriverFit(const DemoContext& context);
 // (Figs. 6.20-6.24).
 std::string DemoPrediction(const DemoContext& context);
 
+// The Monte Carlo and the first-order propagation of the prediction's uncertainty (Section
+// 5.4, Figs. 5.3-5.4) on the default road.
+std::string DemoUncertainty(const DemoContext& context);
+
 // One MHE window by every back end (SQP, Ceres, Ipopt) against one RTI step: accuracy, time,
 // scaling with N, robustness from poor initial guesses (issue 4).
 std::string DemoSolvers(const DemoContext& context);

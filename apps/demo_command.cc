@@ -125,6 +125,7 @@ std::vector<DemoSection> DemoSections() {
       {"driver fit", DemoDriverFit},
       {"reference plant", DemoPlant},
       {"prediction", DemoPrediction},
+      {"uncertainty", DemoUncertainty},
   };
 }
 
