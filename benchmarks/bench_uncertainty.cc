@@ -5,7 +5,7 @@
 //   BM_MonteCarloScalarLoop/1000/65000  the baseline: the scalar thesis predictor called in a
 //                                       loop, one sample after another (SampleClosedLoop,
 //                                       SamplePlan, PredictThesisForm), row sums as the MC's
-//   BM_MonteCarlo/1000/65000            the batched Monte Carlo (16 lanes, every core), hard
+//   BM_MonteCarlo/1000/65000            the batched Monte Carlo (32 lanes, every core), hard
 //                                       saturation as Function 1; the same samples
 //   BM_MonteCarloSmooth/1000/65000      the same with the smooth saturation (4.17), the model of
 //                                       the first-order propagation (its atan is scalar)

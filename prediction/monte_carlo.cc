@@ -25,7 +25,7 @@ namespace longhaul::prediction {
 namespace {
 
 constexpr std::size_t kLanes = kMonteCarloLanes;
-constexpr std::size_t kChunkBatches = 8;  // 128 samples per chunk
+constexpr std::size_t kChunkBatches = 4;  // 128 samples per chunk
 constexpr std::size_t kNoiseBlock = 64;   // grid steps whose δθ are drawn at once (even)
 // Draw indices of a sample's stream (uncertainty.h).
 constexpr std::uint64_t kFirstSlopeDraw = 6;
@@ -85,17 +85,20 @@ struct alignas(64) BatchScratch {
   double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
 };
 
-// Σ over the lanes in a fixed tree order (the same in every clone).
-[[gnu::always_inline]] inline double LaneSum(const double* x) {
-  double half[kLanes / 2];
-  for (std::size_t l = 0; l < kLanes / 2; ++l) half[l] = x[l] + x[l + kLanes / 2];
-  double quarter[kLanes / 4];
-  for (std::size_t l = 0; l < kLanes / 4; ++l) quarter[l] = half[l] + half[l + kLanes / 4];
-  double eighth[kLanes / 8];
-  for (std::size_t l = 0; l < kLanes / 8; ++l) eighth[l] = quarter[l] + quarter[l + kLanes / 8];
-  return eighth[0] + eighth[1];
+// Σ over the lanes in a fixed tree order (the same in every clone): halves added lane by lane
+// until one is left.
+template <std::size_t kWidth>
+[[gnu::always_inline]] inline double TreeSum(const double* x) {
+  if constexpr (kWidth == 1) {
+    return x[0];
+  } else {
+    double half[kWidth / 2];
+    for (std::size_t l = 0; l < kWidth / 2; ++l) half[l] = x[l] + x[l + kWidth / 2];
+    return TreeSum<kWidth / 2>(half);
+  }
 }
-static_assert(kLanes == 16, "LaneSum's tree is written for 16 lanes");
+[[gnu::always_inline]] inline double LaneSum(const double* x) { return TreeSum<kLanes>(x); }
+static_assert((kLanes & (kLanes - 1)) == 0, "LaneSum's tree needs a power of two");
 
 // The state of the batch's lanes and the per-sample constants.
 struct alignas(64) Lanes {

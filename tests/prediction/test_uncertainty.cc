@@ -168,7 +168,7 @@ class MonteCarloSamples : public ::testing::TestWithParam<Case> {};
 // division per step, the slope's cos and sin by the angle sum) against PredictThesisForm on
 // SampleClosedLoop/SamplePlan. They differ by rounding only: 1e-9 relative on v and τ is 10⁶
 // times the rounding of one step and far below any difference of the model (a missing term of
-// the grade force moves v by 1e-3 within 100 m). 37 samples: two full batches and a partial one.
+// the grade force moves v by 1e-3 within 100 m). 37 samples: a full batch of 32 and a partial one.
 TEST_P(MonteCarloSamples, EachSampleIsTheThesisFormWithItsPerturbations) {
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {10000.0, 3000.0, 1.0});
   ClosedLoop loop;
@@ -239,7 +239,7 @@ TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
   InitialState start;
   start.v = plan.vlim.front();
   MonteCarloOptions options;
-  options.samples = 1000;  // 63 batches, 8 chunks: every thread count splits them differently
+  options.samples = 1000;  // 32 batches, 8 chunks: every thread count splits them differently
   options.seed = 3;
   options.threads = 1;
   const MonteCarloResult one = RunMonteCarlo(plan, loop, start, {}, options);
