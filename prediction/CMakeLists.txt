@@ -18,3 +18,5 @@ target_compile_options(longhaul_prediction PRIVATE ${LONGHAUL_WARNINGS})
 # -fno-math-errno lets the square root of the normal draws vectorize (its argument is never
 # negative), and changes no value.
 set_source_files_properties(monte_carlo.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
+# The same for the fast integrator's dense output (its AVX-512 clone contracted to FMA before).
+set_source_files_properties(fast_integrator.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

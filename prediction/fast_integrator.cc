@@ -361,7 +361,14 @@ class Run {
     const std::size_t first = row_;
     const std::size_t last = plan_.s.size();
     const double* const grid = plan_.s.data();
-    std::size_t end = first;
+    // The first row past x_end: guessed from the uniform grid s_i = s0 + i·ds, then settled by
+    // the exact comparison (the same index a scan from `first` finds, without the scan's
+    // data-dependent branch per row).
+    const double guess = std::floor((x_end - grid[0]) / plan_.ds) + 1.0;
+    std::size_t end = guess <= static_cast<double>(first)  ? first
+                      : guess >= static_cast<double>(last) ? last
+                                                           : static_cast<std::size_t>(guess);
+    while (end > first && grid[end - 1] > x_end) --end;
     while (end < last && grid[end] <= x_end) ++end;
     if (end == first) return;  // also every step of length 0 (x_end = x0, rows already written)
     // y(θ) = y0 + θ (h f0) + θ² (3 Δ − 2 h f0 − h f1) + θ³ (h f0 + h f1 − 2 Δ), Δ = y1 − y0.
