@@ -33,18 +33,6 @@ using prediction::TrackingErrors;
 constexpr double kWholeRoad = 65000.0;    // the thesis's horizon; the default road ends at 64 km
 constexpr std::size_t kFigureEvery = 10;  // rows of the figures' files: every 10 m
 
-PlotSeries Series(const std::string& data, const std::string& y, const std::string& title,
-                  const std::string& style, const std::string& color) {
-  PlotSeries series;
-  series.data = data;
-  series.x = "(column(\"s\")/1000)";
-  series.y = y;
-  series.title = title;
-  series.style = style;
-  series.color = color;
-  return series;
-}
-
 // Writes a prediction and the drive at the same positions (every 10 m) for a figure.
 void WriteComparison(const std::filesystem::path& path, const DrivePrediction& d,
                      const prediction::RoadPlan& plan, const std::string& comment) {
@@ -69,15 +57,15 @@ PlotFigure ComparisonFigure(const std::string& csv, const std::string& title) {
   figure.panel_height = 230;
   figure.panels = {
       {"speed [km/h]",
-       {Series(csv, "(column(\"vlim\")*3.6)", "speed limit", "lines dt 2", "#636363"),
-        Series(csv, "(column(\"v_plant\")*3.6)", "plant", "lines lw 2", "#9ecae1"),
-        Series(csv, "(column(\"v_pred\")*3.6)", "predicted", "lines lw 1", "#08519c")}},
+       {SeriesAlongRoad(csv, "(column(\"vlim\")*3.6)", "speed limit", "lines dt 2", "#636363"),
+        SeriesAlongRoad(csv, "(column(\"v_plant\")*3.6)", "plant", "lines lw 2", "#9ecae1"),
+        SeriesAlongRoad(csv, "(column(\"v_pred\")*3.6)", "predicted", "lines lw 1", "#08519c")}},
       {"wheel torque [kNm]",
-       {Series(csv, "(column(\"tau_plant\")/1000)", "plant", "lines lw 2", "#fdae6b"),
-        Series(csv, "(column(\"tau_pred\")/1000)", "predicted", "lines lw 1", "#a63603")}},
+       {SeriesAlongRoad(csv, "(column(\"tau_plant\")/1000)", "plant", "lines lw 2", "#fdae6b"),
+        SeriesAlongRoad(csv, "(column(\"tau_pred\")/1000)", "predicted", "lines lw 1", "#a63603")}},
       {"wheel power [kW]",
-       {Series(csv, "(column(\"p_plant\")/1000)", "plant", "lines lw 2", "#bcbddc"),
-        Series(csv, "(column(\"p_pred\")/1000)", "predicted", "lines lw 1", "#54278f")}},
+       {SeriesAlongRoad(csv, "(column(\"p_plant\")/1000)", "plant", "lines lw 2", "#bcbddc"),
+        SeriesAlongRoad(csv, "(column(\"p_pred\")/1000)", "predicted", "lines lw 1", "#54278f")}},
   };
   return figure;
 }

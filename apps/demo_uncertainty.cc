@@ -70,14 +70,7 @@ PlotFigure HistogramFigure(const std::string& csv, const std::string& column,
 
 PlotSeries Line(const std::string& y, const std::string& title, const std::string& style,
                 const std::string& color) {
-  PlotSeries series;
-  series.data = "uncertainty_bands.csv";
-  series.x = "(column(\"s\")/1000)";
-  series.y = y;
-  series.title = title;
-  series.style = style;
-  series.color = color;
-  return series;
+  return SeriesAlongRoad("uncertainty_bands.csv", y, title, style, color);
 }
 
 std::string Row(const std::string& name, const DistributionSummary& v,

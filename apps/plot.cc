@@ -98,4 +98,16 @@ void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png) {
   fs::remove(folder / log_name, ec);
 }
 
+PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const std::string& title,
+                           const std::string& style, const std::string& color) {
+  PlotSeries series;
+  series.data = data;
+  series.x = "(column(\"s\")/1000)";
+  series.y = y;
+  series.title = title;
+  series.style = style;
+  series.color = color;
+  return series;
+}
+
 }  // namespace longhaul::apps

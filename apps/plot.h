@@ -12,13 +12,13 @@
 namespace longhaul::apps {
 
 struct PlotSeries {
-  std::string data;            // CSV file, relative to the figure's folder
-  std::string x;               // column name, or a gnuplot expression in parentheses
-  std::string y;               // column name, or a gnuplot expression in parentheses
-  std::string title;           // legend entry
+  std::string data;             // CSV file, relative to the figure's folder
+  std::string x;                // column name, or a gnuplot expression in parentheses
+  std::string y;                // column name, or a gnuplot expression in parentheses
+  std::string title;            // legend entry
   std::string style = "lines";  // gnuplot style: lines, points pt 7 ps 0.3, ...
-  std::string color;           // e.g. "#1f77b4"; empty: gnuplot's default cycle
-  std::string y2 = {};         // a second y for bands (style "filledcurves ..."); empty: none
+  std::string color;            // e.g. "#1f77b4"; empty: gnuplot's default cycle
+  std::string y2 = {};          // a second y for bands (style "filledcurves ..."); empty: none
 };
 
 struct PlotPanel {
@@ -30,9 +30,13 @@ struct PlotFigure {
   std::string title;
   std::string xlabel;
   std::vector<PlotPanel> panels;
-  int width = 1100;         // [px]
-  int panel_height = 280;   // [px]
+  int width = 1100;        // [px]
+  int panel_height = 280;  // [px]
 };
+
+// A series of `data` against the position column s in km: x = s/1000, the rest as given.
+PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const std::string& title,
+                           const std::string& style, const std::string& color);
 
 // Draws `figure` into `png` (its folder must exist and hold the data files). Throws
 // std::runtime_error naming the log file if gnuplot is missing or fails.

@@ -7,16 +7,14 @@
 #include <cmath>
 #include <cstdio>
 
+#include "prediction/number_text.h"
+
 namespace longhaul::prediction {
 namespace {
 
 using State = Eigen::Vector3d;  // (v, I, t)
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 // The switch is located first on the step's interpolant to this fraction of the step (the
 // interpolant is only O(h⁴) accurate, so more would be wasted), then on the RK4 solution to
@@ -409,8 +407,9 @@ class Run {
     PredictionSummary& summary = out_->summary;
     summary.status = PredictionStatus::kSpeedBelowFloor;
     summary.stop_position = x;
-    summary.message = "the predicted speed fell below the floor " + Number(options_.speed_floor) +
-                      " m/s at s = " + Number(x) + " m; the prediction stops there";
+    summary.message = "the predicted speed fell below the floor " +
+                      NumberText(options_.speed_floor) + " m/s at s = " + NumberText(x) +
+                      " m; the prediction stops there";
     Finish();
   }
 
@@ -418,7 +417,7 @@ class Run {
     PredictionSummary& summary = out_->summary;
     summary.status = PredictionStatus::kNonFinite;
     summary.stop_position = x;
-    summary.message = "the state became non-finite after s = " + Number(x) + " m";
+    summary.message = "the state became non-finite after s = " + NumberText(x) + " m";
     Finish();
   }
 
@@ -438,18 +437,18 @@ bool FastIntegratorOptions::IsValid(std::string* why) const {
     return false;
   };
   if (!(max_step > 0.0) || !std::isfinite(max_step)) {
-    return fail("the fast integrator's max_step " + Number(max_step) + " m must be positive");
+    return fail("the fast integrator's max_step " + NumberText(max_step) + " m must be positive");
   }
   if (!(stability_factor > 0.0 && stability_factor <= 2.5)) {
-    return fail("the fast integrator's stability_factor " + Number(stability_factor) +
+    return fail("the fast integrator's stability_factor " + NumberText(stability_factor) +
                 " must be in (0, 2.5] (RK4 is unstable beyond about 2.8)");
   }
   if (!(accuracy_ratio > 0.0) || !std::isfinite(accuracy_ratio)) {
-    return fail("the fast integrator's accuracy_ratio " + Number(accuracy_ratio) +
+    return fail("the fast integrator's accuracy_ratio " + NumberText(accuracy_ratio) +
                 " must be positive");
   }
   if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
-    return fail("the speed floor " + Number(speed_floor) + " m/s must be positive");
+    return fail("the speed floor " + NumberText(speed_floor) + " m/s must be positive");
   }
   return true;
 }
@@ -477,9 +476,9 @@ const PredictionSummary& FastIntegrator::Predict(const RoadPlan& plan, const Clo
     return refuse(PredictionStatus::kNonFinite, "the initial state is not finite");
   }
   if (!(initial.v >= options_.speed_floor)) {
-    return refuse(PredictionStatus::kSpeedBelowFloor, "the initial speed " + Number(initial.v) +
-                                                          " m/s is below the speed floor " +
-                                                          Number(options_.speed_floor) + " m/s");
+    return refuse(PredictionStatus::kSpeedBelowFloor,
+                  "the initial speed " + NumberText(initial.v) + " m/s is below the speed floor " +
+                      NumberText(options_.speed_floor) + " m/s");
   }
 
   // Per plan and truck: one grade force per piece of road. A plan of zero length has no piece;

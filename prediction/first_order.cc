@@ -8,6 +8,7 @@
 
 #include "models/closed_loop.h"
 #include "models/integrators.h"
+#include "prediction/number_text.h"
 #include "prediction/uncertainty.h"
 
 namespace longhaul::prediction {
@@ -19,11 +20,7 @@ using Covariance = Eigen::Matrix<double, 5, 5>;
 using Gradient = Eigen::Matrix<double, 5, 1>;
 constexpr int kSlope = 5;
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 const FirstOrderResult& Fail(FirstOrderResult* result, UncertaintyStatus status,
                              std::string message) {
@@ -72,8 +69,8 @@ const FirstOrderResult& PropagateFirstOrder(const RoadPlan& plan, const ClosedLo
   }
   if (!(initial.v >= options.speed_floor)) {
     return Fail(out, UncertaintyStatus::kSpeedBelowFloor,
-                "the initial speed " + Number(initial.v) + " m/s is below the speed floor " +
-                    Number(options.speed_floor) + " m/s");
+                "the initial speed " + NumberText(initial.v) + " m/s is below the speed floor " +
+                    NumberText(options.speed_floor) + " m/s");
   }
 
   const std::size_t n = plan.steps();
@@ -163,13 +160,14 @@ const FirstOrderResult& PropagateFirstOrder(const RoadPlan& plan, const ClosedLo
     if (!std::isfinite(v) || !std::isfinite(I) || !P.allFinite()) {
       nominal.Resize(i + 1);
       return Fail(out, UncertaintyStatus::kNonFinite,
-                  "the state became non-finite at s = " + Number(plan.s[i + 1]) + " m");
+                  "the state became non-finite at s = " + NumberText(plan.s[i + 1]) + " m");
     }
     if (!(v >= options.speed_floor)) {
       nominal.Resize(i + 1);
       return Fail(out, UncertaintyStatus::kSpeedBelowFloor,
-                  "the nominal speed fell to " + Number(v) + " m/s, below the floor " +
-                      Number(options.speed_floor) + " m/s, at s = " + Number(plan.s[i + 1]) + " m");
+                  "the nominal speed fell to " + NumberText(v) + " m/s, below the floor " +
+                      NumberText(options.speed_floor) +
+                      " m/s, at s = " + NumberText(plan.s[i + 1]) + " m");
     }
     nominal.s[i + 1] = plan.s[i + 1];
     nominal.v[i + 1] = v;

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "prediction/counter_normal.h"
+#include "prediction/number_text.h"
 #include "prediction/thesis_integrator.h"
 #include "prediction/uncertainty.h"
 
@@ -30,11 +31,7 @@ constexpr std::size_t kNoiseBlock = 64;   // grid steps whose δθ are drawn at 
 // Draw indices of a sample's stream (uncertainty.h).
 constexpr std::uint64_t kFirstSlopeDraw = 6;
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 // What every batch reads.
 struct Kernel {
@@ -283,10 +280,11 @@ bool MonteCarloOptions::IsValid(std::string* why) const {
     if (why != nullptr) *why = message;
     return false;
   };
-  if (samples < 2) return fail("the Monte Carlo needs at least 2 samples, not " + Number(samples));
+  if (samples < 2)
+    return fail("the Monte Carlo needs at least 2 samples, not " + NumberText(samples));
   if (threads < 0) return fail("the number of threads must not be negative");
   if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
-    return fail("the speed floor " + Number(speed_floor) + " m/s must be positive");
+    return fail("the speed floor " + NumberText(speed_floor) + " m/s must be positive");
   }
   return true;
 }
@@ -429,14 +427,14 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   for (std::size_t sample = 0; sample < options.samples; ++sample) {
     if (!std::isfinite(final_v[sample]) || !std::isfinite(final_tau[sample])) {
       return Fail(std::move(result), UncertaintyStatus::kNonFinite,
-                  "sample " + Number(static_cast<double>(sample)) +
+                  "sample " + NumberText(static_cast<double>(sample)) +
                       " became non-finite (its perturbed parameters are far out of range)");
     }
     if (!(v_min[sample] >= options.speed_floor)) {
       return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
-                  "the speed of sample " + Number(static_cast<double>(sample)) + " fell to " +
-                      Number(v_min[sample]) + " m/s, below the floor " +
-                      Number(options.speed_floor) + " m/s");
+                  "the speed of sample " + NumberText(static_cast<double>(sample)) + " fell to " +
+                      NumberText(v_min[sample]) + " m/s, below the floor " +
+                      NumberText(options.speed_floor) + " m/s");
     }
   }
 

@@ -4,14 +4,12 @@
 #include <cmath>
 #include <cstdio>
 
+#include "prediction/number_text.h"
+
 namespace longhaul::prediction {
 namespace {
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 }  // namespace
 
@@ -32,16 +30,16 @@ bool ClosedLoop::IsValid(std::string* why) const {
     if (!finite(value)) return fail("every truck parameter must be finite");
   }
   if (!(driver.Kp >= 0.0) || !finite(driver.Kp)) {
-    return fail("Kp = " + Number(driver.Kp) + " must be finite and not negative");
+    return fail("Kp = " + NumberText(driver.Kp) + " must be finite and not negative");
   }
   if (!(driver.Ki >= 0.0) || !finite(driver.Ki)) {
-    return fail("Ki = " + Number(driver.Ki) + " must be finite and not negative");
+    return fail("Ki = " + NumberText(driver.Ki) + " must be finite and not negative");
   }
   if (!(driver.pmax > 0.0) || !finite(driver.pmax)) {
-    return fail("pmax = " + Number(driver.pmax) + " W must be positive and finite");
+    return fail("pmax = " + NumberText(driver.pmax) + " W must be positive and finite");
   }
   if (model == models::DriverModel::kModel2 && (!(driver.Kb > 0.0) || !finite(driver.Kb))) {
-    return fail("Kb = " + Number(driver.Kb) + " s must be positive and finite for driver #2");
+    return fail("Kb = " + NumberText(driver.Kb) + " s must be positive and finite for driver #2");
   }
   return true;
 }

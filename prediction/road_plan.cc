@@ -6,16 +6,13 @@
 #include <cstdio>
 #include <iterator>
 
+#include "prediction/number_text.h"
 #include "problems/errors.h"
 
 namespace longhaul::prediction {
 namespace {
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 // The index of the last road point at or before s (the caller ensures s ≥ road.s.front()).
 std::size_t PointAtOrBefore(const Road& road, double s) {
@@ -79,19 +76,19 @@ bool RoadPlanOptions::IsValid(std::string* why) const {
   };
   if (!std::isfinite(s0)) return fail("the start position s0 must be a finite number");
   if (!(ds > 0.0) || !std::isfinite(ds)) {
-    return fail("the step ds = " + Number(ds) + " m must be positive and finite");
+    return fail("the step ds = " + NumberText(ds) + " m must be positive and finite");
   }
   if (!(horizon > 0.0) || !std::isfinite(horizon)) {
-    return fail("the horizon " + Number(horizon) + " m must be positive and finite");
+    return fail("the horizon " + NumberText(horizon) + " m must be positive and finite");
   }
   const double steps = std::round(horizon / ds);
   if (steps < 1.0) {
-    return fail("the horizon " + Number(horizon) + " m is shorter than half a step (ds = " +
-                Number(ds) + " m); make it at least one step long");
+    return fail("the horizon " + NumberText(horizon) + " m is shorter than half a step (ds = " +
+                NumberText(ds) + " m); make it at least one step long");
   }
   if (steps > 1e9) {
-    return fail("the horizon " + Number(horizon) + " m needs " + Number(steps) +
-                " steps of ds = " + Number(ds) + " m (more than 1e9); use a larger step");
+    return fail("the horizon " + NumberText(horizon) + " m needs " + NumberText(steps) +
+                " steps of ds = " + NumberText(ds) + " m (more than 1e9); use a larger step");
   }
   return true;
 }
@@ -105,14 +102,14 @@ std::string RoadPlan::Describe() const {
   const double planned = end() - s0;
   const double requested = static_cast<double>(requested_steps) * ds;
   if (cut == HorizonCut::kNone) {
-    return "horizon " + Number(requested) + " m planned in full (" + std::to_string(steps()) +
-           " steps of " + Number(ds) + " m)";
+    return "horizon " + NumberText(requested) + " m planned in full (" + std::to_string(steps()) +
+           " steps of " + NumberText(ds) + " m)";
   }
   const std::string where = cut == HorizonCut::kStop
-                                ? "the stop at " + Number(cut_position) + " m"
-                                : "the road's end at " + Number(cut_position) + " m";
-  return "horizon cut at " + where + ": " + Number(planned) + " of " + Number(requested) +
-         " m planned (" + std::to_string(steps()) + " steps of " + Number(ds) + " m)";
+                                ? "the stop at " + NumberText(cut_position) + " m"
+                                : "the road's end at " + NumberText(cut_position) + " m";
+  return "horizon cut at " + where + ": " + NumberText(planned) + " of " + NumberText(requested) +
+         " m planned (" + std::to_string(steps()) + " steps of " + NumberText(ds) + " m)";
 }
 
 RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, RoadPlan* plan,
@@ -129,19 +126,19 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
   const double s0 = options.s0;
   if (s0 < road.s.front() || s0 >= road.s.back()) {
     return Refuse(RoadPlanStatus::kStartOutsideRoad,
-                  "the start s0 = " + Number(s0) + " m is outside " + name + ", which runs from " +
-                      Number(road.s.front()) + " to " + Number(road.s.back()) +
-                      " m; start before its end",
+                  "the start s0 = " + NumberText(s0) + " m is outside " + name +
+                      ", which runs from " + NumberText(road.s.front()) + " to " +
+                      NumberText(road.s.back()) + " m; start before its end",
                   plan, why);
   }
   const std::size_t start_point = PointAtOrBefore(road, s0);
   if (IsStop(road, start_point)) {
     const double resume = road.s[start_point + 1];
     return Refuse(RoadPlanStatus::kStartInsideStop,
-                  "the start s0 = " + Number(s0) + " m is inside the stop at " +
-                      Number(road.s[start_point]) + " m of " + name +
-                      " (its speed limit is 0 until the next point at " + Number(resume) +
-                      " m); start at or after " + Number(resume) + " m",
+                  "the start s0 = " + NumberText(s0) + " m is inside the stop at " +
+                      NumberText(road.s[start_point]) + " m of " + name +
+                      " (its speed limit is 0 until the next point at " + NumberText(resume) +
+                      " m); start at or after " + NumberText(resume) + " m",
                   plan, why);
   }
 

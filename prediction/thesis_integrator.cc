@@ -5,15 +5,12 @@
 #include <cstdio>
 
 #include "models/integrators.h"
+#include "prediction/number_text.h"
 
 namespace longhaul::prediction {
 namespace {
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 const PredictionSummary& Stop(PredictionStatus status, double position, std::size_t rows,
                               std::string message, Prediction* out) {
@@ -28,7 +25,8 @@ const PredictionSummary& Stop(PredictionStatus status, double position, std::siz
 
 bool ThesisIntegratorOptions::IsValid(std::string* why) const {
   if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
-    if (why != nullptr) *why = "the speed floor " + Number(speed_floor) + " m/s must be positive";
+    if (why != nullptr)
+      *why = "the speed floor " + NumberText(speed_floor) + " m/s must be positive";
     return false;
   }
   return true;
@@ -50,8 +48,8 @@ const PredictionSummary& PredictThesisForm(const RoadPlan& plan, const ClosedLoo
   }
   if (!(initial.v >= options.speed_floor)) {
     return Stop(PredictionStatus::kSpeedBelowFloor, plan.s0, 0,
-                "the initial speed " + Number(initial.v) + " m/s is below the speed floor " +
-                    Number(options.speed_floor) + " m/s",
+                "the initial speed " + NumberText(initial.v) + " m/s is below the speed floor " +
+                    NumberText(options.speed_floor) + " m/s",
                 out);
   }
 
@@ -94,15 +92,16 @@ const PredictionSummary& PredictThesisForm(const RoadPlan& plan, const ClosedLoo
       out->summary.steps = i + 1;
       out->summary.evaluations = i + 1;
       return Stop(PredictionStatus::kNonFinite, plan.s[i + 1], i + 1,
-                  "the state became non-finite at s = " + Number(plan.s[i + 1]) + " m", out);
+                  "the state became non-finite at s = " + NumberText(plan.s[i + 1]) + " m", out);
     }
     if (!(y(0) >= options.speed_floor)) {
       out->summary.steps = i + 1;
       out->summary.evaluations = i + 1;
       return Stop(PredictionStatus::kSpeedBelowFloor, plan.s[i + 1], i + 1,
-                  "the predicted speed fell to " + Number(y(0)) + " m/s, below the floor " +
-                      Number(options.speed_floor) + " m/s, at s = " + Number(plan.s[i + 1]) +
-                      " m; the prediction stops at " + Number(plan.s[i]) + " m",
+                  "the predicted speed fell to " + NumberText(y(0)) + " m/s, below the floor " +
+                      NumberText(options.speed_floor) +
+                      " m/s, at s = " + NumberText(plan.s[i + 1]) + " m; the prediction stops at " +
+                      NumberText(plan.s[i]) + " m",
                   out);
     }
     // Line 22: p_{i+1} = psat_i, τ_{i+1} = psat_i r_wheel / v_{i+1}.

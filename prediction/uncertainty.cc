@@ -6,14 +6,12 @@
 #include <cmath>
 #include <cstdio>
 
+#include "prediction/number_text.h"
+
 namespace longhaul::prediction {
 namespace {
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 }  // namespace
 
@@ -23,7 +21,7 @@ bool UncertaintyDeviations::IsValid(std::string* why) const {
   for (const auto& [name, value] : named) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
       if (why != nullptr) {
-        *why = std::string("the deviation of ") + name + " (" + Number(value) +
+        *why = std::string("the deviation of ") + name + " (" + NumberText(value) +
                ") must be finite and not negative";
       }
       return false;
@@ -33,7 +31,7 @@ bool UncertaintyDeviations::IsValid(std::string* why) const {
   // to rounding for |δθ| below 0.05 rad, i.e. 5σ at σ = 0.01 rad.
   if (theta > 0.01) {
     if (why != nullptr) {
-      *why = "the deviation of theta (" + Number(theta) + " rad) must be at most 0.01 rad";
+      *why = "the deviation of theta (" + NumberText(theta) + " rad) must be at most 0.01 rad";
     }
     return false;
   }
@@ -60,7 +58,8 @@ const char* ToString(UncertaintyStatus status) {
 
 bool FirstOrderOptions::IsValid(std::string* why) const {
   if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
-    if (why != nullptr) *why = "the speed floor " + Number(speed_floor) + " m/s must be positive";
+    if (why != nullptr)
+      *why = "the speed floor " + NumberText(speed_floor) + " m/s must be positive";
     return false;
   }
   return true;
