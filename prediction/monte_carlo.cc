@@ -60,11 +60,13 @@ struct Kernel {
 struct Accumulator {
   std::vector<double> dv, dv2, dtau, dtau2, saturated;
   void Resize(std::size_t rows) {
-    for (std::vector<double>* x : {&dv, &dv2, &dtau, &dtau2, &saturated}) x->assign(rows, 0.0);
+    for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
+      column->assign(rows, 0.0);
+    }
   }
   void Zero() {
-    for (std::vector<double>* x : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
-      std::fill(x->begin(), x->end(), 0.0);
+    for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
+      std::fill(column->begin(), column->end(), 0.0);
     }
   }
   void Add(const Accumulator& other) {
@@ -108,99 +110,100 @@ struct alignas(64) Lanes {
 
 // Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
 // `inverse_v` are this row's unsaturated power and 1/v.
-[[gnu::always_inline]] inline void AccumulateRow(const Kernel& k, const Lanes& x,
+[[gnu::always_inline]] inline void AccumulateRow(const Kernel& kernel, const Lanes& lanes,
                                                  const double* power, const double* inverse_v,
-                                                 std::size_t row, Accumulator* acc,
+                                                 std::size_t row, Accumulator* accumulator,
                                                  double* tau_row) {
   double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
-  const double v_nominal = k.v_nominal[row];
-  const double tau_nominal = k.tau_nominal[row];
+  const double v_nominal = kernel.v_nominal[row];
+  const double tau_nominal = kernel.tau_nominal[row];
   for (std::size_t l = 0; l < kLanes; ++l) {
-    const double tau = x.power_out[l] * k.r_wheel * inverse_v[l];
+    const double tau = lanes.power_out[l] * kernel.r_wheel * inverse_v[l];
     tau_row[l] = tau;
-    const double a = (x.v[l] - v_nominal) * x.weight[l];
-    const double b = (tau - tau_nominal) * x.weight[l];
+    const double a = (lanes.v[l] - v_nominal) * lanes.weight[l];
+    const double b = (tau - tau_nominal) * lanes.weight[l];
     dv[l] = a;
     dv2[l] = a * a;
     dtau[l] = b;
     dtau2[l] = b * b;
-    const bool at_limit = power[l] >= k.pmax || power[l] <= -k.pmax;
-    saturated[l] = at_limit ? x.weight[l] : 0.0;
+    const bool at_limit = power[l] >= kernel.pmax || power[l] <= -kernel.pmax;
+    saturated[l] = at_limit ? lanes.weight[l] : 0.0;
   }
-  acc->dv[row] += LaneSum(dv);
-  acc->dv2[row] += LaneSum(dv2);
-  acc->dtau[row] += LaneSum(dtau);
-  acc->dtau2[row] += LaneSum(dtau2);
-  acc->saturated[row] += LaneSum(saturated);
+  accumulator->dv[row] += LaneSum(dv);
+  accumulator->dv2[row] += LaneSum(dv2);
+  accumulator->dtau[row] += LaneSum(dtau);
+  accumulator->dtau2[row] += LaneSum(dtau2);
+  accumulator->saturated[row] += LaneSum(saturated);
 }
 
 // p of (5.5)/(5.8) and p_sat for every lane.
 template <models::DriverModel kModel, models::Saturation kSaturation>
-[[gnu::always_inline]] inline void LanePowers(const Kernel& k, const Lanes& x, double v_limit,
-                                              double* error, double* power,
+[[gnu::always_inline]] inline void LanePowers(const Kernel& kernel, const Lanes& lanes,
+                                              double v_limit, double* error, double* power,
                                               double* saturated_power) {
   for (std::size_t l = 0; l < kLanes; ++l) {
-    error[l] = v_limit - x.v[l];
-    power[l] = kModel == models::DriverModel::kModel1 ? k.Kp * error[l] + k.Ki * x.I[l]
-                                                      : k.Kp * error[l] + x.I[l];
+    error[l] = v_limit - lanes.v[l];
+    power[l] = kModel == models::DriverModel::kModel1
+                   ? kernel.Kp * error[l] + kernel.Ki * lanes.I[l]
+                   : kernel.Kp * error[l] + lanes.I[l];
     if constexpr (kSaturation == models::Saturation::kHard) {
-      saturated_power[l] = std::min(std::max(power[l], -k.pmax), k.pmax);
+      saturated_power[l] = std::min(std::max(power[l], -kernel.pmax), kernel.pmax);
     }
   }
   if constexpr (kSaturation == models::Saturation::kSmooth) {
     for (std::size_t l = 0; l < kLanes; ++l) {
-      saturated_power[l] = models::SmoothSaturation(power[l], k.pmax, k.smoothness);
+      saturated_power[l] = models::SmoothSaturation(power[l], kernel.pmax, kernel.smoothness);
     }
   }
 }
 
 // One batch: samples first..first + kLanes − 1 over the whole plan.
 template <models::DriverModel kModel, models::Saturation kSaturation>
-[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& k, std::uint64_t first,
-                                                      BatchScratch* scratch, Accumulator* acc,
-                                                      double* final_v, double* final_tau,
-                                                      double* v_min) {
-  Lanes x;
+[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
+                                                      BatchScratch* scratch,
+                                                      Accumulator* accumulator, double* final_v,
+                                                      double* final_tau, double* v_min) {
+  Lanes lanes;
   for (std::size_t l = 0; l < kLanes; ++l) {
     const std::uint64_t sample = first + l;
-    x.key[l] = StreamKey(k.seed, sample);
+    lanes.key[l] = StreamKey(kernel.seed, sample);
     double z[6];
     for (std::uint64_t pair = 0; pair < 3; ++pair) {
-      NormalPair(x.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
+      NormalPair(lanes.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
     }
-    x.air[l] = k.half_rho * (k.CdAf + k.deviation.CdAf * z[0]);
-    x.rolling[l] = k.weight * (k.C_roll + k.deviation.C_roll * z[1]);
-    x.wind[l] = k.W + k.deviation.W * z[2];
-    x.v[l] = k.v0 + k.deviation.v * z[3];
-    x.I[l] = k.I0 + k.deviation.I * z[4];
-    x.weight[l] = sample < k.samples ? 1.0 : 0.0;
-    x.v_min[l] = x.v[l];
+    lanes.air[l] = kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]);
+    lanes.rolling[l] = kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]);
+    lanes.wind[l] = kernel.W + kernel.deviation.W * z[2];
+    lanes.v[l] = kernel.v0 + kernel.deviation.v * z[3];
+    lanes.I[l] = kernel.I0 + kernel.deviation.I * z[4];
+    lanes.weight[l] = sample < kernel.samples ? 1.0 : 0.0;
+    lanes.v_min[l] = lanes.v[l];
   }
   double error[kLanes], power[kLanes], saturated_power[kLanes], inverse_v[kLanes], tau[kLanes];
-  const double sigma_theta = k.deviation.theta;
-  for (std::size_t block = 0; block < k.steps; block += kNoiseBlock) {
-    const std::size_t block_steps = std::min(kNoiseBlock, k.steps - block);
+  const double sigma_theta = kernel.deviation.theta;
+  for (std::size_t block = 0; block < kernel.steps; block += kNoiseBlock) {
+    const std::size_t block_steps = std::min(kNoiseBlock, kernel.steps - block);
     // δθ for the block: draws 6 + i, pairs 3 + i/2.
     for (std::size_t b = 0; b < block_steps; b += 2) {
       const std::uint64_t pair = (kFirstSlopeDraw + block + b) / 2;
       for (std::size_t l = 0; l < kLanes; ++l) {
         double z0, z1;
-        NormalPair(x.key[l], pair, &z0, &z1);
+        NormalPair(lanes.key[l], pair, &z0, &z1);
         scratch->noise[b][l] = sigma_theta * z0;
         scratch->noise[b + 1][l] = sigma_theta * z1;
       }
     }
     for (std::size_t j = 0; j < block_steps; ++j) {
       const std::size_t i = block + j;
-      LanePowers<kModel, kSaturation>(k, x, k.vlim[i], error, power, saturated_power);
+      LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[i], error, power, saturated_power);
       for (std::size_t l = 0; l < kLanes; ++l) {
-        inverse_v[l] = 1.0 / x.v[l];
+        inverse_v[l] = 1.0 / lanes.v[l];
         // Line 1 of Function 1: row 0's power is p_sat of the first step.
-        if (i == 0) x.power_out[l] = saturated_power[l];
+        if (i == 0) lanes.power_out[l] = saturated_power[l];
       }
-      AccumulateRow(k, x, power, inverse_v, i, acc, tau);
-      const double c = k.cos_theta[i];
-      const double s = k.sin_theta[i];
+      AccumulateRow(kernel, lanes, power, inverse_v, i, accumulator, tau);
+      const double c = kernel.cos_theta[i];
+      const double s = kernel.sin_theta[i];
       const double* noise = scratch->noise[j];
       for (std::size_t l = 0; l < kLanes; ++l) {
         const double d = noise[l];
@@ -209,51 +212,53 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
         const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
         // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
         const double grade =
-            x.rolling[l] * (c * cos_d - s * sin_d) + k.weight * (s * cos_d + c * sin_d);
-        const double relative_air = x.v[l] - x.wind[l];
+            lanes.rolling[l] * (c * cos_d - s * sin_d) + kernel.weight * (s * cos_d + c * sin_d);
+        const double relative_air = lanes.v[l] - lanes.wind[l];
         const double iv = inverse_v[l];
         // (5.2) with p_sat.
         const double dv_ds =
-            (saturated_power[l] * iv - grade - x.air[l] * relative_air * relative_air) * iv *
-            k.inverse_mass;
+            (saturated_power[l] * iv - grade - lanes.air[l] * relative_air * relative_air) * iv *
+            kernel.inverse_mass;
         double dI_ds;
         if constexpr (kModel == models::DriverModel::kModel1) {
           // (4.4)/v: integrate only while unsaturated.
-          const bool free = power[l] < k.pmax && power[l] > -k.pmax;
+          const bool free = power[l] < kernel.pmax && power[l] > -kernel.pmax;
           dI_ds = (free ? error[l] : 0.0) * iv;
         } else {
           // (5.6): back-calculation.
-          dI_ds = (k.Ki * error[l] + (saturated_power[l] - power[l]) * k.inverse_Kb) * iv;
+          dI_ds = (kernel.Ki * error[l] + (saturated_power[l] - power[l]) * kernel.inverse_Kb) * iv;
         }
-        x.v[l] = x.v[l] + k.ds * dv_ds;
-        x.I[l] = x.I[l] + k.ds * dI_ds;
-        x.power_out[l] = saturated_power[l];
-        x.v_min[l] = std::min(x.v_min[l], x.v[l]);
+        lanes.v[l] = lanes.v[l] + kernel.ds * dv_ds;
+        lanes.I[l] = lanes.I[l] + kernel.ds * dI_ds;
+        lanes.power_out[l] = saturated_power[l];
+        lanes.v_min[l] = std::min(lanes.v_min[l], lanes.v[l]);
       }
     }
   }
   // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.
-  LanePowers<kModel, kSaturation>(k, x, k.vlim[k.steps], error, power, saturated_power);
+  LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[kernel.steps], error, power,
+                                  saturated_power);
   for (std::size_t l = 0; l < kLanes; ++l) {
-    inverse_v[l] = 1.0 / x.v[l];
-    if (k.steps == 0) x.power_out[l] = saturated_power[l];
+    inverse_v[l] = 1.0 / lanes.v[l];
+    if (kernel.steps == 0) lanes.power_out[l] = saturated_power[l];
   }
-  AccumulateRow(k, x, power, inverse_v, k.steps, acc, tau);
+  AccumulateRow(kernel, lanes, power, inverse_v, kernel.steps, accumulator, tau);
   for (std::size_t l = 0; l < kLanes; ++l) {
-    final_v[l] = x.v[l];
+    final_v[l] = lanes.v[l];
     final_tau[l] = tau[l];
-    v_min[l] = x.v_min[l];
+    v_min[l] = lanes.v_min[l];
   }
 }
 
 using BatchFunction = void (*)(const Kernel&, std::uint64_t, BatchScratch*, Accumulator*, double*,
                                double*, double*);
 
-#define LONGHAUL_BATCH_CLONE(NAME, MODEL, SATURATION)                                         \
-  __attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void NAME(              \
-      const Kernel& k, std::uint64_t first, BatchScratch* scratch, Accumulator* acc,          \
-      double* final_v, double* final_tau, double* v_min) {                                    \
-    IntegrateBatchImpl<MODEL, SATURATION>(k, first, scratch, acc, final_v, final_tau, v_min); \
+#define LONGHAUL_BATCH_CLONE(NAME, MODEL, SATURATION)                                              \
+  __attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void NAME(                   \
+      const Kernel& kernel, std::uint64_t first, BatchScratch* scratch, Accumulator* accumulator,  \
+      double* final_v, double* final_tau, double* v_min) {                                         \
+    IntegrateBatchImpl<MODEL, SATURATION>(kernel, first, scratch, accumulator, final_v, final_tau, \
+                                          v_min);                                                  \
   }
 LONGHAUL_BATCH_CLONE(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
 LONGHAUL_BATCH_CLONE(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
@@ -350,34 +355,34 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
     cos_theta[i] = std::cos(plan.theta[i]);
     sin_theta[i] = std::sin(plan.theta[i]);
   }
-  Kernel k;
-  k.model = loop.model;
-  k.saturation = options.saturation;
-  k.Kp = loop.driver.Kp;
-  k.Ki = loop.driver.Ki;
-  k.inverse_Kb = 1.0 / loop.driver.Kb;
-  k.pmax = loop.driver.pmax;
-  k.smoothness = loop.driver.smoothness;
-  k.inverse_mass = 1.0 / models::EquivalentMass(loop.truck);
-  k.r_wheel = loop.truck.r_wheel;
-  k.weight = loop.truck.m * loop.truck.g;
-  k.half_rho = 0.5 * loop.truck.rho_a;
-  k.CdAf = loop.truck.CdAf;
-  k.C_roll = loop.truck.C_roll;
-  k.W = loop.truck.W;
-  k.v0 = initial.v;
-  k.I0 = initial.I;
-  k.deviation = deviations;
-  k.deviation.I = deviations.IntegratorDeviation(loop);
-  k.ds = plan.ds;
-  k.steps = n;
-  k.samples = options.samples;
-  k.seed = options.seed;
-  k.vlim = plan.vlim.data();
-  k.cos_theta = cos_theta.data();
-  k.sin_theta = sin_theta.data();
-  k.v_nominal = result.nominal.v.data();
-  k.tau_nominal = result.nominal.tau.data();
+  Kernel kernel;
+  kernel.model = loop.model;
+  kernel.saturation = options.saturation;
+  kernel.Kp = loop.driver.Kp;
+  kernel.Ki = loop.driver.Ki;
+  kernel.inverse_Kb = 1.0 / loop.driver.Kb;
+  kernel.pmax = loop.driver.pmax;
+  kernel.smoothness = loop.driver.smoothness;
+  kernel.inverse_mass = 1.0 / models::EquivalentMass(loop.truck);
+  kernel.r_wheel = loop.truck.r_wheel;
+  kernel.weight = loop.truck.m * loop.truck.g;
+  kernel.half_rho = 0.5 * loop.truck.rho_a;
+  kernel.CdAf = loop.truck.CdAf;
+  kernel.C_roll = loop.truck.C_roll;
+  kernel.W = loop.truck.W;
+  kernel.v0 = initial.v;
+  kernel.I0 = initial.I;
+  kernel.deviation = deviations;
+  kernel.deviation.I = deviations.IntegratorDeviation(loop);
+  kernel.ds = plan.ds;
+  kernel.steps = n;
+  kernel.samples = options.samples;
+  kernel.seed = options.seed;
+  kernel.vlim = plan.vlim.data();
+  kernel.cos_theta = cos_theta.data();
+  kernel.sin_theta = sin_theta.data();
+  kernel.v_nominal = result.nominal.v.data();
+  kernel.tau_nominal = result.nominal.tau.data();
 
   const std::size_t batches = (options.samples + kLanes - 1) / kLanes;
   const std::size_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
@@ -402,19 +407,20 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   std::mutex mutex;
   std::condition_variable merged_changed;
   auto work = [&](std::size_t worker) {
-    Accumulator& acc = local[worker];
+    Accumulator& accumulator = local[worker];
     for (;;) {
       const std::size_t chunk = next_chunk.fetch_add(1);
       if (chunk >= chunks) return;
-      acc.Zero();
+      accumulator.Zero();
       const std::size_t end = std::min(batches, (chunk + 1) * kChunkBatches);
       for (std::size_t b = chunk * kChunkBatches; b < end; ++b) {
         const std::size_t first = b * kLanes;
-        batch(k, first, &scratch[worker], &acc, &final_v[first], &final_tau[first], &v_min[first]);
+        batch(kernel, first, &scratch[worker], &accumulator, &final_v[first], &final_tau[first],
+              &v_min[first]);
       }
       std::unique_lock<std::mutex> lock(mutex);
       merged_changed.wait(lock, [&] { return merged == chunk; });
-      total.Add(acc);
+      total.Add(accumulator);
       ++merged;
       merged_changed.notify_all();
     }
