@@ -13,8 +13,8 @@
 #include <string>
 
 #include "problems/atomic_file.h"
-#include "tests/support/cli_testing.h"
 #include "problems/measurement_log.h"
+#include "tests/support/cli_testing.h"
 
 namespace longhaul {
 namespace {
@@ -56,7 +56,8 @@ TEST(Cli, BadUsageExitsTwoWithOneLine) {
 
 TEST(Cli, DurationShorterThanTwoStepsIsAnOptionError) {
   const fs::path folder = Scratch("short");
-  const CliResult r = RunCli("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
+  const CliResult r =
+      RunCli("construct --duration 0.05 --out '" + (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "duration");
   EXPECT_FALSE(fs::exists(folder / "x.csv"));
@@ -67,7 +68,7 @@ TEST(Cli, BadTruckFileExitsOneNamingFileAndLine) {
   const fs::path truck = folder / "truck.json";
   std::ofstream(truck) << "{\n  \"m\": 40000,\n  \"mass\": 3\n}\n";
   const CliResult r = RunCli("construct --truck '" + truck.string() + "' --out '" +
-                       (folder / "x.csv").string() + "'");
+                             (folder / "x.csv").string() + "'");
   EXPECT_EQ(r.code, 1);
   ExpectOneErrorLine(r, truck.string() + ":3");
   EXPECT_NE(r.err.find("mass"), std::string::npos);
@@ -86,9 +87,12 @@ TEST(Cli, UnwritableOutputExitsOneAndLeavesNothing) {
 TEST(Cli, ConstructWritesAValidLogAndIsReproducible) {
   const fs::path folder = Scratch("construct");
   const fs::path a = folder / "a.csv", b = folder / "b.csv", c = folder / "c.csv";
-  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + a.string() + "'").code, 0);
-  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + b.string() + "'").code, 0);
-  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 6 --out '" + c.string() + "'").code, 0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + a.string() + "'").code,
+            0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 5 --out '" + b.string() + "'").code,
+            0);
+  ASSERT_EQ(RunCli("construct --kind poor --duration 60 --seed 6 --out '" + c.string() + "'").code,
+            0);
   EXPECT_EQ(ReadWholeFile(a), ReadWholeFile(b));
   EXPECT_NE(ReadWholeFile(a), ReadWholeFile(c));
   const MeasurementLog log = ReadLog(a, {"t", "s", "v", "tau", "theta", "s_true", "v_true"});
@@ -102,7 +106,9 @@ TEST(Cli, DemoWritesTheReportAndItsFigures) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("[1/"), std::string::npos) << "progress lines on stderr";
   const std::string report = ReadWholeFile(folder / "report.md");
-  for (const char* name : {"fig_rich_data.png", "fig_poor_data.png", "rich.csv", "poor.csv"}) {
+  for (const char* name : {"fig_rich_data.png", "fig_poor_data.png", "rich.csv", "poor.csv",
+                           "fig_uncertainty_final_v.png", "fig_uncertainty_final_tau.png",
+                           "fig_uncertainty_bands.png", "uncertainty_bands.csv"}) {
     EXPECT_TRUE(fs::exists(folder / name)) << name;
     EXPECT_NE(report.find(name), std::string::npos) << name;
   }
