@@ -28,6 +28,7 @@ struct UncertaintyArguments {
   std::string saturation;  // empty: hard for mc, smooth for linear
   std::string summary;
   std::string out;
+  std::string finals;
 };
 
 nlohmann::json Moments(const prediction::DistributionSummary& d) {
@@ -59,6 +60,9 @@ void Run(const UncertaintyArguments& a) {
         "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
         "use --method mc)");
   }
+  if (linear && !a.finals.empty()) {
+    throw OptionError("--finals writes the Monte Carlo's samples; --method linear has none");
+  }
   if (!linear && a.samples < 2) {
     throw OptionError("--samples " + std::to_string(a.samples) + " must be at least 2");
   }
@@ -72,6 +76,7 @@ void Run(const UncertaintyArguments& a) {
                             {"s_end", setup.plan.end()}};
   prediction::UncertaintyBands bands;
   std::vector<double> saturated_fraction;
+  std::vector<double> final_v, final_tau;
   if (linear) {
     prediction::FirstOrderOptions options;
     options.speed_floor = a.prediction.speed_floor;
@@ -107,6 +112,8 @@ void Run(const UncertaintyArguments& a) {
     summary["threads"] = r.threads;
     bands = std::move(r.bands);
     saturated_fraction = std::move(r.saturated_fraction);
+    final_v = std::move(r.final_v);
+    final_tau = std::move(r.final_tau);
   }
 
   if (!a.out.empty()) {
@@ -130,6 +137,18 @@ void Run(const UncertaintyArguments& a) {
               std::string("columns: s [m], v_mean, v_std [m/s], tau_mean, tau_std [Nm]") +
                   (linear ? " (first order: mean = the nominal prediction)"
                           : ", saturated_fraction (samples with |p| >= pmax at the row)")});
+  }
+  if (!a.finals.empty()) {
+    std::vector<double> sample(final_v.size());
+    for (std::size_t k = 0; k < sample.size(); ++k) sample[k] = static_cast<double>(k);
+    MeasurementLog log;
+    log.AddColumn("sample", sample);
+    log.AddColumn("v", final_v);
+    log.AddColumn("tau", final_tau);
+    WriteLog(a.finals, log,
+             {"longhaul uncertainty: the final speed [m/s] and torque [Nm] of every Monte Carlo "
+              "sample (the histograms of Figs. 5.3-5.4), seed " +
+              std::to_string(a.seed)});
   }
   WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
 }
@@ -165,6 +184,8 @@ void AddUncertaintyCommand(CLI::App& app) {
   command->add_option("--out", a->out,
                       "bands along the horizon (CSV s,v_mean,v_std,tau_mean,tau_std[,"
                       "saturated_fraction])");
+  command->add_option("--finals", a->finals,
+                      "the final speed and torque of every Monte Carlo sample (CSV sample,v,tau)");
   command->callback([a] { Run(*a); });
 }
 

@@ -27,8 +27,8 @@ bool UncertaintyDeviations::IsValid(std::string* why) const {
       return false;
     }
   }
-  // The perturbed slope's cos δθ and sin δθ are series to δθ⁴ and δθ⁵ (monte_carlo.cc): exact
-  // to rounding for |δθ| below 0.05 rad, i.e. 5σ at σ = 0.01 rad.
+  // The perturbed slope's cos δθ and sin δθ are series to δθ⁴ and δθ⁵ (monte_carlo.cc): what
+  // they leave out, δθ⁶/720, is 2e-11 at |δθ| = 0.05 rad, 5σ at σ = 0.01 rad; keep σ below that.
   if (theta > 0.01) {
     if (why != nullptr) {
       *why = "the deviation of theta (" + NumberText(theta) + " rad) must be at most 0.01 rad";

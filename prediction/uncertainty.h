@@ -20,8 +20,9 @@
 // unsaturated power is at or past ±p_max there; per sample: the final v and τ.
 // The per-sample recursion is Function 1 with the perturbed values, rewritten lane-wise with one
 // division per step (1/v), and cos(θ_i + δθ_i), sin(θ_i + δθ_i) by the angle sum with the series
-// of cos δθ and sin δθ to δθ⁴ and δθ⁵ (|δθ| < 0.01 rad: below 1e-17 left out); a test checks each
-// sample against PredictThesisForm with the same perturbations (SampleClosedLoop, SamplePlan).
+// of cos δθ and sin δθ to δθ⁴ and δθ⁵ (what is left out, δθ⁶/720, is below 1e-16 for |δθ| < 6e-3
+// rad, 12σ at Table 5.1's σ_θ, and 2e-11 at 5σ of the largest σ_θ allowed, 0.01 rad); a test checks
+// each sample against PredictThesisForm with the same perturbations (SampleClosedLoop, SamplePlan).
 //
 // First order (PropagateFirstOrder). Closed loop #2 with the smooth saturation (4.17):
 //   (5.10)  x̃_{i+1} = F(x̃_i, θ_i) = x̃_i + ds·f(x̃_i, θ_i),  Euler in space on the plan's grid

@@ -48,8 +48,8 @@ TEST(UncertaintyCli, HelpNamesTheFixedOptions) {
 TEST(UncertaintyCli, MonteCarloSummaryIsTheLibrarysAndIndependentOfThreads) {
   const fs::path folder = testing::Scratch("uncertainty_mc");
   const std::string run = "uncertainty" + kCase + " --samples 200 --seed 5 --summary ";
-  testing::CliResult r =
-      RunCli(run + Q(folder / "one.json") + " --threads 1 --out " + Q(folder / "one.csv"));
+  testing::CliResult r = RunCli(run + Q(folder / "one.json") + " --threads 1 --out " +
+                                Q(folder / "one.csv") + " --finals " + Q(folder / "finals.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
   r = RunCli(run + Q(folder / "two.json") + " --threads 2 --out " + Q(folder / "two.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
@@ -79,6 +79,12 @@ TEST(UncertaintyCli, MonteCarloSummaryIsTheLibrarysAndIndependentOfThreads) {
   EXPECT_EQ(one["final_tau"]["mean"].get<double>(), tau.mean);
   EXPECT_EQ(one["final_tau"]["std"].get<double>(), tau.std);
   EXPECT_EQ(one["final_v"]["jarque_bera"].get<double>(), v.jarque_bera);
+
+  const testing::Table finals = testing::ReadTable(folder / "finals.csv");
+  ASSERT_EQ(finals.names, (std::vector<std::string>{"sample", "v", "tau"}));
+  ASSERT_EQ(finals.rows(), 200u);
+  EXPECT_EQ(finals.Column("v"), mc.final_v);
+  EXPECT_EQ(finals.Column("tau"), mc.final_tau);
 
   const testing::Table bands = testing::ReadTable(folder / "one.csv");
   ASSERT_EQ(bands.names, (std::vector<std::string>{"s", "v_mean", "v_std", "tau_mean", "tau_std",
