@@ -313,20 +313,27 @@ struct Stationary {
   double tau_std = 0.0;
 };
 
+// One row of Function 1 from (v, I) on a slope θ: the next (v, I) and the next row's torque
+// τ_{i+1} = p_sat(v, I) r / v_{i+1}, through the model's own functions.
+Eigen::Vector2d FunctionOneRow(const ClosedLoop& loop, Saturation saturation, double v, double I,
+                               double v_limit, double theta, double ds, double* tau) {
+  const models::SpaceLoopState<double> y(v, I, 0.0);
+  const models::DriverOutput<double> drive =
+      models::EvaluateDriver(loop.driver, loop.model, saturation, v_limit - v, I);
+  const models::SpaceLoopState<double> next = models::EulerStep(
+      [&](double, const models::SpaceLoopState<double>& x) {
+        return models::ClosedLoopSpaceDynamics(loop.truck, loop.driver, loop.model, saturation, x,
+                                               v_limit, theta);
+      },
+      y, ds);
+  *tau = drive.saturated_power * loop.truck.r_wheel / next(0);
+  return Eigen::Vector2d(next(0), next(1));
+}
+
 Stationary StationarySpread(const ClosedLoop& loop, Saturation saturation, double v, double I,
                             double v_limit, double theta, double ds, double sigma_theta) {
   auto step = [&](double v0, double I0, double th, double* tau) {
-    const models::SpaceLoopState<double> y(v0, I0, 0.0);
-    const models::DriverOutput<double> drive =
-        models::EvaluateDriver(loop.driver, loop.model, saturation, v_limit - v0, I0);
-    const models::SpaceLoopState<double> next = models::EulerStep(
-        [&](double, const models::SpaceLoopState<double>& x) {
-          return models::ClosedLoopSpaceDynamics(loop.truck, loop.driver, loop.model, saturation, x,
-                                                 v_limit, th);
-        },
-        y, ds);
-    *tau = drive.saturated_power * loop.truck.r_wheel / next(0);
-    return Eigen::Vector2d(next(0), next(1));
+    return FunctionOneRow(loop, saturation, v0, I0, v_limit, th, ds, tau);
   };
   // Steps: the model varies on ~0.3 m/s in v (the smooth saturation, 1/(a K_p)), ~2e5 W in I
   // (1/a; I in W for driver #2, 10 W of power for driver #1's I in m) and ~1 rad in θ; these steps
@@ -412,6 +419,66 @@ TEST(FirstOrder, ReachesTheStationaryCovarianceOnAConstantSlope) {
       << f.bands.tau_std.back() << " vs " << truth.tau_std;
   // The nominal stays at the equilibrium.
   EXPECT_NEAR(f.nominal.v.back(), c.start.v, 1e-9);
+}
+
+// The parameter states of (5.11): at the equilibrium a constant offset Δp of C_roll, CdAf or W
+// moves the state to Δx = (I − A)⁻¹ a_p Δp (the static gain of the linear recursion
+// Δx_{i+1} = A Δx_i + a_p Δp), so with independent parameters σ_v² = Σ_p (G_p)_v² σ_p² and
+// σ_τ² = Σ_p (g_x·G_p + g_p)² σ_p², G_p = (I − A)⁻¹ a_p; A, a_p, g by central differences of one
+// row of Function 1 (the model is linear in C_roll and CdAf and quadratic in W, so the central
+// differences in the parameters are exact to rounding). Only the parameters are perturbed.
+TEST(FirstOrder, ParameterSpreadReachesTheStaticGain) {
+  ClosedLoop loop;
+  loop.model = DriverModel::kModel2;
+  const SlopeCase c = ConstantSlope(loop, Saturation::kSmooth, 20000.0);
+  UncertaintyDeviations parameters;
+  parameters.v = parameters.I = parameters.theta = 0.0;
+  const FirstOrderResult f = PropagateFirstOrder(c.plan, loop, c.start, parameters);
+  ASSERT_TRUE(f.ok()) << f.message;
+
+  const double vlim = c.plan.vlim[0];
+  auto row = [&](const ClosedLoop& l, double v, double I, double* tau) {
+    return FunctionOneRow(l, Saturation::kSmooth, v, I, vlim, c.theta, 1.0, tau);
+  };
+  // As StationarySpread: steps in v and I that keep truncation and rounding below 1e-7.
+  const double h_state[2] = {1e-4, 10.0};
+  Eigen::Matrix2d A;
+  Eigen::Vector2d g_x;
+  for (int j = 0; j < 2; ++j) {
+    double tau_plus, tau_minus;
+    const Eigen::Vector2d plus =
+        row(loop, c.start.v + (j == 0) * h_state[j], c.start.I + (j == 1) * h_state[j], &tau_plus);
+    const Eigen::Vector2d minus =
+        row(loop, c.start.v - (j == 0) * h_state[j], c.start.I - (j == 1) * h_state[j], &tau_minus);
+    A.col(j) = (plus - minus) / (2 * h_state[j]);
+    g_x(j) = (tau_plus - tau_minus) / (2 * h_state[j]);
+  }
+  double v_variance = 0.0, tau_variance = 0.0;
+  struct Parameter {
+    double models::TruckParams::*field;
+    double sigma, step;
+  };
+  for (const Parameter& p : {Parameter{&models::TruckParams::C_roll, parameters.C_roll, 1e-6},
+                             Parameter{&models::TruckParams::CdAf, parameters.CdAf, 1e-4},
+                             Parameter{&models::TruckParams::W, parameters.W, 1e-3}}) {
+    ClosedLoop plus = loop, minus = loop;
+    plus.truck.*p.field += p.step;
+    minus.truck.*p.field -= p.step;
+    double tau_plus, tau_minus;
+    const Eigen::Vector2d a_p = (row(plus, c.start.v, c.start.I, &tau_plus) -
+                                 row(minus, c.start.v, c.start.I, &tau_minus)) /
+                                (2 * p.step);
+    const double g_p = (tau_plus - tau_minus) / (2 * p.step);
+    const Eigen::Vector2d G = (Eigen::Matrix2d::Identity() - A).partialPivLu().solve(a_p);
+    v_variance += G(0) * G(0) * p.sigma * p.sigma;
+    const double tau_gain = g_x.dot(G) + g_p;
+    tau_variance += tau_gain * tau_gain * p.sigma * p.sigma;
+  }
+  // (I − A)⁻¹ amplifies the differences' 1e-7 by 1/(1 − |λ|) ≈ 500: 1e-4 relative.
+  EXPECT_LT(Relative(f.bands.v_std.back(), std::sqrt(v_variance)), 1e-4)
+      << f.bands.v_std.back() << " vs " << std::sqrt(v_variance);
+  EXPECT_LT(Relative(f.bands.tau_std.back(), std::sqrt(tau_variance)), 1e-4)
+      << f.bands.tau_std.back() << " vs " << std::sqrt(tau_variance);
 }
 
 TEST(MonteCarlo, MatchesTheStationaryCovarianceOnAConstantSlope) {
