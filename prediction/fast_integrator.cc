@@ -17,9 +17,11 @@ using State = Eigen::Vector3d;  // (v, I, t)
 using internal::NumberText;
 
 // The switch is located first on the step's interpolant to this fraction of the step (the
-// interpolant is only O(h⁴) accurate, so more would be wasted), then on the RK4 solution to
+// interpolant is only O(h⁴) accurate: its root lies 1e-5 to 1e-3 of the step from the RK4
+// solution's, so more is wasted; 1e-9 took 41 interpolant and 33 RK4 evaluations for the five
+// switches of the 3 km benchmark, 1e-6 takes 28 and 30), then on the RK4 solution to
 // kSwitchTolerance (3e-11 m on a 30 m step).
-constexpr double kInterpolantTolerance = 1e-9;
+constexpr double kInterpolantTolerance = 1e-6;
 constexpr double kSwitchTolerance = 1e-12;
 constexpr int kMaxSwitchIterations = 100;
 // A step is halved at most this many times before the run gives up at the speed floor.
