@@ -97,6 +97,10 @@ void Run(const UncertaintyArguments& a) {
     options.saturation =
         saturation == "smooth" ? models::Saturation::kSmooth : models::Saturation::kHard;
     options.speed_floor = a.prediction.speed_floor;
+    options.progress = [](std::size_t done, std::size_t total) {
+      Progress("uncertainty", "Monte Carlo: " + std::to_string(done) + " of " +
+                                  std::to_string(total) + " predictions");
+    };
     Progress("uncertainty", "Monte Carlo: " + std::to_string(a.samples) + " predictions of " +
                                 std::to_string(setup.plan.steps()) + " steps");
     prediction::MonteCarloResult r =

@@ -422,6 +422,14 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
       merged_changed.wait(lock, [&] { return merged == chunk; });
       total.Add(accumulator);
       ++merged;
+      if (options.progress) {
+        // Every tenth of the chunks (and the last): the samples merged so far.
+        const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
+        if (merged % tenth == 0 || merged == chunks) {
+          options.progress(std::min(options.samples, merged * kChunkBatches * kLanes),
+                           options.samples);
+        }
+      }
       merged_changed.notify_all();
     }
   };

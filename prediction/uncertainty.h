@@ -48,6 +48,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,9 @@ struct MonteCarloOptions {
   // propagation (slower: its atan is not vectorized).
   models::Saturation saturation = models::Saturation::kHard;
   double speed_floor = kDefaultSpeedFloor;  // [m/s]
+  // Called with (samples done, samples in all) each time about another tenth of the samples is
+  // done, from whichever worker finishes it, one call at a time; empty: no calls.
+  std::function<void(std::size_t, std::size_t)> progress;
 
   bool IsValid(std::string* why) const;
 };

@@ -264,6 +264,25 @@ TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
   EXPECT_NE(RunMonteCarlo(plan, loop, start, {}, options).final_v, one.final_v);
 }
 
+TEST(MonteCarlo, ReportsProgressInTenths) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 200.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  start.v = plan.vlim.front();
+  MonteCarloOptions options;
+  options.samples = 5000;  // 40 chunks of 128
+  std::vector<std::size_t> done;
+  options.progress = [&](std::size_t samples, std::size_t total) {
+    EXPECT_EQ(total, 5000u);
+    done.push_back(samples);
+  };
+  ASSERT_TRUE(RunMonteCarlo(plan, loop, start, {}, options).ok());
+  ASSERT_EQ(done.size(), 10u);
+  EXPECT_EQ(done.front(), 512u);  // 4 chunks
+  EXPECT_EQ(done.back(), 5000u);
+  EXPECT_TRUE(std::is_sorted(done.begin(), done.end()));
+}
+
 TEST(MonteCarlo, InitialRowHasTheDrawnSpread) {
   // Row 0's speed is v0 + 0.47 z: its sample mean and deviation are a known answer.
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 10.0, 1.0});
