@@ -10,11 +10,14 @@ add_executable(longhaul
   demo_plant.cc
   demo_prediction.cc
   demo_solvers.cc
+  demo_uncertainty.cc
   driver_mhe_command.cc
   mhe_command.cc
   plot.cc
   predict_command.cc
+  prediction_options.cc
   simulate_command.cc
+  uncertainty_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
 if(TARGET CLI11::CLI11)

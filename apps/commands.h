@@ -18,6 +18,7 @@ void AddFitDriverCommand(CLI::App& app);
 void AddDriverMheCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
+void AddUncertaintyCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

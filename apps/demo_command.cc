@@ -128,6 +128,7 @@ std::vector<DemoSection> DemoSections() {
       {"driver MHE", DemoDriverMhe},
       {"reference plant", DemoPlant},
       {"prediction", DemoPrediction},
+      {"uncertainty", DemoUncertainty},
   };
 }
 

@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddDriverMheCommand(app);
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);
+  longhaul::apps::AddUncertaintyCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

@@ -13,3 +13,6 @@ target_link_libraries(bench_prediction PRIVATE longhaul_prediction benchmark::be
 
 add_executable(bench_driver_mhe bench_driver_mhe.cc)
 target_link_libraries(bench_driver_mhe PRIVATE longhaul_estimation benchmark::benchmark)
+
+add_executable(bench_uncertainty bench_uncertainty.cc)
+target_link_libraries(bench_uncertainty PRIVATE longhaul_prediction benchmark::benchmark)

@@ -7,21 +7,21 @@
 #include <cmath>
 #include <cstdio>
 
+#include "prediction/number_text.h"
+
 namespace longhaul::prediction {
 namespace {
 
 using State = Eigen::Vector3d;  // (v, I, t)
 
-std::string Number(double value) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", value);
-  return buffer;
-}
+using internal::NumberText;
 
 // The switch is located first on the step's interpolant to this fraction of the step (the
-// interpolant is only O(h⁴) accurate, so more would be wasted), then on the RK4 solution to
+// interpolant is only O(h⁴) accurate: its root lies 1e-5 to 1e-3 of the step from the RK4
+// solution's, so more is wasted; 1e-9 took 41 interpolant and 33 RK4 evaluations for the five
+// switches of the 3 km benchmark, 1e-6 takes 28 and 30), then on the RK4 solution to
 // kSwitchTolerance (3e-11 m on a 30 m step).
-constexpr double kInterpolantTolerance = 1e-9;
+constexpr double kInterpolantTolerance = 1e-6;
 constexpr double kSwitchTolerance = 1e-12;
 constexpr int kMaxSwitchIterations = 100;
 // A step is halved at most this many times before the run gives up at the speed floor.
@@ -361,7 +361,14 @@ class Run {
     const std::size_t first = row_;
     const std::size_t last = plan_.s.size();
     const double* const grid = plan_.s.data();
-    std::size_t end = first;
+    // The first row past x_end: guessed from the uniform grid s_i = s0 + i·ds, then settled by
+    // the exact comparison (the same index a scan from `first` finds, without the scan's
+    // data-dependent branch per row).
+    const double guess = std::floor((x_end - grid[0]) / plan_.ds) + 1.0;
+    std::size_t end = guess <= static_cast<double>(first)  ? first
+                      : guess >= static_cast<double>(last) ? last
+                                                           : static_cast<std::size_t>(guess);
+    while (end > first && grid[end - 1] > x_end) --end;
     while (end < last && grid[end] <= x_end) ++end;
     if (end == first) return;  // also every step of length 0 (x_end = x0, rows already written)
     // y(θ) = y0 + θ (h f0) + θ² (3 Δ − 2 h f0 − h f1) + θ³ (h f0 + h f1 − 2 Δ), Δ = y1 − y0.
@@ -402,8 +409,9 @@ class Run {
     PredictionSummary& summary = out_->summary;
     summary.status = PredictionStatus::kSpeedBelowFloor;
     summary.stop_position = x;
-    summary.message = "the predicted speed fell below the floor " + Number(options_.speed_floor) +
-                      " m/s at s = " + Number(x) + " m; the prediction stops there";
+    summary.message = "the predicted speed fell below the floor " +
+                      NumberText(options_.speed_floor) + " m/s at s = " + NumberText(x) +
+                      " m; the prediction stops there";
     Finish();
   }
 
@@ -411,7 +419,7 @@ class Run {
     PredictionSummary& summary = out_->summary;
     summary.status = PredictionStatus::kNonFinite;
     summary.stop_position = x;
-    summary.message = "the state became non-finite after s = " + Number(x) + " m";
+    summary.message = "the state became non-finite after s = " + NumberText(x) + " m";
     Finish();
   }
 
@@ -431,18 +439,18 @@ bool FastIntegratorOptions::IsValid(std::string* why) const {
     return false;
   };
   if (!(max_step > 0.0) || !std::isfinite(max_step)) {
-    return fail("the fast integrator's max_step " + Number(max_step) + " m must be positive");
+    return fail("the fast integrator's max_step " + NumberText(max_step) + " m must be positive");
   }
   if (!(stability_factor > 0.0 && stability_factor <= 2.5)) {
-    return fail("the fast integrator's stability_factor " + Number(stability_factor) +
+    return fail("the fast integrator's stability_factor " + NumberText(stability_factor) +
                 " must be in (0, 2.5] (RK4 is unstable beyond about 2.8)");
   }
   if (!(accuracy_ratio > 0.0) || !std::isfinite(accuracy_ratio)) {
-    return fail("the fast integrator's accuracy_ratio " + Number(accuracy_ratio) +
+    return fail("the fast integrator's accuracy_ratio " + NumberText(accuracy_ratio) +
                 " must be positive");
   }
   if (!(speed_floor > 0.0) || !std::isfinite(speed_floor)) {
-    return fail("the speed floor " + Number(speed_floor) + " m/s must be positive");
+    return fail("the speed floor " + NumberText(speed_floor) + " m/s must be positive");
   }
   return true;
 }
@@ -470,9 +478,9 @@ const PredictionSummary& FastIntegrator::Predict(const RoadPlan& plan, const Clo
     return refuse(PredictionStatus::kNonFinite, "the initial state is not finite");
   }
   if (!(initial.v >= options_.speed_floor)) {
-    return refuse(PredictionStatus::kSpeedBelowFloor, "the initial speed " + Number(initial.v) +
-                                                          " m/s is below the speed floor " +
-                                                          Number(options_.speed_floor) + " m/s");
+    return refuse(PredictionStatus::kSpeedBelowFloor,
+                  "the initial speed " + NumberText(initial.v) + " m/s is below the speed floor " +
+                      NumberText(options_.speed_floor) + " m/s");
   }
 
   // Per plan and truck: one grade force per piece of road. A plan of zero length has no piece;
