@@ -325,7 +325,7 @@ class Run {
     // The RK4 bracket: [0, 1] narrowed by the interpolant's root.
     double a = 0.0, fa = g0, b = 1.0, fb = g1;
     State inside = y;
-    State z;
+    State z = y;  // overwritten by on_rk4; initialized for the compiler's flow analysis
     const double f_guess = on_rk4(guess, &z);
     if (f_guess > 0.0) {
       a = guess;
