@@ -155,7 +155,11 @@ BENCHMARK(BM_MonteCarloScalarLoop)
     ->Args({1000, 65000})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
-BENCHMARK(BM_MonteCarlo)->Args({1000, 65000})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_MonteCarlo)
+    ->Args({1000, 65000})
+    ->Args({10000, 65000})  // the thesis's sample count and `uncertainty`'s default
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_MonteCarloSmooth)->Args({1000, 65000})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_FirstOrder)->Arg(65000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
