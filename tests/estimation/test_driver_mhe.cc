@@ -12,6 +12,7 @@
 #include "estimation/kkt.h"
 #include "problems/driver_data.h"
 #include "problems/errors.h"
+#include "tests/support/allocation_counter.h"
 #include "window_fixtures.h"
 
 namespace longhaul {
@@ -155,6 +156,32 @@ TEST(StageRiccati, ReproducesTheTruckWindowStep) {
                   1e-9 * (1.0 + std::abs(truck_step.dx[k](i))));
     }
   }
+}
+
+// The RTI's hot path allocates nothing once sized: the driver window's linearization, the
+// Riccati solve and a full RTI step.
+TEST(StageRiccati, TheRtiStepAllocatesNothing) {
+  const MeasurementLog log = Fig619Data();
+  const DriverMheData data = DriverMheData::FromLog(log);
+  DriverMheWindow window(models::TruckParams{}, kDriver, kGains, DriverMheMethod::kAugmented, 50,
+                         data.dt, DataSigma());
+  window.SetMeasurements(data, 1000);
+  DriverMheVariables z =
+      window.Rollout({data.s[1000], data.v[1000], 10.0}, ParameterVector::Ones(2));
+  StageQp qp = window.MakeQp();
+  StageStep step;
+  StageRiccatiSolver riccati;
+  DriverSqpSolver solver;
+  window.Linearize(z, &qp);
+  ASSERT_EQ(riccati.Solve(qp, &step), KktStatus::kOk);  // sizes everything
+  solver.Iterate(window, &z, 1);
+  const std::size_t before = testing::AllocationCount();
+  window.Linearize(z, &qp);
+  EXPECT_EQ(riccati.Solve(qp, &step), KktStatus::kOk);
+  EXPECT_EQ(testing::AllocationCount(), before) << "linearize and solve allocated";
+  const std::size_t before_step = testing::AllocationCount();
+  solver.Iterate(window, &z, 1);
+  EXPECT_EQ(testing::AllocationCount(), before_step) << "an RTI step allocated";
 }
 
 TEST(StageRiccati, IndefiniteIsSingularAndNaNIsNonFinite) {

@@ -10,18 +10,7 @@
 
 #include "estimation/kkt.h"
 #include "tests/estimation/window_fixtures.h"
-
-// Counts heap allocations of the whole test binary (to show the Riccati solve makes none).
-namespace {
-std::atomic<long> allocations{0};
-}
-void* operator new(std::size_t size) {
-  ++allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/allocation_counter.h"
 
 namespace longhaul {
 namespace {
@@ -73,7 +62,8 @@ class KktBackends : public ::testing::TestWithParam<Case> {};
 
 WindowQp QpFor(const Case& c, MheWindow* window_out = nullptr) {
   const MeasurementLog log = ConstructedLog(c.kind, 60.0, 3);
-  MheWindow window = MakeWindow(log, c.estimated, TruckWithGuess(c.estimated, c.guess), c.horizon, 17);
+  MheWindow window =
+      MakeWindow(log, c.estimated, TruckWithGuess(c.estimated, c.guess), c.horizon, 17);
   if (c.full_arrival) {
     const int nx = 2 + static_cast<int>(c.estimated.size());
     AugmentedMatrix root = AugmentedMatrix::Random(nx, nx);
@@ -133,14 +123,13 @@ TEST_P(KktBackends, SameCovariance) {
 
 INSTANTIATE_TEST_SUITE_P(
     Windows, KktBackends,
-    ::testing::Values(Case{"rich_Croll", ConstructedKind::kRich, {kC}, {0.006}, 50, false},
-                      Case{"poor_CdAf", ConstructedKind::kPoor, {kA}, {3.0}, 70, false},
-                      Case{"rich_W_full", ConstructedKind::kRich, {kW}, {2.0}, 30, true},
-                      Case{"rich_CdAf_W", ConstructedKind::kRich, {kA, kW}, {4.0, 3.0}, 70, false},
-                      Case{"rich_all_full", ConstructedKind::kRich, {kC, kA, kW},
-                           {0.006, 4.0, 3.0}, 140, true},
-                      Case{"poor_all", ConstructedKind::kPoor, {kC, kA, kW}, {0.005, 4.5, 4.0},
-                           25, false}),
+    ::testing::Values(
+        Case{"rich_Croll", ConstructedKind::kRich, {kC}, {0.006}, 50, false},
+        Case{"poor_CdAf", ConstructedKind::kPoor, {kA}, {3.0}, 70, false},
+        Case{"rich_W_full", ConstructedKind::kRich, {kW}, {2.0}, 30, true},
+        Case{"rich_CdAf_W", ConstructedKind::kRich, {kA, kW}, {4.0, 3.0}, 70, false},
+        Case{"rich_all_full", ConstructedKind::kRich, {kC, kA, kW}, {0.006, 4.0, 3.0}, 140, true},
+        Case{"poor_all", ConstructedKind::kPoor, {kC, kA, kW}, {0.005, 4.5, 4.0}, 25, false}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(RiccatiKkt, SolvesWithoutAllocating) {
@@ -150,11 +139,11 @@ TEST(RiccatiKkt, SolvesWithoutAllocating) {
   WindowStep step;
   step.Resize(c.horizon, 3);
   ASSERT_EQ(solver->Solve(qp, &step), KktStatus::kOk);  // warm-up
-  const long before = allocations.load();
+  const std::size_t before = testing::AllocationCount();
   const KktStatus status = solver->Solve(qp, &step);
-  const long after = allocations.load();
+  const std::size_t after = testing::AllocationCount();
   EXPECT_EQ(status, KktStatus::kOk);
-  EXPECT_EQ(after - before, 0);
+  EXPECT_EQ(after - before, 0u) << "the Riccati solve allocated";
 }
 
 // The step makes the linearized dynamics hold: Δx_{k+1} = AΔx_k + BΔu_k + EΔρ + defect.
@@ -166,7 +155,8 @@ TEST(RiccatiKkt, StepSatisfiesTheLinearizedDynamics) {
   ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, 2)->Solve(qp, &step), KktStatus::kOk);
   for (int k = 0; k < c.horizon; ++k) {
     const StageLinearization& d = qp.dynamics[k];
-    const Eigen::Vector2d predicted = d.A * step.dx[k] + d.B * step.du[k] + d.E * step.drho + d.defect;
+    const Eigen::Vector2d predicted =
+        d.A * step.dx[k] + d.B * step.du[k] + d.E * step.drho + d.defect;
     EXPECT_LT((predicted - step.dx[k + 1]).norm(), 1e-12 * (1.0 + step.dx[k + 1].norm())) << k;
   }
 }

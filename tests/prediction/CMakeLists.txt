@@ -1,10 +1,10 @@
 longhaul_add_test(test_prediction
-  SOURCES allocation_counter.cc test_road_plan.cc test_thesis_integrator.cc
+  SOURCES ../support/allocation_counter.cc test_road_plan.cc test_thesis_integrator.cc
           test_fast_integrator.cc
   LIBS longhaul_prediction)
 longhaul_add_test(test_drive_comparison
   SOURCES test_drive_comparison.cc
   LIBS longhaul_prediction)
 longhaul_add_test(test_uncertainty
-  SOURCES allocation_counter.cc test_uncertainty.cc
+  SOURCES ../support/allocation_counter.cc test_uncertainty.cc
   LIBS longhaul_prediction)

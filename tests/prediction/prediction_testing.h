@@ -12,6 +12,7 @@
 
 #include "prediction/prediction.h"
 #include "problems/road.h"
+#include "tests/support/allocation_counter.h"
 
 namespace longhaul::prediction::testing {
 
@@ -125,8 +126,7 @@ inline std::string Describe(const Deviation& d) {
   return buffer;
 }
 
-// Heap allocations made by this process so far (operator new is counted in
-// allocation_counter.cc, linked into every prediction test binary).
-std::size_t AllocationCount();
+// Heap allocations made by this process so far (tests/support/allocation_counter.h).
+using longhaul::testing::AllocationCount;
 
 }  // namespace longhaul::prediction::testing

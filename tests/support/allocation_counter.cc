@@ -1,11 +1,11 @@
 // Counts every heap allocation of the test binary, so a test can check that a hot path allocates
 // nothing ("Hot paths allocate nothing after construction", architecture.md).
+#include "tests/support/allocation_counter.h"
+
 #include <atomic>
 #include <cstddef>
 #include <cstdlib>
 #include <new>
-
-#include "tests/prediction/prediction_testing.h"
 
 namespace {
 std::atomic<std::size_t> allocations{0};
@@ -22,8 +22,8 @@ void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
-namespace longhaul::prediction::testing {
+namespace longhaul::testing {
 
 std::size_t AllocationCount() { return allocations.load(std::memory_order_relaxed); }
 
-}  // namespace longhaul::prediction::testing
+}  // namespace longhaul::testing
