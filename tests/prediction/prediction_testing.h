@@ -13,6 +13,7 @@
 #include "prediction/prediction.h"
 #include "problems/road.h"
 #include "tests/support/allocation_counter.h"
+#include "tests/support/appendix_a.h"
 
 namespace longhaul::prediction::testing {
 
@@ -30,41 +31,8 @@ inline Road MakeRoad(const std::vector<std::vector<double>>& points,
   return road;
 }
 
-// Appendix A of the thesis (2.6 km, 85 km/h), as printed (rows 19-31 tab separated there).
-inline constexpr const char* kAppendixA =
-    "%   row           pos           vlim           alt\n"
-    "Road_Matrix = [\n"
-    "    1.0000 ,      0.0000 ,      23.6111 ,      128.2000\n"
-    "    2.0000 ,     1000.0000 ,      23.6111 ,      128.2100\n"
-    "    3.0000 ,     1028.0500 ,      23.6111 ,      127.9200\n"
-    "    4.0000 ,     1084.1500 ,      23.6111 ,      127.8700\n"
-    "    5.0000 ,     1140.2400 ,      23.6111 ,      127.7300\n"
-    "    6.0000 ,     1196.3400 ,      23.6111 ,      127.2000\n"
-    "    7.0000 ,     1252.4400 ,      23.6111 ,      126.7600\n"
-    "    8.0000 ,     1306.54 ,      23.6111 ,      126.3800\n"
-    "    9.0000 ,     1364.6300 ,      23.6111 ,      126.5700\n"
-    "   10.0000 ,     1420.7300 ,      23.6111 ,      126.1900\n"
-    "   11.0000 ,     1476.8300 ,      23.6111 ,      125.3200\n"
-    "   12.0000 ,     1532.9300 ,      23.6111 ,      125.5900\n"
-    "   13.0000 ,     1589.0200 ,      23.6111 ,      125.4400\n"
-    "   14.0000 ,     1645.1200 ,      23.6111 ,      125.2100\n"
-    "   15.0000 ,     1701.2200 ,      23.6111 ,      125.2000\n"
-    "   16.0000 ,     1757.3200 ,      23.6111 ,      124.9600\n"
-    "   17.0000 ,     1813.4100 ,      23.6111 ,      124.9100\n"
-    "   18.0000 ,     1869.5100 ,      23.6111 ,      125.0700\n"
-    "\t19.0000\t,\t1925.6100\t,\t23.6111\t,\t125.2700\n"
-    "\t20.0000\t,\t1981.7100\t,\t23.6111\t,\t125.7500\n"
-    "\t21.0000\t,\t2037.8000\t,\t23.6111\t,\t126.1400\n"
-    "\t22.0000\t,\t2093.9000\t,\t23.6111\t,\t126.2900\n"
-    "\t23.0000\t,\t2150.0000\t,\t23.6111\t,\t126.6300\n"
-    "\t24.0000\t,\t2206.1000\t,\t23.6111\t,\t127.5500\n"
-    "\t25.0000\t,\t2262.1900\t,\t23.6111\t,\t128.1700\n"
-    "\t26.0000\t,\t2318.2900\t,\t23.6111\t,\t128.7600\n"
-    "\t27.0000\t,\t2374.3900\t,\t23.6111\t,\t129.1900\n"
-    "\t28.0000\t,\t2430.4900\t,\t23.6111\t,\t130.1300\n"
-    "\t29.0000\t,\t2486.5800\t,\t23.6111\t,\t130.8200\n"
-    "\t30.0000\t,\t2542.6800\t,\t23.6111\t,\t131.4100\n"
-    "\t31.0000\t,\t2598.7800\t,\t23.6111\t,\t132.3700];\n";
+// Appendix A of the thesis (2.6 km, 85 km/h), as printed (tests/support/appendix_a.h).
+using longhaul::testing::kAppendixA;
 
 // The deviation of a prediction from a reference on the prediction's rows: the reference's row
 // index is stride·i (a reference on a grid `stride` times finer with the same start).
