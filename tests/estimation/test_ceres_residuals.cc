@@ -21,9 +21,9 @@ using test_support::JacobianCheckOptions;
 using testing::ConstructedLog;
 using testing::MakeWindow;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 // A cost function seen as a map from its parameter blocks, stacked, to its residuals.
 struct StackedCost {

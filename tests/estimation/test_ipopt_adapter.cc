@@ -25,9 +25,9 @@ using testing::ConstructedLog;
 using testing::MakeWindow;
 using Index = Ipopt::Index;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 constexpr int kHorizon = 6;
 

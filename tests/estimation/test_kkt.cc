@@ -19,9 +19,9 @@ using testing::ConstructedLog;
 using testing::MakeWindow;
 using testing::TruckWithGuess;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 // The bound: all back ends return the same step to 1e-9 relative.
 constexpr double kStepAgreement = 1e-9;

@@ -19,9 +19,9 @@ namespace {
 using testing::ConstructedLog;
 using testing::TrueValue;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 // A start well away from the truth: 150 % of C_roll and CdAf, half the wind.
 double InitialGuess(TruckParameter p) { return p == kW ? 0.5 * TrueValue(p) : 1.5 * TrueValue(p); }

@@ -19,9 +19,9 @@ using testing::MakeWindow;
 using testing::TrueValue;
 using testing::TruckWithGuess;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 // The first-order conditions of (3.17) at z, checked without the solver's linear algebra: the
 // multipliers of the dynamics come from the adjoint recursion that stationarity in x_1..x_N

@@ -28,9 +28,9 @@ using testing::MakeWindow;
 using testing::TruckWithGuess;
 using testing::TrueValue;
 
-constexpr TruckParameter kC = TruckParameter::kRollingResistance;
-constexpr TruckParameter kA = TruckParameter::kDragArea;
-constexpr TruckParameter kW = TruckParameter::kWind;
+using testing::kA;
+using testing::kC;
+using testing::kW;
 
 // The agreement: estimates to 1e-6 relative, objective to 1e-8 relative. Each back end
 // stops on its own test (SQP: scaled step ≤ 1e-10; Ceres: relative cost change ≤ 1e-15 or step

@@ -10,6 +10,11 @@
 
 namespace longhaul::testing {
 
+// The three truck parameters, short, as the tests name them in tables of cases.
+inline constexpr TruckParameter kC = TruckParameter::kRollingResistance;
+inline constexpr TruckParameter kA = TruckParameter::kDragArea;
+inline constexpr TruckParameter kW = TruckParameter::kWind;
+
 // A constructed log of `duration` seconds (Table 6.1 truck, Table 6.3 noise unless noise_free).
 inline MeasurementLog ConstructedLog(ConstructedKind kind, double duration, std::uint64_t seed,
                                      bool noise_free = false) {

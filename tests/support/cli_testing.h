@@ -14,6 +14,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "problems/atomic_file.h"
@@ -53,12 +54,24 @@ inline CliResult RunCli(const std::string& arguments) {
 // A path single-quoted for the shell command line RunCli builds.
 inline std::string Q(const std::filesystem::path& path) { return "'" + path.string() + "'"; }
 
-// A fresh, empty folder named after the test.
+// A fresh, empty folder named after the test and this process: ctest runs every test of a suite
+// in its own process, two at a time, so a folder shared by name would be emptied under a running
+// neighbour. The folders are removed when the process ends.
 inline std::filesystem::path Scratch(const std::string& name) {
   namespace fs = std::filesystem;
-  const fs::path folder = fs::path(::testing::TempDir()) / ("longhaul_cli_" + name);
+  struct Folders {
+    std::vector<fs::path> paths;
+    ~Folders() {
+      std::error_code ignored;
+      for (const fs::path& path : paths) fs::remove_all(path, ignored);
+    }
+  };
+  static Folders created;
+  const fs::path folder =
+      fs::path(::testing::TempDir()) / ("longhaul_cli_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(folder);
   fs::create_directories(folder);
+  created.paths.push_back(folder);
   return folder;
 }
 
