@@ -22,24 +22,32 @@ std::string Percent(double estimate, double truth) {
   return FormatNumber(100.0 * (estimate / truth - 1.0), 3) + " %";
 }
 
-// The first time after which both gains stay within `bound` of the truth [s].
+// The time from which both gains stay within `bound` of the truth to the end [s]; negative if
+// the last estimate is outside it (never settled).
 double SettlingTime(const DriverMheResult& result, const models::DriverParams& truth,
                     double bound) {
   double settled = result.samples.front().t;
+  bool inside = true;
   for (const DriverMheSample& sample : result.samples) {
-    if (std::abs(sample.estimate(0) / truth.Kp - 1.0) > bound ||
-        std::abs(sample.estimate(1) / truth.Ki - 1.0) > bound) {
-      settled = sample.t;
-    }
+    inside = std::abs(sample.estimate(0) / truth.Kp - 1.0) <= bound &&
+             std::abs(sample.estimate(1) / truth.Ki - 1.0) <= bound;
+    if (!inside) settled = sample.t;
   }
-  return settled;
+  return inside ? settled : -1.0;
 }
 
-double MedianStepTime(const DriverMheResult& result) {
-  std::vector<double> times;
-  for (const DriverMheSample& sample : result.samples) times.push_back(sample.step_time_us);
-  std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
-  return times[times.size() / 2];
+std::string SettlingText(double t) {
+  return t < 0.0 ? std::string("never") : "from t = " + FormatNumber(t, 3) + " s";
+}
+
+// The largest relative error of either gain over the run.
+double LargestError(const DriverMheResult& result, const models::DriverParams& truth) {
+  double worst = 0.0;
+  for (const DriverMheSample& sample : result.samples) {
+    worst = std::max({worst, std::abs(sample.estimate(0) / truth.Kp - 1.0),
+                      std::abs(sample.estimate(1) / truth.Ki - 1.0)});
+  }
+  return worst;
 }
 
 }  // namespace
@@ -179,15 +187,19 @@ std::string DemoDriverMhe(const DemoContext& context) {
     md << "| " << name << " | " << FormatNumber(last.estimate(0), 5) << " ("
        << Percent(last.estimate(0), truth.Kp) << ") | " << FormatNumber(last.estimate(1), 5) << " ("
        << Percent(last.estimate(1), truth.Ki) << ") | " << (result->converged ? "yes" : "no")
-       << " | " << result->failed_steps << " | " << FormatNumber(MedianStepTime(*result), 3)
+       << " | " << result->failed_steps << " | " << FormatNumber(result->StepTimes().median, 3)
        << " |\n";
   }
   md << "\n![driver MHE](fig_driver_mhe.png)\n\n"
-     << "The thesis method feeds the gains' own error back through I^m and runs away, as the "
-        "thesis found. The augmented MHE stays within 2 % of both gains from t = "
-     << FormatNumber(SettlingTime(augmented, truth, 0.02), 3)
-     << " s and within 0.5 % from t = " << FormatNumber(SettlingTime(augmented, truth, 0.005), 3)
-     << " s on, and tracks the unmeasured integrator. The open-loop fit of the same data, for "
+     << (LargestError(thesis, truth) > 0.5
+             ? "The thesis method feeds the gains' own error back through I^m and runs away, as "
+               "the thesis found (largest error "
+             : "The thesis method stays bounded on this seed (largest error ")
+     << FormatNumber(100.0 * LargestError(thesis, truth), 3)
+     << " %). The augmented MHE is within 2 % of both gains "
+     << SettlingText(SettlingTime(augmented, truth, 0.02)) << " and within 0.5 % "
+     << SettlingText(SettlingTime(augmented, truth, 0.005))
+     << " on, and tracks the unmeasured integrator. The open-loop fit of the same data, for "
         "comparison: Huber K_p "
      << Percent(huber.Kp, truth.Kp) << ", K_i " << Percent(huber.Ki, truth.Ki)
      << " (the 0.05 m/s speed noise in the regressor, and driver #1's form against driver #2's "
@@ -213,9 +225,8 @@ std::string DemoDriverMhe(const DemoContext& context) {
        << " | " << FormatNumber(near.v_rmse, 3) << " | " << FormatNumber(near.tau_rmse, 3) << " | "
        << FormatNumber(far.v_rmse, 3) << " |\n";
   }
-  md << "\nThe true gains leave only the space-against-time discretization; the MHE's gains are "
-        "indistinguishable from them, while the open-loop fits' gains cost prediction "
-        "accuracy.\n\n";
+  md << "\nWith the true gains only the space-against-time discretization is left (the data are "
+        "Euler in time at 0.1 s, the prediction Euler in space at 1 m).\n\n";
   return md.str();
 }
 

@@ -22,8 +22,11 @@ struct DriverMheArguments {
   std::string truck;
   std::string method = "augmented";
   std::string init;
+  // Fixed values of the gains not named in --init (defaults: models/driver.h, Fig. 6.20).
+  double Kp = models::DriverParams{}.Kp;
+  double Ki = models::DriverParams{}.Ki;
   double Kb = 1.0;
-  bool Kb_given = false;
+  bool Kp_given = false, Ki_given = false, Kb_given = false;
   double pmax = 3.5e5;
   double smoothness = 5e-6;
   int horizon = 50;
@@ -48,9 +51,27 @@ nlohmann::json Named(const std::vector<DriverParameter>& estimated, const Parame
   return object;
 }
 
+// The run's full command line, for the output's provenance.
+std::string CommandLine(const DriverMheArguments& a) {
+  std::string line = "longhaul driver-mhe --data " + a.data;
+  if (!a.truck.empty()) line += " --truck " + a.truck;
+  line += " --method " + a.method + " --init " + a.init + " --Kp " + FormatNumber(a.Kp) + " --Ki " +
+          FormatNumber(a.Ki) + " --Kb " + FormatNumber(a.Kb) + " --pmax " + FormatNumber(a.pmax) +
+          " --smoothness " + FormatNumber(a.smoothness) + " --horizon " +
+          std::to_string(a.horizon) + " --iterations " + std::to_string(a.iterations) +
+          " --solver " + a.solver;
+  if (!a.arrival.empty()) line += " --arrival " + a.arrival;
+  if (!a.sigma.empty()) line += " --sigma " + a.sigma;
+  line += " --prior-std " + FormatNumber(a.prior_std) + " --drift " + FormatNumber(a.drift) +
+          " --speed-floor " + FormatNumber(a.speed_floor);
+  return line;
+}
+
 DriverMheOptions Resolve(const DriverMheArguments& a) {
   DriverMheOptions options;
   options.method = ParseDriverMheMethod(a.method);
+  options.initial.Kp = a.Kp;
+  options.initial.Ki = a.Ki;
   options.initial.Kb = a.Kb;
   options.initial.pmax = a.pmax;
   options.initial.smoothness = a.smoothness;
@@ -67,8 +88,12 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
     const double value = found->second;
     if (!(value > 0.0)) throw OptionError(std::string("--init: ") + name + " must be positive");
     const DriverParameter parameter = ParseDriverParameter(name);
-    if (parameter == DriverParameter::kKb && a.Kb_given) {
-      throw OptionError("--init names Kb, so it is estimated: drop --Kb (the fixed value)");
+    const bool fixed_too = (parameter == DriverParameter::kKp && a.Kp_given) ||
+                           (parameter == DriverParameter::kKi && a.Ki_given) ||
+                           (parameter == DriverParameter::kKb && a.Kb_given);
+    if (fixed_too) {
+      throw OptionError(std::string("--init names ") + name + ", so it is estimated: drop --" +
+                        name + " (the fixed value)");
     }
     options.estimated.push_back(parameter);
     DriverParameterField(options.initial, parameter) = value;
@@ -100,6 +125,14 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
 
 void Run(const DriverMheArguments& a) {
   const DriverMheOptions options = Resolve(a);
+  if (a.solver == "sqp" && a.iterations != 1) {
+    throw OptionError(
+        "--iterations is the RTI's steps per sample; --solver sqp iterates to "
+        "convergence: drop one of them");
+  }
+  if (a.drift > 0.0 && (a.arrival == "fixed" || (a.arrival.empty() && a.method == "thesis"))) {
+    throw OptionError("--drift acts on the updated arrival only; add --arrival updated");
+  }
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p", "vref", "theta"});
   std::string names;
@@ -121,10 +154,9 @@ void Run(const DriverMheArguments& a) {
       t.push_back(sample.t);
       integrator.push_back(std::isfinite(sample.integrator) ? sample.integrator : 0.0);
       skipped.push_back(sample.skipped ? 1.0 : 0.0);
-      failed.push_back(!sample.skipped && (sample.status == SolverStatus::kConverged ||
-                                           sample.status == SolverStatus::kMaxIterations)
-                           ? 0.0
-                           : 1.0);
+      const bool usable = sample.status == SolverStatus::kConverged ||
+                          sample.status == SolverStatus::kMaxIterations;
+      failed.push_back(!sample.skipped && !usable ? 1.0 : 0.0);
     }
     table.AddColumn("t", t);
     for (int j = 0; j < np; ++j) {
@@ -142,21 +174,14 @@ void Run(const DriverMheArguments& a) {
     table.AddColumn("skipped", skipped);
     WriteLog(
         a.out, table,
-        {"longhaul driver-mhe --data " + a.data + " --method " + a.method + " --init " + a.init +
-             " --horizon " + std::to_string(a.horizon) + " --solver " + a.solver,
+        {CommandLine(a),
          "I = the integrator state at the window's end [W]; std_<name> = -1 where the "
          "covariance could not be computed; failed = 1 where the step failed and the last "
          "good estimate was kept; skipped = 1 where the measured speed fell below --speed-floor"});
   }
   const DriverMheSample& last = result.samples.back();
   if (!a.summary.empty()) {
-    std::vector<double> times;
-    for (const DriverMheSample& sample : result.samples) times.push_back(sample.step_time_us);
-    std::sort(times.begin(), times.end());
-    const auto rank = [&](double q) {
-      return times[std::min(times.size() - 1,
-                            static_cast<std::size_t>(std::ceil(q * times.size())) - 1)];
-    };
+    const DriverStepTimes times = result.StepTimes();
     nlohmann::json summary = {
         {"estimates", Named(options.estimated, last.estimate)},
         {"std", Named(options.estimated, last.deviation)},
@@ -169,8 +194,9 @@ void Run(const DriverMheArguments& a) {
         {"failed_arrival_updates", result.failed_arrival},
         {"skipped_windows", result.skipped_windows},
         {"final_integrator_W", last.integrator},
-        {"step_time_us", {{"median", rank(0.5)}, {"p90", rank(0.9)}, {"max", times.back()}}},
+        {"step_time_us", {{"median", times.median}, {"p90", times.p90}, {"max", times.max}}},
         {"data", a.data},
+        {"command", CommandLine(a)},
     };
     if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
@@ -215,6 +241,14 @@ void AddDriverMheCommand(CLI::App& app) {
                    "the parameters to estimate and their initial values, NAME=VAL,... of "
                    "Kp, Ki, Kb")
       ->required();
+  command->add_option("--Kp", a->Kp, "proportional gain K_p [W s/m] when it is not estimated")
+      ->check(CLI::PositiveNumber)
+      ->each([a](const std::string&) { a->Kp_given = true; })
+      ->capture_default_str();
+  command->add_option("--Ki", a->Ki, "integral gain K_i [W/m per s] when it is not estimated")
+      ->check(CLI::PositiveNumber)
+      ->each([a](const std::string&) { a->Ki_given = true; })
+      ->capture_default_str();
   command->add_option("--Kb", a->Kb, "back-calculation gain K_b [s] when it is not estimated")
       ->check(CLI::PositiveNumber)
       ->each([a](const std::string&) { a->Kb_given = true; })

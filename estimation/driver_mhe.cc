@@ -252,6 +252,24 @@ bool UpdatedDriverArrival(const DriverMheWindow& window, const DriverMheVariable
                               &next->mean);
 }
 
+DriverStepTimes DriverMheResult::StepTimes() const {
+  std::vector<double> times;
+  for (const DriverMheSample& sample : samples) {
+    if (!sample.skipped) times.push_back(sample.step_time_us);
+  }
+  DriverStepTimes statistics;
+  if (times.empty()) return statistics;
+  std::sort(times.begin(), times.end());
+  const auto rank = [&](double q) {
+    const auto index = static_cast<std::size_t>(std::ceil(q * static_cast<double>(times.size())));
+    return times[std::clamp<std::size_t>(index, 1, times.size()) - 1];
+  };
+  statistics.median = rank(0.5);
+  statistics.p90 = rank(0.9);
+  statistics.max = times.back();
+  return statistics;
+}
+
 bool DriverMheOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& reason) {
     if (why != nullptr) *why = reason;
@@ -305,9 +323,13 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
                                DriverArrival* arrival) {
     models::DriverParams driver = window.Driver(rho.data());
     const double error = data.vref[row] - data.v[row];
-    const double integrator = thesis
-                                  ? data.integrator[row]
-                                  : models::Driver2IntegratorFromPower(driver, data.p[row], error);
+    // (5.9) on the power before the smooth saturation (4.17): the measured power is p_sat.
+    const double integrator =
+        thesis ? data.integrator[row]
+               : models::Driver2IntegratorFromPower(
+                     driver,
+                     models::SmoothSaturationInverse(data.p[row], driver.pmax, driver.smoothness),
+                     error);
     const double integrator_sigma =
         thesis ? options.sigma.I : std::hypot(options.sigma.p, driver.Kp * options.sigma.v);
     const Eigen::Vector3d x0(data.s[row], data.v[row], integrator / DriverMheWindow::kPowerScale);
@@ -416,8 +438,10 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
       restart = true;
     } else if (arrival_mode == DriverArrivalMode::kUpdated) {
       if (!UpdatedDriverArrival(window, z, drift, &arrival)) {
+        // Keep what is known of the gains; the next window starts from its measurements.
         ++result.failed_arrival;
-        arrival = FixedDriverArrival(window, z, prior_information);
+        restart_information = parameter_marginal(window.arrival());
+        restart = true;
       }
     } else {
       arrival = FixedDriverArrival(window, z, prior_information);

@@ -69,6 +69,17 @@ TEST(DriverMheCli, BadInputGetsOneErrorLine) {
   r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5,Kb=2 --Kb 1");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "drop --Kb");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --Kp 7e5");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "drop --Kp");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
+             " --init Kp=7e5 --solver sqp --iterations 3");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--iterations");
+  r = RunCli("driver-mhe --data " + Q(folder / "d.csv") +
+             " --init Kp=7e5 --method thesis --drift 0.01");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--drift");
   r = RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=7e5 --sigma p=-2");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "--sigma");
