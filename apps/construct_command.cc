@@ -40,16 +40,12 @@ void Run(const ConstructArguments& a) {
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   if (a.kind == "driver1" || a.kind == "driver2") {
     const bool second = a.kind == "driver2";
-    DriverDataOptions driver_options;
+    // Driver #2 is the Fig. 6.19 setup: the MHE's own model, speed noise 0.05 m/s.
+    DriverDataOptions driver_options = second ? Fig619DataOptions() : DriverDataOptions{};
     driver_options.duration = a.duration;
     driver_options.dt = a.dt;
     driver_options.seed = a.seed;
-    // Driver #2 is the Fig. 6.19 setup: the MHE's own model, speed noise 0.05 m/s.
-    driver_options.speed_noise = a.speed_noise >= 0.0 ? a.speed_noise : (second ? 0.05 : 0.0);
-    if (second) {
-      driver_options.model = models::DriverModel::kModel2;
-      driver_options.saturation = models::Saturation::kSmooth;
-    }
+    if (a.speed_noise >= 0.0) driver_options.speed_noise = a.speed_noise;
     if (a.noise == "none") driver_options.power_noise = driver_options.speed_noise = 0.0;
     const models::DriverParams driver;
     const std::string loop =

@@ -54,11 +54,8 @@ double LargestError(const DriverMheResult& result, const models::DriverParams& t
 
 std::string DemoDriverMhe(const DemoContext& context) {
   const models::DriverParams truth;
-  DriverDataOptions data_options;
+  DriverDataOptions data_options = Fig619DataOptions();
   data_options.seed = context.seed;
-  data_options.model = models::DriverModel::kModel2;
-  data_options.saturation = models::Saturation::kSmooth;
-  data_options.speed_noise = 0.05;
   const MeasurementLog log = ConstructDriverData(context.truck.params, truth, data_options);
 
   DriverMheOptions options;
@@ -66,9 +63,7 @@ std::string DemoDriverMhe(const DemoContext& context) {
   options.initial.Kp *= 0.9;
   options.initial.Ki *= 0.9;
   // The data's own deviations: speed 0.05 m/s, power 2 kW, θ and v_ref exact (tight weights).
-  options.sigma.v = data_options.speed_noise;
-  options.sigma.theta = 1e-5;
-  options.sigma.vref = 1e-4;
+  options.sigma = DriverMheSigma::ForConstructedData(data_options.speed_noise);
   Progress("demo", "closed-loop driver MHE, augmented and thesis methods (Fig. 6.19, 900 s)");
   const DriverMheResult augmented = RunDriverMhe(log, context.truck.params, options);
   DriverMheOptions thesis_options = options;

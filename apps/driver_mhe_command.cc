@@ -42,13 +42,7 @@ struct DriverMheArguments {
 };
 
 nlohmann::json Named(const std::vector<DriverParameter>& estimated, const ParameterVector& v) {
-  nlohmann::json object = nlohmann::json::object();
-  for (std::size_t j = 0; j < estimated.size(); ++j) {
-    const double value = v(static_cast<int>(j));
-    object[DriverParameterName(estimated[j])] =
-        std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
-  }
-  return object;
+  return NamedNumbers(estimated, v, [](DriverParameter p) { return DriverParameterName(p); });
 }
 
 // The run's full command line, for the output's provenance.
@@ -181,7 +175,7 @@ void Run(const DriverMheArguments& a) {
   }
   const DriverMheSample& last = result.samples.back();
   if (!a.summary.empty()) {
-    const DriverStepTimes times = result.StepTimes();
+    const TimeStatistics times = result.StepTimes();
     nlohmann::json summary = {
         {"estimates", Named(options.estimated, last.estimate)},
         {"std", Named(options.estimated, last.deviation)},

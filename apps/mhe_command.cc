@@ -174,13 +174,7 @@ Setup Resolve(const WindowArguments& a) {
 }
 
 nlohmann::json NamedValues(const std::vector<TruckParameter>& estimated, const ParameterVector& v) {
-  nlohmann::json object = nlohmann::json::object();
-  for (std::size_t j = 0; j < estimated.size(); ++j) {
-    const double value = v(static_cast<int>(j));
-    object[ParameterName(estimated[j])] =
-        std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
-  }
-  return object;
+  return NamedNumbers(estimated, v, [](TruckParameter p) { return ParameterName(p); });
 }
 
 void WriteJson(const std::string& path, const nlohmann::json& object) {
@@ -413,10 +407,8 @@ void RunCompare(const CompareArguments& a) {
       const double objective = std::abs(r.summary.final_cost - reference.summary.final_cost) /
                                std::abs(reference.summary.final_cost);
       agreement[WindowSolverName(kind)] = {
-          {"estimates_max_relative_difference",
-           std::isfinite(estimates) ? nlohmann::json(estimates) : nlohmann::json(nullptr)},
-          {"objective_relative_difference",
-           std::isfinite(objective) ? nlohmann::json(objective) : nlohmann::json(nullptr)}};
+          {"estimates_max_relative_difference", JsonNumber(estimates)},
+          {"objective_relative_difference", JsonNumber(objective)}};
     }
     summary["agreement_with_sqp"] = agreement;
   }

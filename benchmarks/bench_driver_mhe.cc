@@ -18,20 +18,10 @@ namespace {
 using namespace longhaul;
 
 MeasurementLog Fig619Data() {
-  DriverDataOptions options;
-  options.model = models::DriverModel::kModel2;
-  options.saturation = models::Saturation::kSmooth;
-  options.speed_noise = 0.05;
-  return ConstructDriverData(models::TruckParams{}, models::DriverParams{}, options);
+  return ConstructDriverData(models::TruckParams{}, models::DriverParams{}, Fig619DataOptions());
 }
 
-DriverMheSigma DataSigma() {
-  DriverMheSigma sigma;
-  sigma.v = 0.05;
-  sigma.theta = 1e-5;
-  sigma.vref = 1e-4;
-  return sigma;
-}
+DriverMheSigma DataSigma() { return DriverMheSigma::ForConstructedData(0.05); }
 
 struct Fixture {
   MeasurementLog log = Fig619Data();

@@ -31,16 +31,12 @@ ArrivalMode ParseArrivalMode(const std::string& name) {
 
 ArrivalCost ParameterMarginal(const ArrivalCost& arrival, const ParameterVector& parameters) {
   const int np = static_cast<int>(parameters.size());
-  const Eigen::Matrix2d xx = arrival.information.topLeftCorner<2, 2>();
-  const Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxEstimated> xr =
-      arrival.information.topRightCorner(2, np);
-  const Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix2d> pseudo(xx);
   ArrivalCost marginal;
   marginal.mean = AugmentedVector::Zero(2 + np);
   marginal.mean.tail(np) = parameters;
   marginal.information = AugmentedMatrix::Zero(2 + np, 2 + np);
   marginal.information.bottomRightCorner(np, np) =
-      arrival.information.bottomRightCorner(np, np) - xr.transpose() * pseudo.solve(xr);
+      TrailingParameterInformation<2, ParameterMatrix>(arrival.information);
   return marginal;
 }
 

@@ -20,12 +20,6 @@ double MicrosecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
 }
 
-void Resimulate(const DriverMheWindow& window, DriverMheVariables* z) {
-  for (int k = 0; k < window.horizon(); ++k) {
-    z->x[k + 1] = window.Transition<double>(z->x[k], z->u[k](0), z->u[k](1), z->rho.data());
-  }
-}
-
 bool Finite(const DriverMheVariables& z) {
   for (const auto& x : z.x) {
     if (!x.allFinite()) return false;
@@ -80,7 +74,7 @@ void DriverSqpSolver::ApplyStep(const DriverMheWindow& window, double gamma,
   for (int k = 0; k <= window.horizon(); ++k) to->x[k] += gamma * step_.dxi[k].head<3>();
   for (int k = 0; k < window.horizon(); ++k) to->u[k] += gamma * Eigen::Vector2d(step_.du[k]);
   to->rho += gamma * step_.dxi[0].tail(np);
-  if (resimulate) Resimulate(window, to);
+  if (resimulate) window.Simulate(to);
 }
 
 SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheVariables* z,
@@ -118,7 +112,7 @@ SolverSummary DriverSqpSolver::Solve(const DriverMheWindow& window, DriverMheVar
   SolverSummary summary;
   summary.solver = "sqp";
   summary.backend.name = "riccati";
-  Resimulate(window, z);
+  window.Simulate(z);
   double cost = window.Objective(*z);
   summary.initial_cost = cost;
   summary.status = SolverStatus::kMaxIterations;
@@ -252,22 +246,12 @@ bool UpdatedDriverArrival(const DriverMheWindow& window, const DriverMheVariable
                               &next->mean);
 }
 
-DriverStepTimes DriverMheResult::StepTimes() const {
+TimeStatistics DriverMheResult::StepTimes() const {
   std::vector<double> times;
   for (const DriverMheSample& sample : samples) {
     if (!sample.skipped) times.push_back(sample.step_time_us);
   }
-  DriverStepTimes statistics;
-  if (times.empty()) return statistics;
-  std::sort(times.begin(), times.end());
-  const auto rank = [&](double q) {
-    const auto index = static_cast<std::size_t>(std::ceil(q * static_cast<double>(times.size())));
-    return times[std::clamp<std::size_t>(index, 1, times.size()) - 1];
-  };
-  statistics.median = rank(0.5);
-  statistics.p90 = rank(0.9);
-  statistics.max = times.back();
-  return statistics;
+  return SummarizeTimes(std::move(times));
 }
 
 bool DriverMheOptions::IsValid(std::string* why) const {
@@ -343,12 +327,10 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
     return x0;
   };
   // The information on ρ alone of an arrival (the states marginalized out), for a restart.
-  const auto parameter_marginal = [&](const DriverArrival& arrival) {
-    const StageStateMatrix& P = arrival.information;
-    const Eigen::Matrix3d xx = P.topLeftCorner<3, 3>();
-    const Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix3d> pseudo(xx);
-    const StageStateMatrix xr = P.topRightCorner(3, np);
-    StageStateMatrix marginal = P.bottomRightCorner(np, np) - xr.transpose() * pseudo.solve(xr);
+  const auto parameter_marginal = [](const DriverArrival& arrival) {
+    const StageStateMatrix marginal =
+        TrailingParameterInformation<DriverMheWindow::kStates, StageStateMatrix>(
+            arrival.information);
     return StageStateMatrix(0.5 * (marginal + marginal.transpose()));
   };
 

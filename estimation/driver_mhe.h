@@ -116,12 +116,6 @@ struct DriverMheSample {
   bool skipped = false;  // the window came below the speed floor and was not solved
 };
 
-// Median, 90th percentile (nearest rank) and maximum of the solved windows' step times [µs]
-// (skipped windows left out; zeros if none was solved).
-struct DriverStepTimes {
-  double median = 0.0, p90 = 0.0, max = 0.0;
-};
-
 struct DriverMheResult {
   std::vector<DriverMheSample> samples;
   int failed_steps = 0;
@@ -134,7 +128,8 @@ struct DriverMheResult {
   double settle_window = 60.0;
   double settle_tolerance = 0.01;
 
-  DriverStepTimes StepTimes() const;
+  // The solved windows' step times (skipped windows left out), SummarizeTimes.
+  TimeStatistics StepTimes() const;
 };
 
 // Runs the estimator over `log` (columns t, s, v, p, vref, theta). Throws InputError if the log

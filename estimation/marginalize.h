@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 namespace longhaul {
 
@@ -35,6 +36,21 @@ bool MarginalizeStageZero(const StageMatrix& H, const StageVector& h, const MapM
   *information = next_information;
   *mean = next_mean;
   return true;
+}
+
+// The information on the trailing parameters of ξ = (x, ρ) with the leading `States` states
+// marginalized out, Π_ρρ − Π_ρx Π_xx⁺ Π_xρ (Π_xx pseudo-inverted where it is singular): what an
+// arrival still says about the parameters when its state part is stale.
+template <int States, typename Result, typename Matrix>
+Result TrailingParameterInformation(const Matrix& information) {
+  const int np = static_cast<int>(information.rows()) - States;
+  using StateBlock = Eigen::Matrix<double, States, States>;
+  using CrossBlock =
+      Eigen::Matrix<double, States, Eigen::Dynamic, 0, States, Matrix::MaxColsAtCompileTime>;
+  const StateBlock xx = information.template topLeftCorner<States, States>();
+  const CrossBlock xr = information.topRightCorner(States, np);
+  const Eigen::CompleteOrthogonalDecomposition<StateBlock> pseudo(xx);
+  return information.bottomRightCorner(np, np) - xr.transpose() * pseudo.solve(xr);
 }
 
 }  // namespace longhaul

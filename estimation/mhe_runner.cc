@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "problems/errors.h"
 
@@ -52,17 +53,7 @@ TimeStatistics StepTimeStatistics(const MheResult& result) {
   std::vector<double> times;
   times.reserve(result.samples.size());
   for (const MheSample& sample : result.samples) times.push_back(sample.step_time_us);
-  TimeStatistics statistics;
-  if (times.empty()) return statistics;
-  std::sort(times.begin(), times.end());
-  auto rank = [&](double fraction) {
-    const auto index = static_cast<std::size_t>(std::ceil(fraction * times.size()));
-    return times[std::min(times.size() - 1, index == 0 ? 0 : index - 1)];
-  };
-  statistics.median = rank(0.5);
-  statistics.p90 = rank(0.9);
-  statistics.max = times.back();
-  return statistics;
+  return SummarizeTimes(std::move(times));
 }
 
 ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth) {

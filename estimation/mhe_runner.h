@@ -64,8 +64,8 @@ struct MheSample {
 
 struct MheResult {
   std::vector<MheSample> samples;
-  int failed_steps = 0;   // samples whose solve did not succeed (estimate kept)
-  int failed_arrival = 0;  // samples whose arrival update failed (previous arrival kept)
+  int failed_steps = 0;       // samples whose solve did not succeed (estimate kept)
+  int failed_arrival = 0;     // samples whose arrival update failed (previous arrival kept)
   std::string first_failure;  // the message of the first failure, if any
 };
 
@@ -78,11 +78,6 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
 
 // Median, 90th percentile and maximum of the measured per-sample solve times [µs] (the nearest-
 // rank percentile; zeros for an empty result).
-struct TimeStatistics {
-  double median = 0.0;
-  double p90 = 0.0;
-  double max = 0.0;
-};
 TimeStatistics StepTimeStatistics(const MheResult& result);
 
 // How far the estimates of parameter j are from a known truth (constructed data): at the last

@@ -1,5 +1,7 @@
 #include "estimation/solver_summary.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace longhaul {
@@ -44,6 +46,20 @@ std::string SolverSummary::FullReport() const {
   std::string report = text;
   if (!message.empty()) report += "message       " + message + "\n";
   return report;
+}
+
+TimeStatistics SummarizeTimes(std::vector<double> times) {
+  TimeStatistics statistics;
+  if (times.empty()) return statistics;
+  std::sort(times.begin(), times.end());
+  auto rank = [&](double fraction) {
+    const auto index = static_cast<std::size_t>(std::ceil(fraction * times.size()));
+    return times[std::min(times.size() - 1, index == 0 ? 0 : index - 1)];
+  };
+  statistics.median = rank(0.5);
+  statistics.p90 = rank(0.9);
+  statistics.max = times.back();
+  return statistics;
 }
 
 }  // namespace longhaul

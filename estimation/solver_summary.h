@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace longhaul {
 
@@ -45,5 +46,13 @@ struct SolverSummary {
   // Several lines with every field.
   std::string FullReport() const;
 };
+
+// Median, 90th percentile (nearest rank) and maximum of measured times [µs]; zeros for none.
+struct TimeStatistics {
+  double median = 0.0;
+  double p90 = 0.0;
+  double max = 0.0;
+};
+TimeStatistics SummarizeTimes(std::vector<double> times);
 
 }  // namespace longhaul

@@ -108,6 +108,14 @@ MeasurementLog ConstructDriverData(const models::TruckParams& truck,
   return log;
 }
 
+DriverDataOptions Fig619DataOptions() {
+  DriverDataOptions options;
+  options.model = models::DriverModel::kModel2;
+  options.saturation = models::Saturation::kSmooth;
+  options.speed_noise = 0.05;
+  return options;
+}
+
 Road RoadOfDriverLog(const MeasurementLog& log) {
   const auto& s = log.Column("s_true");
   const auto& vref = log.Column("vref");

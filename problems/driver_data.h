@@ -58,6 +58,10 @@ struct DriverDataOptions {
   bool IsValid(std::string* why) const;
 };
 
+// The options of the thesis's closed-loop identification data (Fig. 6.19): driver #2 with the
+// smooth saturation (the MHE's own model) and speed noise 0.05 m/s; the rest at the defaults.
+DriverDataOptions Fig619DataOptions();
+
 // The constructed closed-loop log (#1 unless options.model says #2). Throws OptionError for invalid
 // options.
 MeasurementLog ConstructDriverData(const models::TruckParams& truck,

@@ -56,6 +56,14 @@ bool DriverMheSigma::IsValid(std::string* why) const {
   return false;
 }
 
+DriverMheSigma DriverMheSigma::ForConstructedData(double speed_noise) {
+  DriverMheSigma sigma;
+  sigma.v = speed_noise;
+  sigma.theta = 1e-5;
+  sigma.vref = 1e-4;
+  return sigma;
+}
+
 DriverMheData DriverMheData::FromLog(const MeasurementLog& log) {
   DriverMheData data;
   data.t = log.Column("t");
@@ -257,11 +265,15 @@ DriverMheVariables DriverMheWindow::Rollout(const Eigen::Vector3d& x0,
   z.x.resize(horizon_ + 1);
   z.u.resize(horizon_);
   z.x[0] = x0;
-  for (int k = 0; k < horizon_; ++k) {
-    z.u[k] = measured_input(k);
-    z.x[k + 1] = Transition<double>(z.x[k], z.u[k](0), z.u[k](1), z.rho.data());
-  }
+  for (int k = 0; k < horizon_; ++k) z.u[k] = measured_input(k);
+  Simulate(&z);
   return z;
+}
+
+void DriverMheWindow::Simulate(DriverMheVariables* z) const {
+  for (int k = 0; k < horizon_; ++k) {
+    z->x[k + 1] = Transition<double>(z->x[k], z->u[k](0), z->u[k](1), z->rho.data());
+  }
 }
 
 ParameterVector DriverMheWindow::Physical(const ParameterVector& rho) const {

@@ -85,6 +85,11 @@ struct DriverMheSigma {
   double I = 2000.0;      // the thesis method's constructed integrator [W]
 
   bool IsValid(std::string* why) const;
+
+  // The deviations of constructed driver data (problems/driver_data.h): the given speed noise,
+  // and θ and v_ref, which are exact there, weighted far above anything that matters (1e-5 rad
+  // moves v by 1e-5 m/s per step; 1e-4 m/s of v_ref is 76 W of power); the rest the defaults.
+  static DriverMheSigma ForConstructedData(double speed_noise);
 };
 
 // The driver-identification columns of a log (t, s, v, p, vref, theta) and the thesis method's
@@ -196,6 +201,8 @@ class DriverMheWindow {
   // z from x_0 = (s^m_0, v^m_0, I_0) and ρ, the measured inputs, and the states simulated by F
   // (so that z satisfies the dynamics).
   DriverMheVariables Rollout(const Eigen::Vector3d& x0, const ParameterVector& rho) const;
+  // x_1..x_N of *z simulated by F from its x_0, inputs and ρ (z then satisfies the dynamics).
+  void Simulate(DriverMheVariables* z) const;
 
   // Scaled ↔ physical parameters.
   ParameterVector Physical(const ParameterVector& rho) const;

@@ -25,23 +25,16 @@ const std::vector<DriverParameter> kGains = {DriverParameter::kKp, DriverParamet
 // speed noise 0.05 m/s and power noise 2 kW; θ and v_ref are exact.
 MeasurementLog Fig619Data(std::uint64_t seed = 1, double speed_noise = 0.05,
                           double power_noise = 2000.0) {
-  DriverDataOptions options;
-  options.model = models::DriverModel::kModel2;
-  options.saturation = models::Saturation::kSmooth;
+  DriverDataOptions options = Fig619DataOptions();
   options.speed_noise = speed_noise;
   options.power_noise = power_noise;
   options.seed = seed;
   return ConstructDriverData(models::TruckParams{}, kDriver, options);
 }
 
-// The weights of the data's own noise: θ and v_ref are exact in the constructed data, so their
-// deviations are set far below anything that matters (1e-5 rad moves v by 1e-5 m/s per step).
+// The weights of the data's own noise: θ and v_ref are exact in the constructed data.
 DriverMheSigma DataSigma(double speed_noise = 0.05) {
-  DriverMheSigma sigma;
-  sigma.v = speed_noise;
-  sigma.theta = 1e-5;
-  sigma.vref = 1e-4;
-  return sigma;
+  return DriverMheSigma::ForConstructedData(speed_noise);
 }
 
 DriverMheOptions Fig619Options(DriverMheMethod method) {

@@ -159,12 +159,7 @@ INSTANTIATE_TEST_SUITE_P(Subsets, SqpWindows,
 // A measurement that is not finite gives a status and leaves z as it was.
 TEST(Sqp, NonFiniteDataIsAStatusAndKeepsTheEstimate) {
   const MeasurementLog log = ConstructedLog(ConstructedKind::kRich, 10.0, 1);
-  MheWindow window = MakeWindow(log, {kC}, models::TruckParams{}, 20);
-  std::vector<Eigen::Vector2d> states, inputs;
-  for (int k = 0; k <= 20; ++k) states.push_back(window.measured_state(k));
-  for (int k = 0; k < 20; ++k) inputs.push_back(window.measured_input(k));
-  states[5](1) = std::numeric_limits<double>::quiet_NaN();
-  window.SetMeasurements(states, inputs);
+  const MheWindow window = testing::WindowWithNonFiniteSpeed(log);
   SqpSolver solver(20, 1);
   MheVariables z = window.InitialGuess();
   z.x[5](1) = 20.0;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "problems/constructed.h"
@@ -47,6 +48,17 @@ inline MheWindow MakeWindow(const MeasurementLog& log, const std::vector<TruckPa
   }
   window.SetArrival(ArrivalCost::OnParameters(
       prior, ParameterVector::Constant(static_cast<int>(estimated.size()), arrival_weight)));
+  return window;
+}
+
+// A window of 20 samples on `log` estimating C_roll whose measured speed at k = 5 is NaN.
+inline MheWindow WindowWithNonFiniteSpeed(const MeasurementLog& log) {
+  MheWindow window = MakeWindow(log, {kC}, models::TruckParams{}, 20);
+  std::vector<Eigen::Vector2d> states, inputs;
+  for (int k = 0; k <= 20; ++k) states.push_back(window.measured_state(k));
+  for (int k = 0; k < 20; ++k) inputs.push_back(window.measured_input(k));
+  states[5](1) = std::numeric_limits<double>::quiet_NaN();
+  window.SetMeasurements(states, inputs);
   return window;
 }
 
