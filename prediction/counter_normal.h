@@ -48,12 +48,15 @@ inline double SmallIntegerToDouble(std::uint64_t x) {
 // below 2e-18 of the sum), ln x = e·ln 2 + ln m with ln 2 split in two (fdlibm's ln2_hi, ln2_lo)
 // for an exact e·ln2_hi.
 inline double Log(double x) {
+  // The reduction on the bits, with no floating-point select (GCC's if-conversion of one needs
+  // AVX-512's masks; without them the loops over lanes stayed scalar on AVX2 machines): m ∈ [1, 2)
+  // from the mantissa, and where m > √2 (its mantissa above √2's) m/2 through the exponent field
+  // and e + 1. Both are exact, so the values are those of the plain form.
   const std::uint64_t bits = std::bit_cast<std::uint64_t>(x);
-  double exponent = SmallIntegerToDouble(bits >> 52) - 1023.0;
-  double m = std::bit_cast<double>((bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull);
-  const bool high = m > 1.4142135623730951;
-  m = high ? 0.5 * m : m;
-  exponent = high ? exponent + 1.0 : exponent;
+  const std::uint64_t mantissa = bits & 0x000FFFFFFFFFFFFFull;
+  const std::uint64_t high = mantissa > 0x6A09E667F3BCDull ? 1 : 0;  // √2 = 0x3FF6A09E667F3BCD
+  const double exponent = SmallIntegerToDouble((bits >> 52) + high) - 1023.0;
+  const double m = std::bit_cast<double>(mantissa | (0x3FF0000000000000ull - (high << 52)));
   const double f = (m - 1.0) / (m + 1.0);
   const double f2 = f * f;
   double series = 1.0 / 21.0;

@@ -2,6 +2,7 @@
 // recursion allocates nothing, and bad systems are statuses, not crashes.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include <new>
 
 #include "estimation/kkt.h"
+#include "estimation/kkt_layout.h"
 #include "tests/estimation/window_fixtures.h"
 #include "tests/support/allocation_counter.h"
 
@@ -100,9 +102,30 @@ TEST_P(KktBackends, SameStep) {
   }
 }
 
-// Dense evaluates 𝒩(𝒩ᵀH𝒩)⁻¹𝒩ᵀ literally, sparse inverts the KKT matrix, Riccati the
-// information of ξ_0: three computations of one matrix. 1e-8 relative: the null-space basis
-// from a QR of a 10³-sized matrix loses a few more digits than the step.
+// κ₂(𝒩ᵀH𝒩): the condition number of the reduced Hessian whose inverse, seen through the ρ rows of
+// the null-space basis 𝒩, is the covariance (3.33). It is the covariance's sensitivity to
+// rounding: a backward-stable computation of it (each back end is one: Householder QR and LDLT,
+// LU of the KKT matrix, the Riccati recursion) returns it to about ε·κ₂ relative.
+double ReducedHessianCondition(const WindowQp& qp, int horizon, int num_parameters) {
+  const internal::KktLayout layout(horizon, num_parameters);
+  Eigen::MatrixXd hessian, jacobian;
+  layout.Hessian(qp, &hessian);
+  layout.ConstraintJacobian(qp, &jacobian);
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(jacobian.transpose());
+  const Eigen::MatrixXd q = qr.householderQ();
+  const Eigen::MatrixXd null_space = q.rightCols(layout.variables() - layout.constraints());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(null_space.transpose() * hessian *
+                                                             null_space);
+  return eigen.eigenvalues().maxCoeff() / eigen.eigenvalues().minCoeff();
+}
+
+// Dense evaluates 𝒩(𝒩ᵀH𝒩)⁻¹𝒩ᵀ literally, sparse inverts the KKT matrix, Riccati the information
+// of ξ_0: three computations of one matrix. Each is within about ε·κ₂(𝒩ᵀH𝒩) of the exact one
+// (relative to its largest entry), so two agree within twice that. The windows here have κ₂ ≈
+// 4.5e8, i.e. a bound of ≈ 2e-7; measured: sparse and Riccati agree to a few ε, dense is off by
+// up to 1e-8 (the formed 𝒩ᵀH𝒩 carries the rounding), on CPUs with and without FMA in libm.
+// A fixed bound fitted to one machine's error (1e-8, 2 % above one CPU's 1.02e-8) failed on
+// another; this one follows the problem.
 TEST_P(KktBackends, SameCovariance) {
   const Case& c = GetParam();
   const WindowQp qp = QpFor(c);
@@ -114,10 +137,17 @@ TEST_P(KktBackends, SameCovariance) {
             KktStatus::kOk);
   ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, np)->ParameterCovariance(qp, &riccati),
             KktStatus::kOk);
-  constexpr double kCovarianceAgreement = 1e-8;
+  constexpr double kBackwardStableComputations = 2.0;  // two results, each within ε·κ₂
+  const double condition = ReducedHessianCondition(qp, c.horizon, np);
+  const double agreement =
+      kBackwardStableComputations * std::numeric_limits<double>::epsilon() * condition;
+  // A bound of 1e-6 or more would no longer tell a wrong covariance from round-off: the windows
+  // must stay that well conditioned for the test to mean something.
+  ASSERT_LT(agreement, 1e-6) << "κ₂ = " << condition;
   const double scale = dense.cwiseAbs().maxCoeff();
-  EXPECT_LT((sparse - dense).cwiseAbs().maxCoeff(), kCovarianceAgreement * scale);
-  EXPECT_LT((riccati - dense).cwiseAbs().maxCoeff(), kCovarianceAgreement * scale);
+  EXPECT_LT((sparse - dense).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
+  EXPECT_LT((riccati - dense).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
+  EXPECT_LT((riccati - sparse).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
   EXPECT_TRUE((dense.diagonal().array() > 0.0).all());
 }
 
