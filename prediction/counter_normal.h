@@ -99,14 +99,32 @@ inline void QuarterTurnCosSin(double a, double* cos_a, double* sin_a) {
   *sin_a = a + a * a2 * s;
 }
 
-// Draws 2j and 2j + 1 of the stream `key` (header comment).
-inline void NormalPair(std::uint64_t key, std::uint64_t pair, double* first, double* second) {
+// Draws 2j and 2j + 1 of the stream `key` (header comment), in two halves that a caller may run as
+// separate passes over many pairs (each pass is then a loop of independent iterations, bound by
+// throughput rather than by the latency of one long chain): the uniforms, then the transform.
+// NormalPair is the two in one; the values are the same either way.
+struct NormalPairUniforms {
+  double u1;        // ∈ (0, 1]
+  double fraction;  // ∈ [0, 1)
+  std::uint64_t quarter;
+};
+
+inline NormalPairUniforms PairUniforms(std::uint64_t key, std::uint64_t pair) {
   const std::uint64_t b1 = Mix64(key + (2 * pair + 1) * kGoldenGamma);
   const std::uint64_t b2 = Mix64(key + (2 * pair + 2) * kGoldenGamma);
-  const double u1 = 2.0 - std::bit_cast<double>((b1 >> 12) | 0x3FF0000000000000ull);
-  const double radius = __builtin_sqrt(-2.0 * Log(u1));
-  const std::uint64_t quarter = b2 >> 62;
-  const double fraction = SmallIntegerToDouble((b2 >> 11) & 0x0007FFFFFFFFFFFFull) * 0x1.0p-51;
+  NormalPairUniforms u;
+  u.u1 = 2.0 - std::bit_cast<double>((b1 >> 12) | 0x3FF0000000000000ull);
+  u.quarter = b2 >> 62;
+  u.fraction = SmallIntegerToDouble((b2 >> 11) & 0x0007FFFFFFFFFFFFull) * 0x1.0p-51;
+  return u;
+}
+
+// r = √(−2 ln u₁) of Box–Muller.
+inline double BoxMullerRadius(double u1) { return __builtin_sqrt(-2.0 * Log(u1)); }
+
+// r·(cos φ, sin φ) with φ = q·π/2 + (f − ½)·π/2.
+inline void BoxMullerRotate(double radius, double fraction, std::uint64_t quarter, double* first,
+                            double* second) {
   double c, s;
   QuarterTurnCosSin((fraction - 0.5) * 1.5707963267948966, &c, &s);
   // Rotation by q quarter turns: (c, s), (−s, c), (−c, −s), (s, −c).
@@ -114,6 +132,11 @@ inline void NormalPair(std::uint64_t key, std::uint64_t pair, double* first, dou
   const double y = quarter == 0 ? s : quarter == 1 ? c : quarter == 2 ? -s : -c;
   *first = radius * x;
   *second = radius * y;
+}
+
+inline void NormalPair(std::uint64_t key, std::uint64_t pair, double* first, double* second) {
+  const NormalPairUniforms u = PairUniforms(key, pair);
+  BoxMullerRotate(BoxMullerRadius(u.u1), u.fraction, u.quarter, first, second);
 }
 
 // Draw `index` of sample `sample` under `seed`: the scalar reference of the batched draws.

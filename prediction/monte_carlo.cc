@@ -27,7 +27,8 @@ namespace {
 
 constexpr std::size_t kLanes = kMonteCarloLanes;
 constexpr std::size_t kChunkBatches = 4;  // 128 samples per chunk
-constexpr std::size_t kNoiseBlock = 64;   // grid steps whose δθ are drawn at once (even)
+constexpr std::size_t kNoiseBlock = 32;   // grid steps whose δθ are drawn at once (even)
+constexpr std::size_t kBlockPairs = kNoiseBlock / 2;
 // Draw indices of a sample's stream (uncertainty.h).
 constexpr std::uint64_t kFirstSlopeDraw = 6;
 
@@ -82,6 +83,10 @@ struct Accumulator {
 
 struct alignas(64) BatchScratch {
   double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
+  // The draws' intermediate values, pair by pair and lane by lane (the passes of the draws).
+  double u1[kBlockPairs][kLanes];  // then the radius
+  double fraction[kBlockPairs][kLanes];
+  std::uint64_t quarter[kBlockPairs][kLanes];
 };
 
 // Σ over the lanes in a fixed tree order (the same in every clone): halves added lane by lane
@@ -183,14 +188,30 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   const double sigma_theta = kernel.deviation.theta;
   for (std::size_t block = 0; block < kernel.steps; block += kNoiseBlock) {
     const std::size_t block_steps = std::min(kNoiseBlock, kernel.steps - block);
-    // δθ for the block: draws 6 + i, pairs 3 + i/2.
-    for (std::size_t b = 0; b < block_steps; b += 2) {
-      const std::uint64_t pair = (kFirstSlopeDraw + block + b) / 2;
+    // δθ for the block: draws 6 + i, pairs 3 + i/2; in three passes over all of the block's pairs
+    // (NormalPair's halves), each a loop of independent iterations.
+    const std::size_t block_pairs = (block_steps + 1) / 2;
+    for (std::size_t b = 0; b < block_pairs; ++b) {
+      const std::uint64_t pair = (kFirstSlopeDraw + block) / 2 + b;
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        const NormalPairUniforms u = PairUniforms(lanes.key[l], pair);
+        scratch->u1[b][l] = u.u1;
+        scratch->fraction[b][l] = u.fraction;
+        scratch->quarter[b][l] = u.quarter;
+      }
+    }
+    for (std::size_t b = 0; b < block_pairs; ++b) {
+      for (std::size_t l = 0; l < kLanes; ++l) {
+        scratch->u1[b][l] = BoxMullerRadius(scratch->u1[b][l]);
+      }
+    }
+    for (std::size_t b = 0; b < block_pairs; ++b) {
       for (std::size_t l = 0; l < kLanes; ++l) {
         double z0, z1;
-        NormalPair(lanes.key[l], pair, &z0, &z1);
-        scratch->noise[b][l] = sigma_theta * z0;
-        scratch->noise[b + 1][l] = sigma_theta * z1;
+        BoxMullerRotate(scratch->u1[b][l], scratch->fraction[b][l], scratch->quarter[b][l], &z0,
+                        &z1);
+        scratch->noise[2 * b][l] = sigma_theta * z0;
+        scratch->noise[2 * b + 1][l] = sigma_theta * z1;
       }
     }
     for (std::size_t j = 0; j < block_steps; ++j) {
