@@ -21,6 +21,7 @@ struct ConstructArguments {
   std::string noise = "table63";
   std::string out;
   double speed_noise = -1.0;  // driver kinds; < 0: the kind's default
+  std::string saturation;     // driver kinds; empty: the kind's default
 };
 
 std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFile& truck) {
@@ -28,7 +29,9 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
   return {
       "longhaul construct --kind " + a.kind + " --duration " + FormatNumber(a.duration) + " --dt " +
           FormatNumber(a.dt) + " --seed " + std::to_string(a.seed) + " --noise " + a.noise +
-          (a.truck.empty() ? "" : " --truck " + a.truck),
+          (a.truck.empty() ? "" : " --truck " + a.truck) +
+          (a.speed_noise >= 0.0 ? " --speed-noise " + FormatNumber(a.speed_noise) : "") +
+          (a.saturation.empty() ? "" : " --saturation " + a.saturation),
       "truth: truck model (2.4), forward Euler (2.5); m=" + FormatNumber(p.m) +
           " J_wheel=" + FormatNumber(p.J_wheel) + " r_wheel=" + FormatNumber(p.r_wheel) +
           " CdAf=" + FormatNumber(p.CdAf) + " C_roll=" + FormatNumber(p.C_roll) +
@@ -47,12 +50,19 @@ void Run(const ConstructArguments& a) {
     driver_options.seed = a.seed;
     if (a.speed_noise >= 0.0) driver_options.speed_noise = a.speed_noise;
     if (a.noise == "none") driver_options.power_noise = driver_options.speed_noise = 0.0;
+    if (!a.saturation.empty()) {
+      driver_options.saturation =
+          a.saturation == "hard" ? models::Saturation::kHard : models::Saturation::kSmooth;
+    }
     const models::DriverParams driver;
+    const std::string limit =
+        driver_options.saturation == models::Saturation::kSmooth
+            ? "the smooth saturation (4.17), a=" + FormatNumber(driver.smoothness)
+            : std::string("the hard power limit");
     const std::string loop =
-        second ? "closed loop #2 in time (4.18): (4.2) with driver #2 (4.15)-(4.16) and the "
-                 "smooth saturation (4.17), Kb=" +
-                     FormatNumber(driver.Kb) + " a=" + FormatNumber(driver.smoothness)
-               : std::string("closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5)");
+        second ? "closed loop #2 in time (4.18): (4.2) with driver #2 (4.15)-(4.16) and " + limit +
+                     ", Kb=" + FormatNumber(driver.Kb)
+               : "closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5) and " + limit;
     WriteLog(a.out, ConstructDriverData(truck.params, driver, driver_options),
              {DescribeRun(a, truck)[0],
               loop + ", Kp=" + FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
@@ -104,6 +114,11 @@ void AddConstructCommand(CLI::App& app) {
       ->add_option("--speed-noise", arguments->speed_noise,
                    "driver kinds: speed noise [m/s] (default: 0 for driver1, 0.05 for driver2)")
       ->check(CLI::Range(0.0, 10.0));
+  command
+      ->add_option("--saturation", arguments->saturation,
+                   "driver kinds: hard (a real limit) or smooth ((4.17), a = 5e-6 1/W: the "
+                   "MHE's own model) (default: hard for driver1, smooth for driver2, Fig. 6.19)")
+      ->check(CLI::IsMember({"hard", "smooth"}));
   command->add_option("--out", arguments->out, "the measurement log to write (CSV)")->required();
   command->callback([arguments] { Run(*arguments); });
 }

@@ -28,7 +28,11 @@ struct DriverMheArguments {
   double Kb = 1.0;
   bool Kp_given = false, Ki_given = false, Kb_given = false;
   double pmax = 3.5e5;
-  double smoothness = 5e-6;
+  // a of (4.17): 2e-4 1/W leaves the loop's gain within 0.1 % of the hard limit's wherever the
+  // power is 30 kW or more inside p_max (1 − slope ≈ (2/3π)/(a·d)³ at a distance d from a
+  // limit), as a real, hard limit is. The thesis's 5e-6 (Fig. 4.6) lowers it by 6 % even at
+  // p = 0 with p_max = 350 kW; the Fig. 6.19 data are made with it (construct --kind driver2).
+  double smoothness = 2e-4;
   int horizon = 50;
   int iterations = 1;
   std::string solver = "rti";
@@ -192,6 +196,13 @@ void Run(const DriverMheArguments& a) {
         {"data", a.data},
         {"command", CommandLine(a)},
     };
+    // The fit's whitened residuals per channel (near 1 where the stated σ fits the data).
+    nlohmann::json residuals = nlohmann::json::object();
+    const auto channels = DriverMheResidualNames(options.method);
+    for (std::size_t c = 0; c < channels.size(); ++c) {
+      residuals[channels[c]] = result.residual_rms[c];
+    }
+    summary["residual_rms_over_sigma"] = residuals;
     if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   }
@@ -205,6 +216,9 @@ void Run(const DriverMheArguments& a) {
   if (result.skipped_windows > 0) {
     Progress("driver-mhe", std::to_string(result.skipped_windows) +
                                " windows came below the speed floor and were skipped");
+  }
+  for (const std::string& warning : DriverMheResidualWarnings(result, options)) {
+    Progress("driver-mhe", "warning: " + warning);
   }
   if (result.failed_steps > 0) {
     Progress("driver-mhe",
@@ -250,7 +264,12 @@ void AddDriverMheCommand(CLI::App& app) {
   command->add_option("--pmax", a->pmax, "power limit p_max [W]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  command->add_option("--smoothness", a->smoothness, "a of the smooth saturation (4.17) [1/W]")
+  command
+      ->add_option("--smoothness", a->smoothness,
+                   "a of the smooth saturation (4.17) [1/W]; the default is near a hard limit "
+                   "(the loop's gain within 0.1 % of it 30 kW or more inside p_max); the "
+                   "thesis's 5e-6 (Fig. 4.6, the data of construct --kind driver2) changes the "
+                   "gain by 6 % even at p = 0")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   command->add_option("--horizon", a->horizon, "N, samples in the window after its first")

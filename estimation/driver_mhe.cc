@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "estimation/marginalize.h"
@@ -254,6 +255,55 @@ TimeStatistics DriverMheResult::StepTimes() const {
   return SummarizeTimes(std::move(times));
 }
 
+std::array<const char*, DriverMheWindow::kStageResiduals> DriverMheResidualNames(
+    DriverMheMethod method) {
+  return {"s", "v", method == DriverMheMethod::kThesis ? "I" : "p", "vref", "theta"};
+}
+
+std::vector<std::string> DriverMheResidualWarnings(const DriverMheResult& result,
+                                                   const DriverMheOptions& options,
+                                                   double factor) {
+  std::vector<std::string> warnings;
+  if (result.residual_windows == 0) return warnings;
+  const auto names = DriverMheResidualNames(options.method);
+  const DriverMheSigma& sigma = options.sigma;
+  const double stated[] = {sigma.s, sigma.v,
+                           options.method == DriverMheMethod::kThesis ? sigma.I : sigma.p,
+                           sigma.vref, sigma.theta};
+  std::string low_names, low_ratios, low_sigma;
+  for (int c = 0; c < DriverMheWindow::kStageResiduals; ++c) {
+    const double ratio = result.residual_rms[c];
+    if (!std::isfinite(ratio)) continue;
+    char number[64];
+    if (ratio > factor) {
+      char line[320];
+      std::snprintf(line, sizeof line,
+                    "the fit's %s residuals are %.3g times the stated sigma %.3g (RMS %.3g): the "
+                    "data are noisier than stated, or the model does not fit them (--sigma "
+                    "%s=%.2g fits the residuals)",
+                    names[c], ratio, stated[c], ratio * stated[c], names[c], ratio * stated[c]);
+      warnings.emplace_back(line);
+    } else if (ratio < 1.0 / (factor * factor)) {
+      const std::string separator = low_names.empty() ? "" : ", ";
+      low_names += separator + names[c];
+      std::snprintf(number, sizeof number, "%.2g", ratio);
+      low_ratios += separator + number;
+      std::snprintf(number, sizeof number, "%s=%.2g", names[c], ratio * stated[c]);
+      low_sigma += (low_sigma.empty() ? "" : ",") + std::string(number);
+    }
+  }
+  // Far below: the window fits part of the noise, so a residual somewhat below σ is normal; 1/9
+  // of it is not.
+  if (!low_names.empty()) {
+    warnings.push_back("the fit's residuals of " + low_names + " are " + low_ratios +
+                       " of their stated sigma: those measurements are more exact than stated, "
+                       "and where that matters smaller deviations weight them as they are "
+                       "(--sigma " +
+                       low_sigma + ")");
+  }
+  return warnings;
+}
+
 bool DriverMheOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& reason) {
     if (why != nullptr) *why = reason;
@@ -413,6 +463,15 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
       sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
     }
     result.samples.push_back(sample);
+    if (!failed) {
+      double r[DriverMheWindow::kStageResiduals];
+      window.StageResiduals<double>(options.horizon - 1, z.x[N - 1], z.u[N - 1](0), z.u[N - 1](1),
+                                    z.rho.data(), r);
+      for (int c = 0; c < DriverMheWindow::kStageResiduals; ++c) {
+        result.residual_rms[c] += r[c] * r[c];
+      }
+      ++result.residual_windows;
+    }
     // The next window's arrival; after a failure the next window restarts from its measurements
     // with the information on the gains kept.
     if (failed || !Finite(z)) {
@@ -434,6 +493,9 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
     }
   }
 
+  if (result.residual_windows > 0) {
+    for (double& rms : result.residual_rms) rms = std::sqrt(rms / result.residual_windows);
+  }
   // Settled: every window solved and the last settle_window seconds within tolerance.
   result.converged =
       result.failed_steps == 0 && result.skipped_windows == 0 && !result.samples.empty();

@@ -23,6 +23,7 @@
 //    with Q_w an optional random walk of the parameters (`parameter_drift`, default none).
 #pragma once
 
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -130,7 +131,28 @@ struct DriverMheResult {
 
   // The solved windows' step times (skipped windows left out), SummarizeTimes.
   TimeStatistics StepTimes() const;
+  // The whitened residuals the fit leaves, r/σ of each channel (s, v, p — or I for the thesis
+  // method —, v_ref, θ), at each solved window's newest measured stage N − 1: their RMS over the
+  // solved windows. Measurements whose stated σ matches their noise give values near 1 (somewhat
+  // below: the window fits part of the noise); far above, the σ is too small for the data (or the
+  // model does not fit); far below, it is too large, and the weights of the other channels
+  // dominate (DriverMheResidualWarnings says which).
+  std::array<double, DriverMheWindow::kStageResiduals> residual_rms{};
+  int residual_windows = 0;
 };
+
+// The channels of DriverMheResult::residual_rms: "s", "v", "p" (or "I"), "vref", "theta".
+std::array<const char*, DriverMheWindow::kStageResiduals> DriverMheResidualNames(
+    DriverMheMethod method);
+
+// A line per channel whose residual RMS is above `factor` times its stated σ (a σ too small for
+// the data, or a model that does not fit them: factor 3 weights the channel 9× too much), and one
+// line naming the channels below 1/factor² of theirs (more exact than stated; the window fits part
+// of the noise, so somewhat below 1 is normal), each with the --sigma the residuals suggest; none
+// when every channel fits.
+std::vector<std::string> DriverMheResidualWarnings(const DriverMheResult& result,
+                                                   const DriverMheOptions& options,
+                                                   double factor = 3.0);
 
 // Runs the estimator over `log` (columns t, s, v, p, vref, theta). Throws InputError if the log
 // is shorter than one window and OptionError for invalid options.
