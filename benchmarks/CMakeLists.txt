@@ -16,3 +16,10 @@ target_link_libraries(bench_driver_mhe PRIVATE longhaul_estimation benchmark::be
 
 add_executable(bench_uncertainty bench_uncertainty.cc)
 target_link_libraries(bench_uncertainty PRIVATE longhaul_prediction benchmark::benchmark)
+
+# Every table names its machine (benchmarks/machine_context.cc: CPU model, SIMD, the dispatched
+# clones).
+foreach(bench bench_models bench_mhe bench_window_solvers bench_prediction bench_driver_mhe
+        bench_uncertainty)
+  target_sources(${bench} PRIVATE machine_context.cc)
+endforeach()
