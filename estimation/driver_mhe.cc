@@ -261,8 +261,7 @@ std::array<const char*, DriverMheWindow::kStageResiduals> DriverMheResidualNames
 }
 
 std::vector<std::string> DriverMheResidualWarnings(const DriverMheResult& result,
-                                                   const DriverMheOptions& options,
-                                                   double factor) {
+                                                   const DriverMheOptions& options, double factor) {
   std::vector<std::string> warnings;
   if (result.residual_windows == 0) return warnings;
   const auto names = DriverMheResidualNames(options.method);

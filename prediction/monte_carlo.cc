@@ -14,6 +14,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <thread>
 
@@ -90,19 +91,30 @@ struct alignas(64) BatchScratch {
 };
 
 // Σ over the lanes in a fixed tree order (the same in every clone): halves added lane by lane
-// until one is left.
-template <std::size_t kWidth>
-[[gnu::always_inline]] inline double TreeSum(const double* x) {
-  if constexpr (kWidth == 1) {
-    return x[0];
+// until one is left, i.e. x_l + x_{l+W/2} for l < W/2, then the same on the W/2 partial sums, and
+// so on. Written on 4-lane vectors (GCC's vector extension: one AVX register in the AVX2 and
+// AVX-512 clones, two SSE registers in the default one) so that the partial sums stay in
+// registers: the first levels add whole vectors (lanes l and l + W/2 sit in vectors i and
+// i + W/8), the last two add within the last vector, (x_0 + x_2) + (x_1 + x_3).
+using Double4 = double __attribute__((vector_size(32)));
+template <std::size_t kCount>
+[[gnu::always_inline]] inline void HalvesSum(const Double4* v, Double4* sum) {
+  if constexpr (kCount == 1) {
+    *sum = v[0];
   } else {
-    double half[kWidth / 2];
-    for (std::size_t l = 0; l < kWidth / 2; ++l) half[l] = x[l] + x[l + kWidth / 2];
-    return TreeSum<kWidth / 2>(half);
+    Double4 half[kCount / 2];
+    for (std::size_t i = 0; i < kCount / 2; ++i) half[i] = v[i] + v[i + kCount / 2];
+    HalvesSum<kCount / 2>(half, sum);
   }
 }
-[[gnu::always_inline]] inline double LaneSum(const double* x) { return TreeSum<kLanes>(x); }
-static_assert((kLanes & (kLanes - 1)) == 0, "LaneSum's tree needs a power of two");
+[[gnu::always_inline]] inline double LaneSum(const double* x) {
+  static_assert(kLanes >= 4 && (kLanes & (kLanes - 1)) == 0, "the tree needs a power of two");
+  Double4 v[kLanes / 4];
+  std::memcpy(v, x, sizeof v);
+  Double4 sum;
+  HalvesSum<kLanes / 4>(v, &sum);
+  return (sum[0] + sum[2]) + (sum[1] + sum[3]);
+}
 
 // The state of the batch's lanes and the per-sample constants.
 struct alignas(64) Lanes {

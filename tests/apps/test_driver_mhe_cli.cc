@@ -29,9 +29,9 @@ const char* const kThesisSmoothness = " --smoothness 5e-6";
 TEST(DriverMheCli, AugmentedIdentifiesTheGainsAndWritesTheFixedKeys) {
   const fs::path folder = Scratch("driver_mhe");
   ASSERT_EQ(RunCli("construct --kind driver2 --duration 900 --out " + Q(folder / "d.csv")).code, 0);
-  const CliResult r =
-      RunCli("driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=6.82488e5,Ki=2.34171e5" +
-             kSigma + kThesisSmoothness + " --out " + Q(folder / "est.csv") + " --summary " + Q(folder / "s.json"));
+  const CliResult r = RunCli(
+      "driver-mhe --data " + Q(folder / "d.csv") + " --init Kp=6.82488e5,Ki=2.34171e5" + kSigma +
+      kThesisSmoothness + " --out " + Q(folder / "est.csv") + " --summary " + Q(folder / "s.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("windows"), std::string::npos) << "progress on stderr";
   const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(folder / "s.json"));
