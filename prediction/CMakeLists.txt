@@ -7,6 +7,9 @@ add_library(longhaul_prediction
   prediction.cc
   road_plan.cc
   thesis_integrator.cc
+  driver3_integrator.cc
+  driver_file.cc
+  drive_evaluation.cc
   uncertainty.cc
 )
 target_link_libraries(longhaul_prediction PUBLIC longhaul_problems)

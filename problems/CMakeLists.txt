@@ -13,6 +13,7 @@ add_library(longhaul_problems
   mhe_window.cc
   road.cc
   truck_file.cc
+  json_text.cc
   truck_parameters.cc
   vecto_trace.cc
 )

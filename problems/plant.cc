@@ -15,6 +15,7 @@
 
 #include "models/integrators.h"
 #include "models/powertrain.h"
+#include "models/shift_strategy.h"
 #include "models/truck.h"
 #include "problems/errors.h"
 #include "problems/random.h"
@@ -215,6 +216,7 @@ class Simulator {
         truck_(truck.truck.params),
         powertrain_(truck.powertrain.params),
         shift_(truck.powertrain.shift),
+        rules_(ShiftRulesOf(truck.powertrain.shift)),
         cruise_(truck.powertrain.cruise),
         options_(options),
         braking_(cruise_.deceleration_speed, cruise_.deceleration_limit),
@@ -297,33 +299,18 @@ class Simulator {
   }
 
   // The wheel-torque range of gear g with the clutch closed at speed v.
-  struct Range {
-    double low;
-    double high;
-  };
+  using Range = models::WheelTorqueRange<double>;
   Range ClosedRange(int gear, double v) const {
-    const double w = GearSpeed(gear, v);
-    return {WheelTorque(gear, w, models::MinClutchTorque(engine(), w)),
-            WheelTorque(gear, w, models::MaxClutchTorque(engine(), w))};
+    return models::ClosedWheelTorqueRange(truck_, powertrain_, gear, v);
   }
-  // The engine (flywheel) torque that delivers wheel torque `wheel` in gear g at speed v,
-  // limited to the engine's range, auxiliaries included: the torque of the shift polygons.
+  // The engine (flywheel) torque that delivers wheel torque `wheel` in gear g at speed v
+  // ((S1) of models/shift_strategy.h).
   double PolygonTorque(int gear, double v, double wheel) const {
-    const double w = GearSpeed(gear, v);
-    const double clutch =
-        std::clamp(ClutchTorque(gear, w, wheel), models::MinClutchTorque(engine(), w),
-                   models::MaxClutchTorque(engine(), w));
-    return clutch + models::AuxiliaryTorque(engine(), w);
+    return models::PolygonTorque(truck_, powertrain_, gear, v, wheel);
   }
-  // Gear g can take wheel torque `wheel` at speed v: engine speed in its window and above the
-  // down-shift line, and `reserve` of its full load left free.
+  // (S2): gear g can take wheel torque `wheel` at speed v with `reserve` of its full load free.
   bool GearFits(int gear, double v, double wheel, double reserve) const {
-    const double w = GearSpeed(gear, v);
-    if (w < engine().idle_speed || w > engine().max_speed) return false;
-    const double torque = PolygonTorque(gear, v, wheel);
-    if (w < models::DownshiftSpeed(shift_.polygon, torque)) return false;
-    const double needed = ClutchTorque(gear, w, wheel) + models::AuxiliaryTorque(engine(), w);
-    return needed <= (1.0 - reserve) * models::FullLoadTorque(engine(), w);
+    return models::GearFits(truck_, powertrain_, rules_, gear, v, wheel, reserve);
   }
   // The highest gear in which the truck can start at rest on slope θ (R1 with the start
   // acceleration and the start reserve, clutch slipping at the launch speed).
@@ -343,14 +330,7 @@ class Simulator {
   // The gear to engage from neutral at speed v for wheel torque `wheel`: the highest that fits
   // with the reserve, else the lowest whose engine speed is in its window; 0 if none.
   int EngageGear(double v, double wheel) const {
-    for (int g = top_gear(); g >= 1; --g) {
-      if (GearFits(g, v, wheel, shift_.torque_reserve)) return g;
-    }
-    for (int g = 1; g <= top_gear(); ++g) {
-      const double w = GearSpeed(g, v);
-      if (w >= engine().idle_speed && w <= engine().max_speed) return g;
-    }
-    return 0;
+    return models::EngageGear(truck_, powertrain_, rules_, v, wheel);
   }
 
   void StartShift(int target) {
@@ -385,6 +365,7 @@ class Simulator {
   const TruckParams truck_;
   const PowertrainParams powertrain_;
   const ShiftStrategy shift_;
+  const models::ShiftRules rules_;  // the same, for models/shift_strategy.h
   const CruiseControl cruise_;
   const PlantOptions options_;
   const BrakingDistance braking_;
@@ -518,70 +499,36 @@ void Simulator::Control() {
     } else if (GearSpeed(gear_, v_) >= shift_.launch_speed) {
       clutch_ = Clutch::kClosed;
     }
-  } else {  // clutch closed in gear_
-    const double w = GearSpeed(gear_, v_);
-    const double drag = ClosedRange(gear_, v_).low;
-    const double wheel = coasting || braking_now ? drag : wish(gear_);
-    const double torque = PolygonTorque(gear_, v_, wheel);
-    const bool may_shift = since_shift_ >= shift_.min_time_between_shifts;
-    const bool may_shift_down = may_shift && since_upshift_ >= shift_.downshift_after_upshift_delay;
-    const bool may_shift_up = may_shift &&
-                              since_downshift_ >= shift_.upshift_after_downshift_delay &&
-                              v_ >= previous_v_;  // not decelerating
-    // The driver's wanted acceleration, and what gear g could give at full load: an upshift
-    // while accelerating needs min(upshift_min_acceleration, wanted) in the new gear.
-    const double wanted = (wheel / truck_.r_wheel - resistance) / CoupledMass(gear_);
-    const auto accelerates = [&](int g) {
-      if (!(wanted > 0.0)) return true;
-      const Range range = ClosedRange(g, v_);
-      const double possible = (range.high / truck_.r_wheel - resistance) / CoupledMass(g);
-      return possible > std::min(shift_.upshift_min_acceleration, wanted);
-    };
-    if (w < engine().idle_speed) {
-      // Too slow for this gear: a lower gear if the driver wants traction, else neutral.
-      int g = gear_ - 1;
-      while (g >= 1 && GearSpeed(g, v_) < engine().idle_speed) --g;
-      while (g >= 1 && GearSpeed(g, v_) > engine().max_speed) ++g;
-      if (!wants_traction) {
+  } else {  // clutch closed in gear_: (S3) of models/shift_strategy.h
+    models::ShiftSituation<double> situation;
+    situation.gear = gear_;
+    situation.v = v_;
+    situation.wheel = coasting || braking_now ? ClosedRange(gear_, v_).low : wish(gear_);
+    situation.resistance = resistance;
+    situation.since_shift = since_shift_;
+    situation.since_upshift = since_upshift_;
+    situation.since_downshift = since_downshift_;
+    situation.decelerating = !(v_ >= previous_v_);
+    situation.braking = braking_now;
+    situation.wants_traction = wants_traction;
+    const models::ShiftDecision decision =
+        models::DecideShift(truck_, powertrain_, rules_, situation);
+    switch (decision.action) {
+      case models::ShiftAction::kKeep:
+        break;
+      case models::ShiftAction::kShift:
+        StartShift(decision.gear);
+        break;
+      case models::ShiftAction::kNeutral:
         clutch_ = Clutch::kOpen;
         gear_ = 0;
-      } else if (g >= 1 && GearSpeed(g, v_) >= shift_.launch_speed) {
-        StartShift(g);
-      } else {
+        break;
+      case models::ShiftAction::kLaunch:
         gear_ = StartingGear(theta);
         clutch_ = Clutch::kSlipping;
         since_shift_ = 0.0;
         since_upshift_ = 0.0;
-      }
-    } else if (w > engine().max_speed && gear_ < top_gear()) {
-      int g = gear_ + 1;
-      while (g < top_gear() && GearSpeed(g, v_) > engine().max_speed) ++g;
-      StartShift(g);
-    } else if (may_shift_down && gear_ > 1 && w < models::DownshiftSpeed(shift_.polygon, torque)) {
-      int g = gear_ - 1;
-      if (shift_.skip_gears) {
-        while (g > 1 && GearSpeed(g, v_) <
-                            models::DownshiftSpeed(shift_.polygon, PolygonTorque(g, v_, wheel))) {
-          --g;
-        }
-      }
-      while (g < gear_ - 1 && GearSpeed(g, v_) > engine().max_speed) ++g;
-      if (GearSpeed(g, v_) <= engine().max_speed) StartShift(g);
-    } else if (may_shift_up && gear_ < top_gear()) {
-      const bool crossed_up = w > models::UpshiftSpeed(shift_.polygon, torque);
-      const bool early = shift_.early_upshift && !braking_now;
-      if (crossed_up || early) {
-        int best = 0;
-        const int last = shift_.skip_gears ? top_gear() : gear_ + 1;
-        for (int g = gear_ + 1; g <= last; ++g) {
-          if (GearFits(g, v_, wheel, shift_.torque_reserve) && accelerates(g)) best = g;
-        }
-        if (best == 0 && crossed_up && GearSpeed(gear_ + 1, v_) >= engine().idle_speed &&
-            accelerates(gear_ + 1)) {
-          best = gear_ + 1;
-        }
-        if (best > gear_) StartShift(best);
-      }
+        break;
     }
   }
 

@@ -679,4 +679,19 @@ nlohmann::ordered_json FormatPowertrain(const Powertrain& p) {
   return out;
 }
 
+models::ShiftRules ShiftRulesOf(const ShiftStrategy& strategy) {
+  models::ShiftRules rules;
+  rules.polygon = strategy.polygon;
+  rules.min_time_between_shifts = strategy.min_time_between_shifts;
+  rules.downshift_after_upshift_delay = strategy.downshift_after_upshift_delay;
+  rules.upshift_after_downshift_delay = strategy.upshift_after_downshift_delay;
+  rules.upshift_min_acceleration = strategy.upshift_min_acceleration;
+  rules.torque_reserve = strategy.torque_reserve;
+  rules.launch_speed = strategy.launch_speed;
+  rules.traction_interruption = strategy.traction_interruption;
+  rules.skip_gears = strategy.skip_gears;
+  rules.early_upshift = strategy.early_upshift;
+  return rules;
+}
+
 }  // namespace longhaul

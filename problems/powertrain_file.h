@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "models/powertrain.h"
+#include "models/shift_strategy.h"
 #include "problems/truck_file.h"
 
 namespace longhaul {
@@ -82,6 +83,10 @@ struct PlantTruck {
   Powertrain powertrain;  // from truck.powertrain, or DefaultPowertrain() if it has none
   bool default_powertrain = true;
 };
+
+// The rules of models/shift_strategy.h that `strategy` sets (the plant and closed loop #3 share
+// them).
+models::ShiftRules ShiftRulesOf(const ShiftStrategy& strategy);
 
 // The generic VECTO 40 t long-haul powertrain (data/trucks/vecto-40t-reference.json).
 Powertrain DefaultPowertrain();

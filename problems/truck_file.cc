@@ -15,12 +15,20 @@
 
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
+#include "problems/json_text.h"
 #include "problems/text_fields.h"
 
 namespace longhaul {
 namespace {
 
 using nlohmann::json;
+using json_text::Describe;
+using json_text::KeyAt;
+using json_text::LooksLike;
+using json_text::ParseErrorText;
+using json_text::Position;
+using json_text::PositionOf;
+using json_text::TopLevelKeys;
 
 // The numeric keys, their valid range and what they are, in the order they are written.
 enum class Range { kPositive, kNonNegative, kWind };
@@ -47,98 +55,6 @@ std::string AllowedKeys() {
   std::string allowed;
   for (const NumericKey& key : kNumericKeys) allowed += std::string(key.name) + ", ";
   return allowed + "description, powertrain";
-}
-
-// Case-insensitive equality, or a Levenshtein distance of at most 2: a likely typo.
-bool LooksLike(const std::string& typed, const std::string& key) {
-  std::string a = typed;
-  std::string b = key;
-  for (char& c : a) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  for (char& c : b) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (a == b) return true;
-  if (a.size() < 3 || b.size() < 3) return false;  // every short key is close to every other
-  std::vector<std::size_t> previous(b.size() + 1);
-  std::vector<std::size_t> current(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) previous[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    current[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      current[j] = std::min(
-          {previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    }
-    std::swap(previous, current);
-  }
-  return previous[b.size()] <= 2;
-}
-
-// 1-based line and character column of byte `offset` in `text` (UTF-8 continuation bytes and
-// a leading byte order mark do not count as characters).
-struct Position {
-  std::size_t line = 1;
-  std::size_t column = 1;
-};
-Position PositionOf(std::string_view text, std::size_t offset) {
-  offset = std::min(offset, text.size());
-  const std::string_view before = text.substr(0, offset);
-  const std::size_t newline = before.rfind('\n');
-  const std::size_t line_start = newline == std::string_view::npos ? 0 : newline + 1;
-  std::string_view line = text.substr(line_start);
-  if (line_start == 0) line = text::StripByteOrderMark(line);
-  Position position;
-  position.line = 1 + static_cast<std::size_t>(std::count(before.begin(), before.end(), '\n'));
-  position.column =
-      text.data() + offset < line.data() ? 1 : text::ColumnOf(line, text.substr(offset));
-  return position;
-}
-
-// Where each key of the top-level object starts (the offset of its opening quote), in order.
-struct KeyAt {
-  std::string key;
-  std::size_t offset;
-};
-std::vector<KeyAt> TopLevelKeys(std::string_view text) {
-  std::vector<KeyAt> keys;
-  int depth = 0;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (c == '"') {
-      std::size_t end = i + 1;
-      while (end < text.size() && text[end] != '"') end += text[end] == '\\' ? 2 : 1;
-      if (depth == 1) {
-        std::size_t next = end + 1;
-        while (next < text.size() && std::isspace(static_cast<unsigned char>(text[next]))) ++next;
-        if (next < text.size() && text[next] == ':') {
-          keys.push_back({std::string(text.substr(i + 1, end - i - 1)), i});
-        }
-      }
-      i = end;
-    } else if (c == '{' || c == '[') {
-      ++depth;
-    } else if (c == '}' || c == ']') {
-      --depth;
-    }
-  }
-  return keys;
-}
-
-// The JSON type of a value, for messages.
-std::string Describe(const json& value) {
-  std::string dumped = value.dump();
-  if (dumped.size() > 40) dumped = dumped.substr(0, 37) + "...";
-  return std::string(value.type_name()) + " (" + dumped + ")";
-}
-
-// nlohmann's message without its "[json.exception.parse_error.101] parse error at line L,
-// column C: " prefix, which the InputError's location replaces.
-std::string ParseErrorText(const std::string& what) {
-  std::string text = what;
-  const std::size_t bracket = text.find("] ");
-  if (text.front() == '[' && bracket != std::string::npos) text = text.substr(bracket + 2);
-  const std::size_t colon = text.find(": ");
-  if (text.rfind("parse error", 0) == 0 && colon != std::string::npos) {
-    text = text.substr(colon + 2);
-  }
-  return text;
 }
 
 }  // namespace

@@ -89,9 +89,20 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path) {
   const std::size_t speed = table.Index("v_act [km/h]", source);
   const std::size_t gear = table.Index("Gear [-]", source);
   const std::size_t power = table.Index("Pwheel [kW]", source);
+  const auto optional = [&table](const std::string& name) {
+    const auto found = std::find(table.names.begin(), table.names.end(), name);
+    return found == table.names.end() ? table.names.size()
+                                      : static_cast<std::size_t>(found - table.names.begin());
+  };
+  const std::size_t target = optional("v_targ [km/h]");
+  const std::size_t grade = optional("grad [%]");
   VectoTrace trace;
   trace.source = source;
   for (const std::vector<std::string>& row : table.rows) {
+    if (target < table.names.size()) trace.target_speed.push_back(Number(row[target]) / 3.6);
+    if (grade < table.names.size()) {
+      trace.gradient.push_back(std::atan(Number(row[grade]) / 100.0));
+    }
     trace.time.push_back(Number(row[time]));
     trace.distance.push_back(Number(row[distance]));
     trace.speed.push_back(Number(row[speed]) / 3.6);
@@ -100,6 +111,21 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path) {
   }
   if (trace.time.size() < 2) throw InputError(source, 0, 0, "the trace has fewer than two rows");
   return trace;
+}
+
+MeasurementLog VectoTraceToLog(const VectoTrace& trace) {
+  MeasurementLog log;
+  std::vector<double> t(trace.time.size());
+  for (std::size_t k = 0; k < t.size(); ++k) t[k] = trace.time[k] - trace.time.front();
+  log.AddColumn("t", std::move(t));
+  log.AddColumn("s", trace.distance);
+  log.AddColumn("v", trace.speed);
+  log.AddColumn("p", trace.wheel_power);
+  log.AddColumn("gear", trace.gear);
+  if (!trace.target_speed.empty()) log.AddColumn("vref", trace.target_speed);
+  if (!trace.gradient.empty()) log.AddColumn("theta", trace.gradient);
+  log.set_source(trace.source);
+  return log;
 }
 
 VectoSums ReadVectoSums(const std::filesystem::path& path, const std::string& cycle,

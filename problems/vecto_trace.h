@@ -22,11 +22,20 @@ struct VectoTrace {
   std::vector<double> speed;        // [m/s] ("v_act [km/h]" / 3.6)
   std::vector<double> gear;         // ("Gear [-]", 0 = neutral or shifting)
   std::vector<double> wheel_power;  // [W] ("Pwheel [kW]" · 1000)
+  std::vector<double> target_speed;  // [m/s] ("v_targ [km/h]" / 3.6; empty if the trace has none)
+  std::vector<double> gradient;      // [rad] (atan of "grad [%]" / 100; empty if none)
   std::string source;
 };
 
 // Throws InputError naming the file if it cannot be read or lacks one of the columns.
 VectoTrace ReadVectoTrace(const std::filesystem::path& path);
+
+// The trace as a measurement log (docs/formats.md, "Measurement log"), the columns that
+// `longhaul evaluate` and `fit-predictor` read: t [s], s [m] (dist), v [m/s] (v_act), p [W]
+// (Pwheel), gear (Gear), and, where the trace has them, vref [m/s] (v_targ) and theta [rad]
+// (atan(grad/100)). t is VECTO's time less the first row's (VECTO writes the middle of each 1 s
+// step), so the log starts at 0 with VECTO's uniform step.
+MeasurementLog VectoTraceToLog(const VectoTrace& trace);
 
 // One .vsum row [SI, energies as positive J where VECTO writes them negative].
 struct VectoSums {

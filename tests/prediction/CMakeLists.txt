@@ -8,3 +8,6 @@ longhaul_add_test(test_drive_comparison
 longhaul_add_test(test_uncertainty
   SOURCES ../support/allocation_counter.cc test_uncertainty.cc
   LIBS longhaul_prediction)
+longhaul_add_test(test_driver3
+  SOURCES ../support/allocation_counter.cc test_driver3.cc
+  LIBS longhaul_prediction)

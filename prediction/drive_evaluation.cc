@@ -1,0 +1,358 @@
+// Predictors against a measured drive; see drive_evaluation.h.
+#include "prediction/drive_evaluation.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "prediction/road_plan.h"
+#include "prediction/thesis_integrator.h"
+#include "problems/errors.h"
+
+namespace longhaul::prediction {
+namespace {
+
+constexpr double kStandingSpeed = 1.0;  // [m/s] a log speed below this inside a horizon: a stop
+constexpr double kBin = 100.0;          // [m] the torque means' bins
+constexpr double kWorkFloorShare = 0.05;
+
+// Sums of one horizon's figures.
+struct Sums {
+  double v = 0, tau = 0, tau100 = 0, v0 = 0, vlim = 0;
+  std::size_t points = 0, bins = 0;
+  std::vector<double> work_log, work_predicted;
+};
+
+// Accumulates the figures of one prediction's first `length` metres into `sums`; fills `start`
+// when not null.
+void Accumulate(const Prediction& out, const RoadPlan& plan, const MeasuredDrive& drive,
+                double r_wheel, double length, Sums* sums, StartFigures* start) {
+  const double s0 = out.s.front();
+  double sum_v = 0, sum_tau = 0, sum_tau100 = 0;
+  std::size_t points = 0, bins = 0;
+  double bin_predicted = 0, bin_log = 0;
+  std::size_t bin_points = 0;
+  double bin_end = s0 + kBin;
+  double work_predicted = 0, work_log = 0;
+  for (std::size_t i = 0; i < out.rows() && out.s[i] <= s0 + length + 1e-9; ++i) {
+    const double s = out.s[i];
+    const double v_log = drive.SpeedAt(s);
+    const double p_log = drive.PowerAt(s);
+    const double tau_log = p_log * r_wheel / std::max(v_log, kStandingSpeed);
+    const double dv = out.v[i] - v_log;
+    const double dtau = out.tau[i] - tau_log;
+    sum_v += dv * dv;
+    sum_tau += dtau * dtau;
+    sums->v0 += (out.v.front() - v_log) * (out.v.front() - v_log);
+    sums->vlim += (plan.vlim[i] - v_log) * (plan.vlim[i] - v_log);
+    ++points;
+    if (s >= bin_end - 1e-9) {
+      if (bin_points > 0) {
+        const double d = (bin_predicted - bin_log) / static_cast<double>(bin_points);
+        sum_tau100 += d * d;
+        ++bins;
+      }
+      bin_predicted = bin_log = 0;
+      bin_points = 0;
+      bin_end += kBin;
+    }
+    bin_predicted += out.tau[i];
+    bin_log += tau_log;
+    ++bin_points;
+    if (i + 1 < out.rows() && out.s[i + 1] <= s0 + length + 1e-9) {
+      // ∫ max(p, 0)/v ds on [s_i, s_{i+1}]: p_{i+1} is the power of step i (thesis rows).
+      const double ds = out.s[i + 1] - s;
+      work_predicted += std::max(out.p[i + 1], 0.0) * ds / out.v[i];
+      work_log += std::max(p_log, 0.0) * ds / std::max(v_log, kStandingSpeed);
+    }
+  }
+  if (bin_points > 0 && bins == 0) {
+    const double d = (bin_predicted - bin_log) / static_cast<double>(bin_points);
+    sum_tau100 += d * d;
+    ++bins;
+  } else if (bin_points * 2 >= static_cast<std::size_t>(kBin / plan.ds)) {
+    const double d = (bin_predicted - bin_log) / static_cast<double>(bin_points);
+    sum_tau100 += d * d;
+    ++bins;
+  }
+  sums->v += sum_v;
+  sums->tau += sum_tau;
+  sums->tau100 += sum_tau100;
+  sums->points += points;
+  sums->bins += bins;
+  sums->work_log.push_back(work_log);
+  sums->work_predicted.push_back(work_predicted);
+  if (start != nullptr) {
+    start->s0 = s0;
+    start->v_rmse = std::sqrt(sum_v / std::max<std::size_t>(points, 1));
+    start->tau_rmse = std::sqrt(sum_tau / std::max<std::size_t>(points, 1));
+    start->tau100_rmse = std::sqrt(sum_tau100 / std::max<std::size_t>(bins, 1));
+    start->work_log = work_log;
+    start->work_predicted = work_predicted;
+  }
+}
+
+HorizonFigures Figures(const Sums& sums, double horizon, int starts) {
+  HorizonFigures f;
+  f.horizon = horizon;
+  f.starts = starts;
+  if (sums.points == 0) return f;
+  const double n = static_cast<double>(sums.points);
+  f.v_rmse = std::sqrt(sums.v / n);
+  f.tau_rmse = std::sqrt(sums.tau / n);
+  f.tau100_rmse = std::sqrt(sums.tau100 / std::max<double>(static_cast<double>(sums.bins), 1.0));
+  f.v0_rmse = std::sqrt(sums.v0 / n);
+  f.vlim_rmse = std::sqrt(sums.vlim / n);
+  double mean = 0;
+  for (double w : sums.work_log) mean += w;
+  mean /= static_cast<double>(sums.work_log.size());
+  double sum = 0;
+  for (std::size_t k = 0; k < sums.work_log.size(); ++k) {
+    const double reference = std::max(sums.work_log[k], kWorkFloorShare * mean);
+    const double e = reference > 0 ? (sums.work_predicted[k] - sums.work_log[k]) / reference : 0;
+    sum += e * e;
+  }
+  f.work_error_rms = std::sqrt(sum / static_cast<double>(sums.work_log.size()));
+  return f;
+}
+
+}  // namespace
+
+MeasuredDrive MeasuredDrive::FromLog(const MeasurementLog& log) {
+  const std::vector<double>& s = log.Column("s");
+  const std::vector<double>& v = log.Column("v");
+  const std::vector<double>& p = log.Column("p");
+  const std::vector<double>* gear = log.Has("gear") ? &log.Column("gear") : nullptr;
+  MeasuredDrive drive;
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    if (!drive.s_.empty() && !(s[k] > drive.s_.back())) continue;
+    drive.s_.push_back(s[k]);
+    drive.v_.push_back(v[k]);
+    drive.p_.push_back(p[k]);
+    if (gear != nullptr) drive.gear_.push_back((*gear)[k]);
+  }
+  if (drive.s_.size() < 2) {
+    throw InputError(log.source(), 0, 0,
+                     "the log's position s never advances: a drive needs at least two rows with "
+                     "increasing s");
+  }
+  return drive;
+}
+
+double MeasuredDrive::At(const std::vector<double>& y, double s) const {
+  if (s <= s_.front()) return y.front();
+  if (s >= s_.back()) return y.back();
+  const std::size_t k =
+      static_cast<std::size_t>(std::upper_bound(s_.begin(), s_.end(), s) - s_.begin());
+  const double w = (s - s_[k - 1]) / (s_[k] - s_[k - 1]);
+  return y[k - 1] + (y[k] - y[k - 1]) * w;
+}
+
+int MeasuredDrive::GearAt(double s) const {
+  if (gear_.empty()) return 0;
+  const std::size_t k =
+      static_cast<std::size_t>(std::upper_bound(s_.begin(), s_.end(), s) - s_.begin());
+  return static_cast<int>(gear_[k == 0 ? 0 : k - 1]);
+}
+
+DriverFile Predictor::AsDriverFile() const {
+  DriverFile file;
+  file.driver = driver;
+  file.basic = loop.driver;
+  file.three = loop3.driver;
+  return file;
+}
+
+void Predictor::Apply(const DriverFile& file) {
+  loop.driver.Kp = file.basic.Kp;
+  loop.driver.Ki = file.basic.Ki;
+  loop.driver.Kb = file.basic.Kb;
+  loop.driver.pmax = file.basic.pmax;
+  loop3.driver = file.three;
+}
+
+std::vector<double> StartPositions(const MeasuredDrive& drive, double from, double to, double every,
+                                   double horizon) {
+  std::vector<double> starts;
+  const double first = std::max(from, drive.start());
+  const double last = std::min(to, drive.end()) - horizon;
+  for (int k = 0;; ++k) {
+    const double s = first + k * every;
+    if (s > last + 1e-9) break;
+    starts.push_back(s);
+  }
+  return starts;
+}
+
+Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
+                             const MeasuredDrive& drive, const std::vector<double>& starts,
+                             double horizon) {
+  Evaluation result;
+  std::vector<double> horizons;
+  for (double h : {1000.0, 3000.0, 10000.0}) {
+    if (h <= horizon + 1e-9) horizons.push_back(h);
+  }
+  std::vector<Sums> sums(horizons.size());
+  Sums overall;
+  RoadPlan plan;
+  Prediction out;
+  Driver3Trace trace;
+  Driver3Integrator integrator({predictor.speed_floor, 0});
+  ThesisIntegratorOptions thesis;
+  thesis.speed_floor = predictor.speed_floor;
+  const double r =
+      predictor.driver == 3 ? predictor.loop3.truck.r_wheel : predictor.loop.truck.r_wheel;
+  for (double s0 : starts) {
+    if (BuildRoadPlan(road, {s0, horizon, predictor.ds}, &plan) != RoadPlanStatus::kOk ||
+        plan.cut != HorizonCut::kNone || s0 + horizon > drive.end() + 1e-9) {
+      ++result.skipped_stop;
+      continue;
+    }
+    bool stops = false;
+    for (double s = s0; s <= s0 + horizon; s += 10.0) stops |= drive.SpeedAt(s) < kStandingSpeed;
+    if (stops) {
+      ++result.skipped_stop;
+      continue;
+    }
+    InitialState start;
+    start.v = drive.SpeedAt(s0);
+    const double power = drive.PowerAt(s0);
+    const double error = plan.vlim.front() - start.v;
+    if (predictor.driver == 3) {
+      start.I = Driver3IntegratorFromPower(predictor.loop3.driver, power, error);
+      const int gear = drive.GearAt(s0);
+      const int gears =
+          predictor.loop3.has_powertrain ? predictor.loop3.powertrain.gear_count() : 0;
+      integrator.set_gear(gear >= 1 && gear <= gears ? gear : 0);
+      integrator.Predict(plan, predictor.loop3, start, &out, &trace);
+    } else {
+      start.I = IntegratorFromPower(predictor.loop, power, error);
+      PredictThesisForm(plan, predictor.loop, start, &out, thesis);
+    }
+    if (!out.summary.ok()) {
+      ++result.failed;
+      continue;
+    }
+    StartFigures figures;
+    Accumulate(out, plan, drive, r, horizon, &overall, &figures);
+    figures.shifts = predictor.driver == 3 ? trace.shifts : 0;
+    result.per_start.push_back(figures);
+    for (std::size_t h = 0; h < horizons.size(); ++h) {
+      Accumulate(out, plan, drive, r, horizons[h], &sums[h], nullptr);
+    }
+  }
+  const int ran = static_cast<int>(result.per_start.size());
+  result.overall = Figures(overall, horizon, ran);
+  for (std::size_t h = 0; h < horizons.size(); ++h) {
+    result.at.push_back(Figures(sums[h], horizons[h], ran));
+  }
+  return result;
+}
+
+PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,
+                          const std::vector<double>& starts, double horizon, int max_evaluations) {
+  // The parameters x and how they map to the driver.
+  const bool three = initial.driver == 3;
+  const std::size_t dims = three ? 6 : 3;
+  using Point = std::vector<double>;
+  const auto to_predictor = [&](const Point& x) {
+    Predictor p = initial;
+    if (three) {
+      models::Driver3Params& d = p.loop3.driver;
+      d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
+      d.Ki = std::exp(std::clamp(x[1], -5.0, 20.0));
+      d.overspeed = std::clamp(x[2], 0.0, 5.0);
+      d.coast_deceleration = std::clamp(x[3], 0.02, 2.0);
+      d.brake_deceleration = std::clamp(x[4], 0.05, 3.0);
+      d.acceleration_limit = std::clamp(x[5], 0.05, 3.0);
+    } else {
+      models::DriverParams& d = p.loop.driver;
+      d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
+      d.Ki = std::exp(std::clamp(x[1], -5.0, 20.0));
+      d.pmax = std::clamp(x[2], 0.3, 10.0) * 1e5;
+    }
+    return p;
+  };
+  int evaluations = 0;
+  const auto cost = [&](const Point& x) {
+    ++evaluations;
+    const Evaluation e = EvaluatePredictor(road, to_predictor(x), drive, starts, horizon);
+    const double total = static_cast<double>(e.per_start.size() + e.failed);
+    const double failed = total > 0 ? e.failed / total : 1.0;
+    const HorizonFigures& f = e.overall;
+    const double j = (f.v_rmse / 0.25) * (f.v_rmse / 0.25) +
+                     (f.tau100_rmse / 550.0) * (f.tau100_rmse / 550.0) +
+                     (f.work_error_rms / 0.025) * (f.work_error_rms / 0.025);
+    return j * (1.0 - failed) + 1e4 * failed;
+  };
+  Point x0(dims);
+  if (three) {
+    const models::Driver3Params& d = initial.loop3.driver;
+    x0 = {std::log(d.Kp),       std::log(d.Ki),       d.overspeed,
+          d.coast_deceleration, d.brake_deceleration, std::max(d.acceleration_limit, 0.05)};
+  } else {
+    const models::DriverParams& d = initial.loop.driver;
+    x0 = {std::log(d.Kp), std::log(d.Ki), d.pmax / 1e5};
+  }
+  const Point step = three ? Point{0.7, 0.7, 0.5, 0.15, 0.2, 0.15} : Point{0.7, 0.7, 0.5};
+  // Nelder–Mead (reflection 1, expansion 2, contraction ½, shrink ½).
+  std::vector<Point> simplex(dims + 1, x0);
+  for (std::size_t k = 1; k <= dims; ++k) simplex[k][k - 1] += step[k - 1];
+  std::vector<double> values(dims + 1);
+  for (std::size_t k = 0; k <= dims; ++k) values[k] = cost(simplex[k]);
+  constexpr double kRelativeTolerance = 1e-5;
+  std::vector<std::size_t> order(dims + 1);
+  while (evaluations < max_evaluations) {
+    for (std::size_t k = 0; k <= dims; ++k) order[k] = k;
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return values[a] < values[b]; });
+    const std::size_t best = order[0], worst = order[dims], second = order[dims - 1];
+    if (values[worst] - values[best] <= kRelativeTolerance * (values[best] + 1e-12)) break;
+    Point centroid(dims, 0.0);
+    for (std::size_t k = 0; k < dims; ++k) {
+      for (std::size_t d = 0; d < dims; ++d) centroid[d] += simplex[order[k]][d] / dims;
+    }
+    const auto along = [&](double factor) {
+      Point p(dims);
+      for (std::size_t d = 0; d < dims; ++d) {
+        p[d] = centroid[d] + factor * (simplex[worst][d] - centroid[d]);
+      }
+      return p;
+    };
+    const Point reflected = along(-1.0);
+    const double f_reflected = cost(reflected);
+    if (f_reflected < values[best]) {
+      const Point expanded = along(-2.0);
+      const double f_expanded = cost(expanded);
+      simplex[worst] = f_expanded < f_reflected ? expanded : reflected;
+      values[worst] = std::min(f_expanded, f_reflected);
+    } else if (f_reflected < values[second]) {
+      simplex[worst] = reflected;
+      values[worst] = f_reflected;
+    } else {
+      const Point contracted = along(f_reflected < values[worst] ? -0.5 : 0.5);
+      const double f_contracted = cost(contracted);
+      if (f_contracted < std::min(f_reflected, values[worst])) {
+        simplex[worst] = contracted;
+        values[worst] = f_contracted;
+      } else {
+        for (std::size_t k = 1; k <= dims; ++k) {
+          const std::size_t i = order[k];
+          for (std::size_t d = 0; d < dims; ++d) {
+            simplex[i][d] = simplex[best][d] + 0.5 * (simplex[i][d] - simplex[best][d]);
+          }
+          values[i] = cost(simplex[i]);
+        }
+      }
+    }
+  }
+  const std::size_t best =
+      static_cast<std::size_t>(std::min_element(values.begin(), values.end()) - values.begin());
+  PredictorFit fit;
+  fit.predictor = to_predictor(simplex[best]);
+  fit.cost = values[best];
+  fit.evaluations = evaluations;
+  fit.training = EvaluatePredictor(road, fit.predictor, drive, starts, horizon);
+  return fit;
+}
+
+}  // namespace longhaul::prediction

@@ -1,0 +1,116 @@
+// Any predictor (closed loop #1, #2 or #3) against a measured drive: predictions started from the
+// log's own states every `every` metres, compared with the log at the same positions
+// (`longhaul evaluate`), and the driver parameters that minimise that prediction error
+// (`longhaul fit-predictor`, an output-error fit).
+//
+// The log (docs/formats.md, "Measurement log") gives the measured t, s, v, p and, where present,
+// gear and vref; rows where s does not advance are dropped and the rest read linearly in s.
+// Start at s0: v_0 = v(s0), I_0 from p(s0) by (5.9) (#1) or I = p − K_p e (#2, #3) with
+// e_0 = vlim(s0) − v_0, t_0 = 0; closed loop #3 starts in the log's gear at s0 where it has one
+// (> 0), else in the shift strategy's. Predictions on the plan's grid (thesis form).
+// Figures, over the starts that ran (per horizon H in {1, 3, 10 km} ∩ (0, horizon] and H = the
+// horizon itself, each on the first H metres of every prediction):
+//   v_rmse      sqrt(mean over starts and grid points of (v_pred − v_log)²)           [m/s]
+//   tau_rmse    the same for τ = p r_wheel / v (prediction and log alike)               [Nm]
+//   tau100_rmse the same for the 100 m means of τ (bins [s0 + 100k, s0 + 100(k+1)))     [Nm]
+//   work_error_rms  sqrt(mean over starts of ((W_pred − W_log)/W_ref)²), W = ∫ max(p, 0)/v ds
+//               over the horizon (the positive wheel work), W_ref = max(W_log, 0.05 W̄_log)
+//               with W̄_log the mean over the starts (a descent's near-zero work is no divisor)
+//   yardsticks  v_rmse of v = v_0 ("v0") and of v = vlim(s) ("vlim")
+// Skipped (counted): starts whose horizon holds a stop (a road stop, or the log's speed below
+// 1 m/s), that the road plan cuts, or that run past the log's end. A prediction that fails (speed
+// floor) counts as failed.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "prediction/driver3_integrator.h"
+#include "prediction/driver_file.h"
+#include "prediction/prediction.h"
+#include "problems/measurement_log.h"
+#include "problems/road.h"
+
+namespace longhaul::prediction {
+
+// A measured drive read by position.
+class MeasuredDrive {
+ public:
+  // From a log with t, s, v, p (and gear, vref where present); InputError (naming the log) if a
+  // column is missing or the log has fewer than two advancing rows.
+  static MeasuredDrive FromLog(const MeasurementLog& log);
+
+  double SpeedAt(double s) const { return At(v_, s); }
+  double PowerAt(double s) const { return At(p_, s); }
+  // The gear of the row at or before s (0 if the log has none).
+  int GearAt(double s) const;
+  double start() const { return s_.front(); }
+  double end() const { return s_.back(); }
+  bool has_gear() const { return !gear_.empty(); }
+
+ private:
+  double At(const std::vector<double>& y, double s) const;
+  std::vector<double> s_, v_, p_, gear_;
+};
+
+// Which closed loop predicts, with its parameters.
+struct Predictor {
+  int driver = 1;     // 1, 2 or 3
+  ClosedLoop loop;    // #1, #2
+  Driver3Loop loop3;  // #3
+  double ds = 1.0;    // grid step [m]
+  double speed_floor = kDefaultSpeedFloor;
+
+  // The parameters as a driver file.
+  DriverFile AsDriverFile() const;
+  // Sets the driver's parameters from `file` (file.driver must equal `driver`).
+  void Apply(const DriverFile& file);
+};
+
+struct HorizonFigures {
+  double horizon = 0.0;  // [m]
+  int starts = 0;
+  double v_rmse = 0.0, tau_rmse = 0.0, tau100_rmse = 0.0, work_error_rms = 0.0;
+  double v0_rmse = 0.0, vlim_rmse = 0.0;  // yardsticks
+};
+
+// One start's figures over the full horizon (for --out starts.csv).
+struct StartFigures {
+  double s0 = 0.0;
+  double v_rmse = 0.0, tau_rmse = 0.0, tau100_rmse = 0.0;
+  double work_log = 0.0, work_predicted = 0.0;  // [J]
+  std::size_t shifts = 0;
+};
+
+struct Evaluation {
+  HorizonFigures overall;          // at the requested horizon
+  std::vector<HorizonFigures> at;  // at 1, 3, 10 km where ≤ the horizon
+  std::vector<StartFigures> per_start;
+  int skipped_stop = 0;  // horizons holding a stop (or a plan cut, or past the log's end)
+  int failed = 0;        // predictions stopped early
+};
+
+// The starts s_k = from + k·every with s_k + horizon ≤ to (from/to clamped to the log).
+std::vector<double> StartPositions(const MeasuredDrive& drive, double from, double to, double every,
+                                   double horizon);
+
+Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
+                             const MeasuredDrive& drive, const std::vector<double>& starts,
+                             double horizon);
+
+struct PredictorFit {
+  Predictor predictor;  // with the fitted parameters
+  double cost = 0.0;    // at the optimum
+  int evaluations = 0;
+  Evaluation training;  // the evaluation on the training starts
+};
+
+// Output-error fit by Nelder–Mead of the driver's parameters (#1, #2: log K_p, log K_i, p_max;
+// #3: log K_p, log K_i, overspeed, coast and brake decelerations, acceleration limit) to
+//   J = (v_rmse / 0.25)² + (tau100_rmse / 550)² + (work_error_rms / 0.025)²
+// (each figure scaled by the target for it), from `initial`.
+PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,
+                          const std::vector<double>& starts, double horizon,
+                          int max_evaluations = 600);
+
+}  // namespace longhaul::prediction

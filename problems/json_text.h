@@ -1,0 +1,41 @@
+// Helpers of the JSON readers (truck files, driver files): nlohmann-json gives no positions for
+// the values it parses, so errors about a key are located by a small scan of the text that
+// records where each top-level key starts (it tracks strings, escapes and nesting, so a key of
+// the same name inside a nested object is not mistaken for it). Parse errors carry a byte
+// offset, converted here to line and column.
+#pragma once
+
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace longhaul::json_text {
+
+// Case-insensitive equality, or a Levenshtein distance of at most 2: a likely typo.
+bool LooksLike(const std::string& typed, const std::string& key);
+
+// 1-based line and character column of byte `offset` in `text` (UTF-8 continuation bytes and
+// a leading byte order mark do not count as characters).
+struct Position {
+  std::size_t line = 1;
+  std::size_t column = 1;
+};
+Position PositionOf(std::string_view text, std::size_t offset);
+
+// Where each key of the top-level object starts (the offset of its opening quote), in order.
+struct KeyAt {
+  std::string key;
+  std::size_t offset;
+};
+std::vector<KeyAt> TopLevelKeys(std::string_view text);
+
+// The JSON type of a value, for messages.
+std::string Describe(const nlohmann::json& value);
+
+// nlohmann's message without its "[json.exception.parse_error.101] parse error at line L,
+// column C: " prefix, which the InputError's location replaces.
+std::string ParseErrorText(const std::string& what);
+
+}  // namespace longhaul::json_text

@@ -1,0 +1,242 @@
+// Closed loop #3 (models/closed_loop3.h, prediction/driver3_integrator.h): its reduction to
+// closed loop #2, the tractive limit of each gear against an independent computation from the
+// powertrain's tables, the traction interruption of a shift, the overspeed on a descent, the
+// coasting and braking before a lower limit, and no allocation after the first call.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "prediction/driver3_integrator.h"
+#include "prediction/thesis_integrator.h"
+#include "problems/powertrain_file.h"
+#include "tests/prediction/prediction_testing.h"
+
+namespace longhaul::prediction {
+namespace {
+
+using testing::MakeRoad;
+
+// The VECTO 40 t truck of data/trucks (its powertrain in SI).
+Driver3Loop VectoLoop() {
+  const PlantTruck truck =
+      ReadPlantTruck(std::string(LONGHAUL_SOURCE_DIR) + "/data/trucks/vecto-40t-reference.json");
+  Driver3Loop loop;
+  loop.truck = truck.truck.params;
+  loop.has_powertrain = true;
+  loop.powertrain = truck.powertrain.params;
+  loop.shift = ShiftRulesOf(truck.powertrain.shift);
+  return loop;
+}
+
+// A road of straight pieces (s, vlim, alt) and its plan from s0 over `horizon`.
+RoadPlan Plan(const std::vector<std::vector<double>>& points, double s0, double horizon,
+              double ds = 1.0) {
+  return MakeRoadPlan(MakeRoad(points), {s0, horizon, ds});
+}
+
+// With no powertrain (constant limit ±p_max), no preview, no brakes and no acceleration limit,
+// closed loop #3 is closed loop #2 (5.6): the same rows. The two evaluate the same expressions in
+// a different order (the division by m_eq and by v), a few ulp per step; over 3000 steps of a
+// stable loop that stays far below 1e-9 relative.
+TEST(Driver3, ReducesToClosedLoop2) {
+  // Hills steep enough to saturate the power in both directions, and a change of the limit.
+  const RoadPlan plan = Plan(
+      {{0, 22, 0}, {800, 22, 40}, {1500, 18, 40}, {2200, 18, -30}, {3200, 22, -30}}, 0.0, 3000.0);
+  ClosedLoop two;
+  two.model = models::DriverModel::kModel2;
+  Driver3Loop three;
+  three.truck = two.truck;
+  three.driver.Kp = two.driver.Kp;
+  three.driver.Ki = two.driver.Ki;
+  three.driver.Kb = two.driver.Kb;
+  three.driver.pmax = two.driver.pmax;
+  three.driver.preview_distance = 0.0;
+  three.driver.max_brake_deceleration = 0.0;
+  three.driver.acceleration_limit = 0.0;
+  const InitialState start{15.0, 1e5, 0.0};
+  Prediction a, b;
+  ASSERT_TRUE(PredictThesisForm(plan, two, start, &a).ok());
+  Driver3Integrator integrator;
+  ASSERT_TRUE(integrator.Predict(plan, three, start, &b).ok()) << b.summary.message;
+  ASSERT_EQ(a.rows(), b.rows());
+  bool saturated_high = false, saturated_low = false;
+  for (std::size_t i = 0; i < a.rows(); ++i) {
+    const auto near = [](double x, double y) {
+      return std::abs(x - y) <= 1e-9 * std::max(1.0, std::abs(y));
+    };
+    ASSERT_TRUE(near(b.v[i], a.v[i])) << "row " << i << ": " << b.v[i] << " vs " << a.v[i];
+    ASSERT_TRUE(near(b.t[i], a.t[i])) << "row " << i;
+    ASSERT_TRUE(near(b.I[i], a.I[i])) << "row " << i;
+    ASSERT_TRUE(near(b.p[i], a.p[i])) << "row " << i;
+    ASSERT_TRUE(near(b.tau[i], a.tau[i])) << "row " << i;
+    saturated_high |= a.p[i] == two.driver.pmax;
+    saturated_low |= a.p[i] == -two.driver.pmax;
+  }
+  EXPECT_TRUE(saturated_high && saturated_low) << "the road should saturate both ways";
+}
+
+// Full load in each gear: the predicted wheel power is the full-load curve less the
+// auxiliaries through that gear's ratio and loss and the axle's, computed here from the
+// truck file's tables by hand.
+double FullLoadWheelPowerByHand(const models::PowertrainParams& p, double r, int gear, double v) {
+  const double ig = p.gears[gear - 1].ratio, ia = p.axle_ratio;
+  const double w = v * ig * ia / r;
+  const std::vector<double>& x = p.engine.speed;
+  const std::vector<double>& y = p.engine.full_torque;
+  double full = y.back();
+  if (w <= x.front()) full = y.front();
+  for (std::size_t k = 0; k + 1 < x.size(); ++k) {
+    if (w >= x[k] && w < x[k + 1]) full = y[k] + (w - x[k]) / (x[k + 1] - x[k]) * (y[k + 1] - y[k]);
+  }
+  const double clutch = full - p.engine.auxiliary_power / std::max(w, p.engine.idle_speed);
+  const models::TransmissionLoss& g = p.gears[gear - 1].loss;
+  const double gearbox =
+      (clutch - g.constant - g.per_speed * w - g.fraction * std::abs(clutch)) * ig;
+  const models::TransmissionLoss& a = p.axle_loss;
+  const double wheel =
+      (gearbox - a.constant - a.per_speed * (w / ig) - a.fraction * std::abs(gearbox)) * ia;
+  return wheel * v / r;
+}
+
+TEST(Driver3, FullLoadWheelPowerInEachGear) {
+  Driver3Loop loop = VectoLoop();
+  loop.driver.acceleration_limit = 0.0;
+  loop.driver.preview_distance = 0.0;
+  const double r = loop.truck.r_wheel;
+  for (int gear = 1; gear <= loop.powertrain.gear_count(); ++gear) {
+    // 1300 rpm in this gear, on the flat, with the PI far above the full load.
+    const double w = 1300.0 * std::acos(-1.0) / 30.0;
+    const double v0 = w * r / (loop.powertrain.gears[gear - 1].ratio * loop.powertrain.axle_ratio);
+    const RoadPlan plan = Plan({{0, 30, 0}, {1000, 30, 0}}, 0.0, 20.0, 0.5);
+    Driver3Integrator integrator({kDefaultSpeedFloor, gear, /*fixed_gear=*/true});
+    Driver3Trace trace;
+    Prediction out;
+    ASSERT_TRUE(integrator.Predict(plan, loop, {v0, 1e7, 0.0}, &out, &trace).ok())
+        << out.summary.message;
+    for (std::size_t i = 0; i + 1 < out.rows(); ++i) {
+      ASSERT_EQ(trace.gear[i], gear);
+      // p_{i+1} is the power of step i, at v_i. Relative 1e-12: a handful of roundings.
+      const double expected = FullLoadWheelPowerByHand(loop.powertrain, r, gear, out.v[i]);
+      EXPECT_NEAR(out.p[i + 1], expected, 1e-12 * expected) << "gear " << gear << " row " << i;
+    }
+  }
+}
+
+// A shift takes the wheel power away for exactly the shift time: Σ φ_i ds/v_i = t_shift per
+// shift (to rounding of ~n ulp of the time), i.e. the distance v·t_shift, and the speed falls
+// while the traction is interrupted on the flat.
+TEST(Driver3, ShiftInterruptsTractionForTheShiftTime) {
+  Driver3Loop loop = VectoLoop();
+  loop.driver.acceleration_limit = 0.0;
+  const RoadPlan plan = Plan({{0, 25, 0}, {5000, 25, 0}}, 0.0, 3000.0, 0.5);
+  Driver3Integrator integrator({kDefaultSpeedFloor, 6});
+  Driver3Trace trace;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {6.0, 3e5, 0.0}, &out, &trace).ok())
+      << out.summary.message;
+  ASSERT_GE(trace.shifts, 2u) << "accelerating from 6 m/s in gear 6 should shift up";
+  double interrupted_time = 0.0;
+  double interrupted_distance = 0.0, v_low = 1e9, v_high = 0.0;
+  for (std::size_t i = 0; i + 1 < out.rows(); ++i) {
+    const double phi = trace.interrupted[i];
+    if (phi > 0.0) {
+      interrupted_time += phi * plan.ds / out.v[i];
+      interrupted_distance += phi * plan.ds;
+      v_low = std::min(v_low, out.v[i]);
+      v_high = std::max(v_high, out.v[i]);
+    }
+    if (phi == 1.0) {
+      EXPECT_EQ(out.p[i + 1], -trace.brake_power[i]) << "row " << i;
+      EXPECT_LT(out.v[i + 1], out.v[i]) << "no traction on the flat: the speed falls, row " << i;
+    }
+  }
+  const double t_shift = loop.shift.traction_interruption * static_cast<double>(trace.shifts);
+  EXPECT_NEAR(interrupted_time, t_shift, 1e-9 * t_shift);
+  EXPECT_GE(interrupted_distance, v_low * t_shift);
+  EXPECT_LE(interrupted_distance, v_high * t_shift);
+}
+
+// On a long 4 % descent at 80 km/h, the engine's drag cannot hold the speed: the prediction runs
+// above the set speed and the brakes hold it at the set speed plus the tolerance. The brake
+// controller tracks v_set + δ with the time constant T_b; on the 1 m grid its Euler error is
+// O(ds·a/v) ≈ 0.02 m/s at most, the tolerance below.
+TEST(Driver3, OverspeedOnADescentStaysBelowTheTolerance) {
+  const Driver3Loop loop = VectoLoop();
+  const double v_set = 80.0 / 3.6;
+  const RoadPlan plan = Plan({{0, v_set, 0}, {500, v_set, 0}, {3500, v_set, -120}}, 0.0, 3500.0);
+  Driver3Integrator integrator;
+  Driver3Trace trace;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {v_set, 0.0, 0.0}, &out, &trace).ok())
+      << out.summary.message;
+  double highest = 0.0;
+  for (std::size_t i = 0; i < out.rows(); ++i) highest = std::max(highest, out.v[i]);
+  const double tolerance = loop.driver.overspeed;
+  EXPECT_GT(highest, v_set + 0.9 * tolerance) << "the truck should use the tolerance";
+  EXPECT_LE(highest, v_set + tolerance + 0.02);
+  // At the end of the descent the brakes act and the PI is at the drag.
+  EXPECT_GT(trace.brake_power[out.rows() - 2], 0.0);
+}
+
+// Before a drop of the limit from 80 to 60 km/h, the prediction coasts (the wheel power is the
+// engine drag or less) from where the speed crosses the coasting curve, and arrives at the new
+// limit at or below it (the braking curve; the same 0.02 m/s Euler margin as above).
+TEST(Driver3, CoastsAndArrivesAtALowerLimit) {
+  const Driver3Loop loop = VectoLoop();
+  const double v_high = 80.0 / 3.6, v_low = 60.0 / 3.6;
+  const RoadPlan plan = Plan({{0, v_high, 0}, {2000, v_low, 0}, {4000, v_low, 0}}, 0.0, 3000.0);
+  Driver3Integrator integrator;
+  Driver3Trace trace;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {v_high, 0.0, 0.0}, &out, &trace).ok())
+      << out.summary.message;
+  const std::size_t drop = 2000;  // row of s = 2000 m
+  EXPECT_LE(out.v[drop], v_low + 0.02);
+  // Where the coasting curve is below the speed, no positive power.
+  const double a = loop.driver.coast_deceleration;
+  bool coasted = false;
+  for (std::size_t i = 0; i < drop; ++i) {
+    const double curve = std::sqrt(v_low * v_low + 2 * a * (2000.0 - out.s[i]));
+    if (out.v[i] > curve && 2000.0 - out.s[i] <= loop.driver.preview_distance) {
+      EXPECT_LE(out.p[i + 1], 0.0) << "row " << i;
+      coasted = true;
+    }
+  }
+  EXPECT_TRUE(coasted);
+  // Far before the drop it cruises at the set speed.
+  EXPECT_NEAR(out.v[500], v_high, 0.05);
+}
+
+// A 65 km prediction allocates nothing after the first call.
+TEST(Driver3, NoAllocationAfterTheFirstCall) {
+  const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan =
+      Plan({{0, 22, 0}, {20000, 22, 100}, {40000, 16, 50}, {70000, 22, 0}}, 0.0, 65000.0);
+  Driver3Integrator integrator;
+  Driver3Trace trace;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {20.0, 0.0, 0.0}, &out, &trace).ok());
+  const std::size_t before = testing::AllocationCount();
+  ASSERT_TRUE(integrator.Predict(plan, loop, {20.0, 0.0, 0.0}, &out, &trace).ok());
+  EXPECT_EQ(testing::AllocationCount(), before);
+}
+
+TEST(Driver3, RefusesOutOfRangeParameters) {
+  Driver3Loop loop = VectoLoop();
+  loop.driver.overspeed = std::nan("");
+  std::string why;
+  EXPECT_FALSE(loop.IsValid(&why));
+  EXPECT_NE(why.find("overspeed"), std::string::npos) << why;
+  loop = VectoLoop();
+  const RoadPlan plan = Plan({{0, 22, 0}, {1000, 22, 0}}, 0.0, 100.0);
+  Driver3Integrator integrator({kDefaultSpeedFloor, 13});
+  Prediction out;
+  EXPECT_EQ(integrator.Predict(plan, loop, {20.0, 0.0, 0.0}, &out).status,
+            PredictionStatus::kInvalidInput);
+}
+
+}  // namespace
+}  // namespace longhaul::prediction
