@@ -18,6 +18,7 @@ add_executable(longhaul
   prediction_options.cc
   simulate_command.cc
   uncertainty_command.cc
+  evaluate_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
 if(TARGET CLI11::CLI11)

@@ -23,6 +23,9 @@ void AddDriverMheCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
 void AddUncertaintyCommand(CLI::App& app);
+void AddEvaluateCommand(CLI::App& app);
+void AddFitPredictorCommand(CLI::App& app);
+void AddVectoLogCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

@@ -56,6 +56,9 @@ int main(int argc, char** argv) {
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);
   longhaul::apps::AddUncertaintyCommand(app);
+  longhaul::apps::AddEvaluateCommand(app);
+  longhaul::apps::AddFitPredictorCommand(app);
+  longhaul::apps::AddVectoLogCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

@@ -7,8 +7,10 @@
 
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
+#include "prediction/driver3_integrator.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/thesis_integrator.h"
+#include "problems/errors.h"
 #include "problems/measurement_log.h"
 
 namespace longhaul::apps {
@@ -25,26 +27,43 @@ std::vector<std::string> DescribeRun(const PredictArguments& a, const Prediction
   const PredictionArguments& p = a.prediction;
   return {
       "longhaul predict " + PredictionCommandLine(p, setup) + " --integrator " + a.integrator,
-      std::string("closed loop #") + std::to_string(p.driver) +
-          (p.driver == 1 ? " (5.3)" : " (5.6)") + ", " +
-          (a.integrator == "thesis" ? "thesis form (Function 1, forward Euler)"
-                                    : "fast form (RK4 on the road's pieces)") +
+      std::string("closed loop #") + std::to_string(setup.driver) +
+          (setup.driver == 1 ? " (5.3)"
+           : setup.driver == 2
+               ? " (5.6)"
+               : " (models/closed_loop3.h: powertrain, shifts, preview; gear 0 = shifting)") +
+          ", " +
+          (a.integrator == "thesis" || setup.driver == 3 ? "thesis form (Function 1, forward Euler)"
+                                                         : "fast form (RK4 on the road's pieces)") +
           "; " + DescribeTruck(setup.truck.params),
       "initial state: v0 = " + FormatNumber(setup.start.v) +
           " m/s, I0 = " + FormatNumber(setup.start.I) + (p.p0 ? " (from p0 by (5.9))" : "") +
           "; road plan: " + setup.plan.Describe(),
       "integration: " + std::to_string(summary.steps) + " steps, " +
           std::to_string(summary.evaluations) + " evaluations, " +
-          std::to_string(summary.mode_switches) + " saturation switches located",
+          std::to_string(summary.mode_switches) +
+          (setup.driver == 3 ? " gear shifts" : " saturation switches located"),
       "columns: s [m], t [s], v [m/s], tau [Nm] (wheel torque), p [W] (wheel power, saturated), "
-      "I (integrator state: m for driver #1, W for driver #2)",
+      "I (integrator state: m for driver #1, W for drivers #2 and #3)" +
+          std::string(setup.driver == 3 ? "; gear (of the step from the row), brake_power [W]"
+                                        : ""),
   };
 }
 
 void Run(const PredictArguments& a) {
   const PredictionSetup setup = SetUpPrediction(a.prediction, "predict");
   prediction::Prediction out;
-  if (a.integrator == "thesis") {
+  prediction::Driver3Trace trace;
+  if (setup.driver == 3) {
+    if (a.integrator != "thesis") {
+      throw OptionError("closed loop #3 has the thesis form only; drop --integrator fast");
+    }
+    prediction::Driver3Options options;
+    options.speed_floor = a.prediction.speed_floor;
+    options.gear = a.prediction.gear;
+    prediction::Driver3Integrator(options).Predict(setup.plan, setup.loop3, setup.start, &out,
+                                                   &trace);
+  } else if (a.integrator == "thesis") {
     prediction::ThesisIntegratorOptions options;
     options.speed_floor = a.prediction.speed_floor;
     prediction::PredictThesisForm(setup.plan, setup.loop, setup.start, &out, options);
@@ -67,6 +86,10 @@ void Run(const PredictArguments& a) {
   log.AddColumn("tau", out.tau);
   log.AddColumn("p", out.p);
   log.AddColumn("I", out.I);
+  if (setup.driver == 3) {
+    log.AddColumn("gear", trace.gear);
+    log.AddColumn("brake_power", trace.brake_power);
+  }
   WriteLog(a.out, log, DescribeRun(a, setup, out.summary));
 }
 

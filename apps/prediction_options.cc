@@ -5,6 +5,7 @@
 
 #include "apps/commands.h"
 #include "problems/errors.h"
+#include "problems/powertrain_file.h"
 #include "problems/road.h"
 
 namespace longhaul::apps {
@@ -31,28 +32,135 @@ void AddPredictionOptions(CLI::App* command, PredictionArguments* a) {
   command->add_option("--p0", a->p0, "initial wheel power [W]: I0 from it by (5.9)")->excludes(I0);
   command->add_option("--horizon", a->horizon, "how far ahead [m]")->capture_default_str();
   command->add_option("--ds", a->ds, "grid step [m]")->capture_default_str();
-  command->add_option("--driver", a->driver, "1: closed loop #1 (5.3); 2: #2 (5.6)")
-      ->check(CLI::IsMember({1, 2}))
-      ->capture_default_str();
-  command->add_option("--Kp", a->gains.Kp, "proportional gain [W s/m]")->capture_default_str();
-  command->add_option("--Ki", a->gains.Ki, "integral gain")->capture_default_str();
-  command->add_option("--Kb", a->gains.Kb, "back-calculation time constant of driver #2 [s]")
-      ->capture_default_str();
-  command->add_option("--pmax", a->gains.pmax, "power limit [W]")->capture_default_str();
+  AddDriverOptions(command, a);
   command
       ->add_option("--speed-floor", a->speed_floor,
                    "integration stops (exit 1) if the speed falls below this [m/s]")
       ->capture_default_str();
 }
 
+void AddDriverOptions(CLI::App* command, PredictionArguments* a) {
+  // Each explicit option is recorded in a->given, so that it overrides a driver file.
+  const auto given = [a](const char* key) {
+    return [a, key](const std::string&) { a->given.insert(key); };
+  };
+  command
+      ->add_option("--driver", a->driver,
+                   "1: closed loop #1 (5.3); 2: #2 (5.6); 3: #3 (powertrain and preview)")
+      ->check(CLI::IsMember({1, 2, 3}))
+      ->each(given("driver"))
+      ->capture_default_str();
+  command
+      ->add_option("--driver-file", a->driver_file,
+                   "driver file (JSON, as fit-predictor writes it); explicit options override it")
+      ->check(CLI::ExistingFile);
+  command->add_option("--Kp", a->gains.Kp, "proportional gain [W s/m]")
+      ->each(given("Kp"))
+      ->capture_default_str();
+  command->add_option("--Ki", a->gains.Ki, "integral gain")
+      ->each(given("Ki"))
+      ->capture_default_str();
+  command->add_option("--Kb", a->gains.Kb, "back-calculation time constant of driver #2, #3 [s]")
+      ->each(given("Kb"))
+      ->capture_default_str();
+  command->add_option("--pmax", a->gains.pmax, "power limit [W] (driver #3: without a powertrain)")
+      ->each(given("pmax"))
+      ->capture_default_str();
+  models::Driver3Params& d = a->driver3;
+  command->add_option("--overspeed", d.overspeed, "#3: tolerance above the set speed [m/s]")
+      ->each(given("overspeed"))
+      ->capture_default_str();
+  command
+      ->add_option("--overspeed-min-speed", d.overspeed_min_speed,
+                   "#3: the tolerance applies where the set speed is at least this [m/s]")
+      ->each(given("overspeed_min_speed"))
+      ->capture_default_str();
+  command
+      ->add_option("--preview-distance", d.preview_distance,
+                   "#3: lower limits this far ahead are seen [m] (0: no preview)")
+      ->each(given("preview_distance"))
+      ->capture_default_str();
+  command
+      ->add_option("--coast-deceleration", d.coast_deceleration,
+                   "#3: deceleration of the coasting curve [m/s^2]")
+      ->each(given("coast_deceleration"))
+      ->capture_default_str();
+  command
+      ->add_option("--brake-deceleration", d.brake_deceleration,
+                   "#3: deceleration of the braking curve [m/s^2]")
+      ->each(given("brake_deceleration"))
+      ->capture_default_str();
+  command
+      ->add_option("--acceleration-limit", d.acceleration_limit,
+                   "#3: acceleration limit [m/s^2] (0: none)")
+      ->each(given("acceleration_limit"))
+      ->capture_default_str();
+  command
+      ->add_option("--brake-time-constant", d.brake_time_constant,
+                   "#3: time constant of the brakes' speed correction [s]")
+      ->each(given("brake_time_constant"))
+      ->capture_default_str();
+  command
+      ->add_option("--max-brake-deceleration", d.max_brake_deceleration,
+                   "#3: brake capacity [m/s^2] (0: no brakes)")
+      ->each(given("max_brake_deceleration"))
+      ->capture_default_str();
+  command
+      ->add_option("--gear", a->gear, "#3: the start gear (0: the truck's shift strategy chooses)")
+      ->capture_default_str();
+}
+
+prediction::DriverFile ResolveDriver(const PredictionArguments& a) {
+  prediction::DriverFile file;
+  if (!a.driver_file.empty()) file = prediction::ReadDriverFile(a.driver_file);
+  if (a.driver_file.empty() || a.given.count("driver") > 0) file.driver = a.driver;
+  const models::Driver3Params& d = a.driver3;
+  const std::pair<const char*, double> options[] = {
+      {"Kp", a.gains.Kp},
+      {"Ki", a.gains.Ki},
+      {"Kb", a.gains.Kb},
+      {"pmax", a.gains.pmax},
+      {"overspeed", d.overspeed},
+      {"overspeed_min_speed", d.overspeed_min_speed},
+      {"preview_distance", d.preview_distance},
+      {"coast_deceleration", d.coast_deceleration},
+      {"brake_deceleration", d.brake_deceleration},
+      {"acceleration_limit", d.acceleration_limit},
+      {"brake_time_constant", d.brake_time_constant},
+      {"max_brake_deceleration", d.max_brake_deceleration},
+  };
+  for (const auto& [key, value] : options) {
+    if (a.driver_file.empty() || a.given.count(key) > 0) {
+      RequireFinite((std::string("--") + key).c_str(), value);
+      prediction::SetDriverParameter(&file, key, value);
+    }
+  }
+  std::string why;
+  if (file.driver == 3 && !file.three.IsValid(&why)) throw OptionError("driver #3: " + why);
+  if (a.gear < 0 || a.gear > 30)
+    throw OptionError("--gear " + std::to_string(a.gear) + " is not a gear");
+  if (a.gear != 0 && file.driver != 3) {
+    throw OptionError("--gear is an option of closed loop #3; add --driver 3");
+  }
+  return file;
+}
+
+prediction::Driver3Loop MakeDriver3Loop(const TruckFile& truck,
+                                        const models::Driver3Params& driver) {
+  const PlantTruck plant = MakePlantTruck(truck);
+  prediction::Driver3Loop loop;
+  loop.truck = truck.params;
+  loop.driver = driver;
+  loop.has_powertrain = true;
+  loop.powertrain = plant.powertrain.params;
+  loop.shift = ShiftRulesOf(plant.powertrain.shift);
+  return loop;
+}
+
 PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string& command) {
   RequireFinite("--v0", a.v0);
   RequireFinite("--horizon", a.horizon);
   RequireFinite("--ds", a.ds);
-  RequireFinite("--Kp", a.gains.Kp);
-  RequireFinite("--Ki", a.gains.Ki);
-  RequireFinite("--Kb", a.gains.Kb);
-  RequireFinite("--pmax", a.gains.pmax);
   if (a.s0) RequireFinite("--s0", *a.s0);
   if (a.I0) RequireFinite("--I0", *a.I0);
   if (a.p0) RequireFinite("--p0", *a.p0);
@@ -61,15 +169,17 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
   }
 
   PredictionSetup setup;
+  const prediction::DriverFile driver = ResolveDriver(a);
+  setup.driver = driver.driver;
   prediction::ClosedLoop& loop = setup.loop;
-  loop.model = a.driver == 1 ? models::DriverModel::kModel1 : models::DriverModel::kModel2;
-  loop.driver.Kp = a.gains.Kp;
-  loop.driver.Ki = a.gains.Ki;
-  loop.driver.Kb = a.gains.Kb;
-  loop.driver.pmax = a.gains.pmax;
+  loop.model = setup.driver == 1 ? models::DriverModel::kModel1 : models::DriverModel::kModel2;
+  loop.driver.Kp = driver.basic.Kp;
+  loop.driver.Ki = driver.basic.Ki;
+  loop.driver.Kb = driver.basic.Kb;
+  loop.driver.pmax = driver.basic.pmax;
   std::string why;
   if (!loop.IsValid(&why)) throw OptionError(why);
-  if (a.p0 && a.driver == 1 && loop.driver.Ki == 0.0) {
+  if (a.p0 && setup.driver == 1 && loop.driver.Ki == 0.0) {
     throw OptionError("--p0 needs Ki > 0 for driver #1 ((5.9) divides by Ki); give --I0 instead");
   }
   if (a.v0 < a.speed_floor) {
@@ -82,13 +192,23 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
   const Road road = ReadRoad(a.road);  // InputError (exit 1) for a bad file
   setup.truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   loop.truck = setup.truck.params;
+  if (setup.driver == 3) {
+    setup.loop3 = MakeDriver3Loop(setup.truck, driver.three);
+    if (a.gear > setup.loop3.powertrain.gear_count()) {
+      throw OptionError("--gear " + std::to_string(a.gear) + ": the truck has " +
+                        std::to_string(setup.loop3.powertrain.gear_count()) + " gears");
+    }
+  }
   setup.plan = prediction::MakeRoadPlan(road, {a.s0.value_or(road.s.front()), a.horizon, a.ds});
   if (setup.plan.cut != prediction::HorizonCut::kNone) Progress(command, setup.plan.Describe());
 
   setup.start.v = a.v0;
   setup.start.I = a.I0.value_or(0.0);
   if (a.p0) {
-    setup.start.I = prediction::IntegratorFromPower(loop, *a.p0, setup.plan.vlim.front() - a.v0);
+    const double error = setup.plan.vlim.front() - a.v0;
+    setup.start.I = setup.driver == 3
+                        ? prediction::Driver3IntegratorFromPower(setup.loop3.driver, *a.p0, error)
+                        : prediction::IntegratorFromPower(loop, *a.p0, error);
   }
   return setup;
 }
@@ -99,8 +219,19 @@ std::string PredictionCommandLine(const PredictionArguments& a, const Prediction
       "--road " + a.road + " --s0 " + FormatNumber(setup.plan.s0) + " --v0 " + FormatNumber(a.v0);
   line += a.p0 ? " --p0 " + FormatNumber(*a.p0) : " --I0 " + FormatNumber(setup.start.I);
   line += " --horizon " + FormatNumber(a.horizon) + " --ds " + FormatNumber(a.ds) + " --driver " +
-          std::to_string(a.driver) + " --Kp " + FormatNumber(d.Kp) + " --Ki " + FormatNumber(d.Ki) +
-          " --Kb " + FormatNumber(d.Kb) + " --pmax " + FormatNumber(d.pmax);
+          std::to_string(setup.driver) + " --Kp " + FormatNumber(d.Kp) + " --Ki " +
+          FormatNumber(d.Ki) + " --Kb " + FormatNumber(d.Kb) + " --pmax " + FormatNumber(d.pmax);
+  if (setup.driver == 3) {
+    const models::Driver3Params& e = setup.loop3.driver;
+    line += " --overspeed " + FormatNumber(e.overspeed) + " --overspeed-min-speed " +
+            FormatNumber(e.overspeed_min_speed) + " --preview-distance " +
+            FormatNumber(e.preview_distance) + " --coast-deceleration " +
+            FormatNumber(e.coast_deceleration) + " --brake-deceleration " +
+            FormatNumber(e.brake_deceleration) + " --acceleration-limit " +
+            FormatNumber(e.acceleration_limit) + " --brake-time-constant " +
+            FormatNumber(e.brake_time_constant) + " --max-brake-deceleration " +
+            FormatNumber(e.max_brake_deceleration) + " --gear " + std::to_string(a.gear);
+  }
   if (!a.truck.empty()) line += " --truck " + a.truck;
   return line;
 }

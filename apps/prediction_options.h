@@ -5,9 +5,12 @@
 
 #include <CLI/CLI.hpp>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "models/driver.h"
+#include "prediction/driver3_integrator.h"
+#include "prediction/driver_file.h"
 #include "prediction/prediction.h"
 #include "prediction/road_plan.h"
 #include "problems/truck_file.h"
@@ -26,14 +29,34 @@ struct PredictionArguments {
   int driver = 1;
   models::DriverParams gains;
   double speed_floor = prediction::kDefaultSpeedFloor;
+  // Closed loop #3 (--driver 3): its parameters, the start gear (0: the shift strategy's).
+  models::Driver3Params driver3;
+  int gear = 0;
+  // A driver file (--driver-file): its driver and parameters, under the explicit options.
+  std::string driver_file;
+  std::set<std::string> given;  // driver-file keys (and "driver") set by explicit options
 };
 
 // Adds --road --truck --s0 --v0 --I0 --p0 --horizon --ds --driver --Kp --Ki --Kb --pmax
 // --speed-floor to `command`, writing into `a` (which must outlive the parse).
 void AddPredictionOptions(CLI::App* command, PredictionArguments* a);
 
+// Adds the driver options alone (--driver --driver-file --Kp --Ki --Kb --pmax, closed loop #3's
+// --overspeed ... and --gear), for commands with their own road and start (evaluate,
+// fit-predictor).
+void AddDriverOptions(CLI::App* command, PredictionArguments* a);
+
+// The driver file (if any) under the explicit options: the driver and its parameters. Checks
+// every value (OptionError for an option, InputError for the file).
+prediction::DriverFile ResolveDriver(const PredictionArguments& a);
+
+// Closed loop #3 of `truck` (its powertrain, or the default VECTO 40 t one) and `driver`.
+prediction::Driver3Loop MakeDriver3Loop(const TruckFile& truck, const models::Driver3Params& driver);
+
 struct PredictionSetup {
   TruckFile truck;
+  int driver = 1;              // 1, 2 or 3 (the option or the driver file)
+  prediction::Driver3Loop loop3;  // closed loop #3 (driver 3)
   prediction::ClosedLoop loop;
   prediction::RoadPlan plan;
   prediction::InitialState start;

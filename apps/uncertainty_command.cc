@@ -67,11 +67,17 @@ void Run(const UncertaintyArguments& a) {
     throw OptionError("--samples " + std::to_string(a.samples) + " must be at least 2");
   }
   const PredictionSetup setup = SetUpPrediction(a.prediction, "uncertainty");
+  if (setup.driver == 3) {
+    throw OptionError(
+        "the uncertainty of closed loop #3 is not implemented: its gear is discrete, so the "
+        "first-order propagation does not apply, and the Monte Carlo has no #3 kernel yet; use "
+        "--driver 1 or 2");
+  }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1
 
   nlohmann::json summary = {{"method", a.method},
                             {"saturation", saturation},
-                            {"driver", a.prediction.driver},
+                            {"driver", setup.driver},
                             {"rows", setup.plan.s.size()},
                             {"s_end", setup.plan.end()}};
   prediction::UncertaintyBands bands;

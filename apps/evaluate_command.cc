@@ -1,0 +1,298 @@
+// `longhaul evaluate`, `longhaul fit-predictor` and `longhaul vecto-log`: any closed loop
+// against a measured drive (prediction/drive_evaluation.h), the output-error fit of its driver
+// parameters, and VECTO's modal trace as a measurement log (problems/vecto_trace.h).
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "apps/commands.h"
+#include "apps/prediction_options.h"
+#include "prediction/drive_evaluation.h"
+#include "prediction/driver_file.h"
+#include "problems/atomic_file.h"
+#include "problems/errors.h"
+#include "problems/measurement_log.h"
+#include "problems/road.h"
+#include "problems/truck_file.h"
+#include "problems/vecto_trace.h"
+
+namespace longhaul::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The most prediction steps one command may take (starts × horizon/ds, times the fit's
+// evaluations): about a minute of the thesis form on this machine's core.
+constexpr double kMaxSteps = 5e9;
+
+struct DriveArguments {
+  PredictionArguments driver;  // only the driver options and --truck are used
+  std::string data;
+  std::string road;
+  std::string truck;
+  double every = 1000.0;
+  double horizon = 3000.0;
+  double ds = 1.0;
+  std::optional<double> from_s;
+  std::optional<double> to_s;
+  std::string summary;
+  std::string out;
+  int max_evaluations = 600;
+};
+
+// A folder that does not exist is refused before any computation.
+void CheckOutput(const std::string& path, const char* option) {
+  if (path.empty()) return;
+  const fs::path p(path);
+  const fs::path folder = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(folder)) {
+    throw InputError(path, 0, 0,
+                     std::string("cannot write ") + option + ": folder '" + folder.string() +
+                         "' does not exist");
+  }
+}
+
+void AddDriveOptions(CLI::App* command, DriveArguments* a) {
+  command->add_option("--data", a->data, "the measured drive: a log with t, s, v, p (gear, vref)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--road", a->road, "road file: CSV s,vlim,alt, Road_Matrix or VECTO .vdri")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--truck", a->truck, "truck JSON (default: the Table 6.1 truck)")
+      ->check(CLI::ExistingFile);
+  command->add_option("--every", a->every, "distance between starts [m]")->capture_default_str();
+  command->add_option("--horizon", a->horizon, "prediction horizon [m]")->capture_default_str();
+  command->add_option("--ds", a->ds, "grid step [m]")->capture_default_str();
+  command->add_option("--from-s", a->from_s, "first start position [m] (default: the log's)");
+  command->add_option("--to-s", a->to_s,
+                      "no horizon beyond this position [m] (default: the log's end)");
+  AddDriverOptions(command, &a->driver);
+}
+
+struct DriveSetup {
+  Road road;
+  prediction::MeasuredDrive drive;
+  prediction::Predictor predictor;
+  std::vector<double> starts;
+};
+
+DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, double evaluations) {
+  for (const auto& [name, value] : {std::pair<const char*, double>{"--every", a.every},
+                                    {"--horizon", a.horizon},
+                                    {"--ds", a.ds}}) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      throw OptionError(std::string(name) + " " + FormatNumber(value) + " must be positive");
+    }
+  }
+  if (a.ds > a.horizon) throw OptionError("--ds must not exceed --horizon");
+  if (a.from_s && !std::isfinite(*a.from_s)) throw OptionError("--from-s must be finite");
+  if (a.to_s && !std::isfinite(*a.to_s)) throw OptionError("--to-s must be finite");
+  const prediction::DriverFile file = ResolveDriver(a.driver);
+
+  DriveSetup setup;
+  const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p"});
+  setup.drive = prediction::MeasuredDrive::FromLog(log);
+  setup.road = ReadRoad(a.road);
+  const double from = a.from_s.value_or(setup.drive.start());
+  const double to = a.to_s.value_or(setup.drive.end());
+  if (!(to > from)) throw OptionError("--to-s must be above --from-s");
+  // The road must cover the part of the log that is evaluated.
+  const double log_from = std::max(from, setup.drive.start());
+  const double log_to = std::min(to, setup.drive.end());
+  if (setup.road.s.front() > log_from + 1e-6 || setup.road.s.back() < log_to - 1e-6) {
+    throw InputError(setup.road.source, 0, 0,
+                     "the road covers " + FormatNumber(setup.road.s.front()) + " to " +
+                         FormatNumber(setup.road.s.back()) + " m but the log " + a.data +
+                         " runs from " + FormatNumber(log_from) + " to " + FormatNumber(log_to) +
+                         " m; give the road of the drive (or limit it with --from-s/--to-s)");
+  }
+  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  prediction::Predictor& p = setup.predictor;
+  p.driver = file.driver;
+  p.ds = a.ds;
+  p.loop.truck = truck.params;
+  p.loop.model = file.driver == 1 ? models::DriverModel::kModel1 : models::DriverModel::kModel2;
+  p.loop3 = MakeDriver3Loop(truck, file.three);
+  p.Apply(file);
+  std::string why;
+  if (!p.loop.IsValid(&why)) throw OptionError(why);
+  if (file.driver == 3 && !p.loop3.IsValid(&why)) throw OptionError(why);
+  setup.starts = prediction::StartPositions(setup.drive, from, to, a.every, a.horizon);
+  if (setup.starts.empty()) {
+    throw OptionError("no start: the log from " + FormatNumber(log_from) + " to " +
+                      FormatNumber(log_to) + " m is shorter than the horizon " +
+                      FormatNumber(a.horizon) + " m");
+  }
+  const double steps = static_cast<double>(setup.starts.size()) * (a.horizon / a.ds) * evaluations;
+  if (steps > kMaxSteps) {
+    throw OptionError(
+        FormatNumber(setup.starts.size()) + " starts of " + FormatNumber(a.horizon / a.ds) +
+        " steps" +
+        (evaluations > 1 ? " times " + FormatNumber(evaluations) + " evaluations" : std::string()) +
+        " is more than " + FormatNumber(kMaxSteps) +
+        " prediction steps; raise --every or --ds, or shorten the range");
+  }
+  Progress(command, std::to_string(setup.starts.size()) + " starts every " + FormatNumber(a.every) +
+                        " m from " + FormatNumber(setup.starts.front()) + " m, horizon " +
+                        FormatNumber(a.horizon) + " m, closed loop #" + std::to_string(p.driver));
+  return setup;
+}
+
+nlohmann::json FiguresJson(const prediction::HorizonFigures& f) {
+  return {{"horizon", f.horizon},
+          {"starts", f.starts},
+          {"v_rmse", JsonNumber(f.v_rmse)},
+          {"tau_rmse", JsonNumber(f.tau_rmse)},
+          {"tau100_rmse", JsonNumber(f.tau100_rmse)},
+          {"work_error_rms", JsonNumber(f.work_error_rms)},
+          {"yardsticks", {{"v0", JsonNumber(f.v0_rmse)}, {"vlim", JsonNumber(f.vlim_rmse)}}}};
+}
+
+nlohmann::json EvaluationJson(const prediction::Evaluation& e) {
+  nlohmann::json j = FiguresJson(e.overall);
+  j["skipped_stop"] = e.skipped_stop;
+  j["failed"] = e.failed;
+  nlohmann::json at = nlohmann::json::array();
+  for (const prediction::HorizonFigures& f : e.at) at.push_back(FiguresJson(f));
+  j["at"] = at;
+  return j;
+}
+
+std::string Brief(const prediction::Evaluation& e) {
+  const prediction::HorizonFigures& f = e.overall;
+  return std::to_string(f.starts) + " starts (" + std::to_string(e.skipped_stop) +
+         " skipped for a stop, " + std::to_string(e.failed) + " failed): v_rmse " +
+         FormatNumber(f.v_rmse, 4) + " m/s, tau100_rmse " + FormatNumber(f.tau100_rmse, 4) +
+         " Nm, work_error_rms " + FormatNumber(100.0 * f.work_error_rms, 3) + " %; yardsticks v0 " +
+         FormatNumber(f.v0_rmse, 4) + ", vlim " + FormatNumber(f.vlim_rmse, 4) + " m/s";
+}
+
+void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
+  if (path.empty()) return;
+  MeasurementLog table;
+  std::vector<double> s0, v, tau, tau100, w_log, w_pred, shifts;
+  for (const prediction::StartFigures& f : e.per_start) {
+    s0.push_back(f.s0);
+    v.push_back(f.v_rmse);
+    tau.push_back(f.tau_rmse);
+    tau100.push_back(f.tau100_rmse);
+    w_log.push_back(f.work_log);
+    w_pred.push_back(f.work_predicted);
+    shifts.push_back(static_cast<double>(f.shifts));
+  }
+  table.AddColumn("s0", s0);
+  table.AddColumn("v_rmse", v);
+  table.AddColumn("tau_rmse", tau);
+  table.AddColumn("tau100_rmse", tau100);
+  table.AddColumn("work_log", w_log);
+  table.AddColumn("work_predicted", w_pred);
+  table.AddColumn("shifts", shifts);
+  WriteLog(path, table,
+           {"longhaul evaluate: one row per start; s0 [m], v_rmse [m/s], tau_rmse and "
+            "tau100_rmse [Nm] over the horizon, positive wheel work of the log and the "
+            "prediction [J], gear shifts predicted"});
+}
+
+void RunEvaluate(const DriveArguments& a) {
+  CheckOutput(a.summary, "--summary");
+  CheckOutput(a.out, "--out");
+  const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
+  const prediction::Evaluation e = prediction::EvaluatePredictor(
+      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon);
+  Progress("evaluate", Brief(e));
+  if (!a.summary.empty()) {
+    nlohmann::json j = EvaluationJson(e);
+    j["driver"] = setup.predictor.driver;
+    j["every"] = a.every;
+    j["data"] = a.data;
+    j["road"] = a.road;
+    WriteFileAtomically(a.summary, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
+  }
+  WriteStarts(a.out, e);
+}
+
+void RunFit(const DriveArguments& a) {
+  CheckOutput(a.summary, "--summary");
+  if (a.max_evaluations < 1 || a.max_evaluations > 100000) {
+    throw OptionError("--max-evaluations must be between 1 and 100000");
+  }
+  const DriveSetup setup = SetUpDrive(a, "fit-predictor", a.max_evaluations);
+  const prediction::PredictorFit fit = prediction::FitPredictor(
+      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon, a.max_evaluations);
+  Progress("fit-predictor", std::to_string(fit.evaluations) + " evaluations, cost " +
+                                FormatNumber(fit.cost, 5) + "; " + Brief(fit.training));
+  prediction::DriverFile file = fit.predictor.AsDriverFile();
+  file.description = "fitted by longhaul fit-predictor on " + a.data;
+  nlohmann::json training = EvaluationJson(fit.training);
+  file.fit = nlohmann::ordered_json{{"cost", fit.cost},
+                                    {"evaluations", fit.evaluations},
+                                    {"data", a.data},
+                                    {"road", a.road},
+                                    {"from_s", setup.starts.front()},
+                                    {"to_s", setup.starts.back() + a.horizon},
+                                    {"every", a.every},
+                                    {"horizon", a.horizon},
+                                    {"training", nlohmann::ordered_json::parse(training.dump())}};
+  if (!a.summary.empty()) {
+    const std::string text = prediction::FormatDriverFile(file);
+    WriteFileAtomically(a.summary, [&](std::ostream& out) { out << text; });
+  }
+}
+
+struct VectoLogArguments {
+  std::string trace;
+  std::string out;
+};
+
+}  // namespace
+
+void AddEvaluateCommand(CLI::App& app) {
+  auto a = std::make_shared<DriveArguments>();
+  CLI::App* command = app.add_subcommand(
+      "evaluate",
+      "Predictions of closed loop #1, #2 or #3 from every start of a measured drive, against\n"
+      "the drive at the same positions: speed and torque RMSE, 100 m torque means, positive\n"
+      "wheel work, and the yardsticks v = v0 and v = vlim (prediction/drive_evaluation.h).");
+  AddDriveOptions(command, a.get());
+  command->add_option("--summary", a->summary, "JSON summary")->required();
+  command->add_option("--out", a->out, "one CSV row per start");
+  command->callback([a] { RunEvaluate(*a); });
+}
+
+void AddFitPredictorCommand(CLI::App& app) {
+  auto a = std::make_shared<DriveArguments>();
+  CLI::App* command = app.add_subcommand(
+      "fit-predictor",
+      "Output-error fit of the driver parameters of closed loop #1, #2 or #3 to a measured\n"
+      "drive: the parameters whose predictions from the drive's own states match it best.\n"
+      "Writes a driver file (read back by --driver-file).");
+  AddDriveOptions(command, a.get());
+  command->add_option("--summary", a->summary, "the driver file to write (JSON)")->required();
+  command->add_option("--max-evaluations", a->max_evaluations, "cost evaluations at most")
+      ->capture_default_str();
+  command->callback([a] { RunFit(*a); });
+}
+
+void AddVectoLogCommand(CLI::App& app) {
+  auto a = std::make_shared<VectoLogArguments>();
+  CLI::App* command = app.add_subcommand(
+      "vecto-log",
+      "VECTO's modal trace (.vmod) as a measurement log: t, s, v, p, gear, vref, theta.");
+  command->add_option("--trace", a->trace, "VECTO .vmod file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--out", a->out, "the log to write (CSV)")->required();
+  command->callback([a] {
+    CheckOutput(a->out, "--out");
+    const VectoTrace trace = ReadVectoTrace(a->trace);
+    WriteLog(a->out, VectoTraceToLog(trace),
+             {"longhaul vecto-log --trace " + a->trace,
+              "VECTO's trace: t [s] (time less the first row's), s [m] (dist), v [m/s] (v_act), "
+              "p [W] (Pwheel), gear (Gear), vref [m/s] (v_targ), theta [rad] (atan(grad/100))"});
+  });
+}
+
+}  // namespace longhaul::apps
