@@ -16,10 +16,12 @@
 #include <cmath>
 #include <map>
 
+#include "prediction/driver3_integrator.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
 #include "problems/default_road.h"
+#include "problems/powertrain_file.h"
 
 namespace {
 
@@ -111,9 +113,39 @@ void Fast(benchmark::State& state, FastOutput output) {
 void BM_PredictFast(benchmark::State& state) { Fast(state, FastOutput::kGrid); }
 void BM_PredictFastSteps(benchmark::State& state) { Fast(state, FastOutput::kSteps); }
 
+// Closed loop #3 (prediction/driver3_integrator.h) on the same plan and start, thesis form at
+// ds = 1 m, with the default VECTO 40 t powertrain, its shift strategy and the preview: the
+// richer model's cost against BM_PredictThesis (the bound: at most 3x at 3 km).
+void BM_PredictDriver3(benchmark::State& state) {
+  const Scenario& s = GetScenario(static_cast<int>(state.range(0)));
+  const longhaul::Powertrain powertrain = longhaul::DefaultPowertrain();
+  longhaul::prediction::Driver3Loop loop;
+  loop.truck = s.loop.truck;
+  loop.has_powertrain = true;
+  loop.powertrain = powertrain.params;
+  loop.shift = longhaul::ShiftRulesOf(powertrain.shift);
+  InitialState start = s.start;
+  start.I = longhaul::prediction::Driver3IntegratorFromPower(loop.driver, 6e4, 3.0);
+  longhaul::prediction::Driver3Integrator integrator;
+  longhaul::prediction::Driver3Trace trace;
+  Prediction out;
+  for (auto _ : state) {
+    integrator.Predict(s.plan, loop, start, &out, &trace);
+    benchmark::DoNotOptimize(out.v.data());
+    benchmark::ClobberMemory();
+  }
+  if (!out.summary.ok() || out.rows() != s.plan.s.size()) {
+    state.SkipWithError("the closed loop #3 prediction failed");
+    return;
+  }
+  state.counters["rows"] = static_cast<double>(out.rows());
+  state.counters["shifts"] = static_cast<double>(trace.shifts);
+}
+
 BENCHMARK(BM_PredictThesis)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PredictFast)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PredictFastSteps)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PredictDriver3)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -261,8 +261,8 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
       d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
       d.Ki = std::exp(std::clamp(x[1], -5.0, 20.0));
       d.overspeed = std::clamp(x[2], 0.0, 5.0);
-      d.coast_deceleration = std::clamp(x[3], 0.02, 2.0);
-      d.brake_deceleration = std::clamp(x[4], 0.05, 3.0);
+      d.coast_deceleration = std::clamp(x[3], 0.1, 2.0);
+      d.brake_deceleration = std::clamp(x[4], 0.2, 3.0);
       d.acceleration_limit = std::clamp(x[5], 0.05, 3.0);
     } else {
       models::DriverParams& d = p.loop.driver;

@@ -1,0 +1,209 @@
+// `longhaul predict --driver 3`, driver files, `evaluate`, `fit-predictor` and `vecto-log` as a
+// user meets them: the rows the library computes, a driver file read back with explicit options
+// overriding it, the summary's keys, and one error line with nothing written for bad input (a log
+// without p, a road that does not cover the log, an unknown key or a non-finite value in a driver
+// file).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "prediction/driver3_integrator.h"
+#include "prediction/road_plan.h"
+#include "problems/atomic_file.h"
+#include "problems/powertrain_file.h"
+#include "problems/road.h"
+#include "tests/support/cli_testing.h"
+
+namespace longhaul {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CliResult;
+using testing::Q;
+using testing::RunCli;
+
+const std::string kSource = LONGHAUL_SOURCE_DIR;
+const std::string kTruck = kSource + "/data/trucks/vecto-40t-reference.json";
+const std::string kRoad = kSource + "/data/roads/default.csv";
+
+fs::path Scratch(const std::string& name) { return testing::Scratch("evaluate_" + name); }
+
+void Write(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+// A flat 5 km road and a steady 20 m/s drive on it, logged every second (t, s, v, p).
+void WriteDrive(const fs::path& folder, bool with_p, double road_end = 5000.0) {
+  Write(folder / "road.csv", "s,vlim,alt\n0,20,0\n" + std::to_string(road_end) + ",20,0\n");
+  std::string log = with_p ? "t,s,v,p\n" : "t,s,v\n";
+  for (int k = 0; k <= 240; ++k) {
+    log +=
+        std::to_string(k) + "," + std::to_string(20.0 * k) + ",20" + (with_p ? ",60000\n" : "\n");
+  }
+  Write(folder / "log.csv", log);
+}
+
+TEST(Driver3Cli, PredictWritesTheLibrarysRows) {
+  const fs::path folder = Scratch("predict3");
+  const CliResult r = RunCli("predict --road " + Q(kRoad) + " --truck " + Q(kTruck) +
+                             " --s0 10000 --v0 20 --p0 60000 --horizon 3000 --driver 3 --gear 12"
+                             " --out " +
+                             Q(folder / "p.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const testing::Table table = testing::ReadTable(folder / "p.csv");
+  ASSERT_EQ(table.names,
+            (std::vector<std::string>{"s", "t", "v", "tau", "p", "I", "gear", "brake_power"}));
+  // The library's prediction from the same inputs.
+  const PlantTruck truck = ReadPlantTruck(kTruck);
+  prediction::Driver3Loop loop;
+  loop.truck = truck.truck.params;
+  loop.has_powertrain = true;
+  loop.powertrain = truck.powertrain.params;
+  loop.shift = ShiftRulesOf(truck.powertrain.shift);
+  const prediction::RoadPlan plan = prediction::MakeRoadPlan(ReadRoad(kRoad), {10000, 3000, 1});
+  prediction::InitialState start;
+  start.v = 20;
+  start.I = prediction::Driver3IntegratorFromPower(loop.driver, 60000, plan.vlim[0] - 20);
+  prediction::Prediction out;
+  prediction::Driver3Trace trace;
+  ASSERT_TRUE(
+      prediction::Driver3Integrator({1.0, 12}).Predict(plan, loop, start, &out, &trace).ok());
+  ASSERT_EQ(table.rows(), out.rows());
+  for (std::size_t i = 0; i < out.rows(); ++i) {
+    ASSERT_EQ(table.Column("v")[i], out.v[i]) << i;  // %.17g reads back exactly
+    ASSERT_EQ(table.Column("p")[i], out.p[i]) << i;
+    ASSERT_EQ(table.Column("gear")[i], trace.gear[i]) << i;
+  }
+}
+
+// A driver file gives the parameters; an explicit option overrides its key.
+TEST(Driver3Cli, DriverFileAndOverride) {
+  const fs::path folder = Scratch("file");
+  Write(folder / "d.json", "{\"driver\": 3, \"Kp\": 400000, \"overspeed\": 0.5}\n");
+  const std::string base = "predict --road " + Q(kRoad) + " --truck " + Q(kTruck) +
+                           " --s0 10000 --v0 20 --p0 60000 --horizon 2000 ";
+  ASSERT_EQ(
+      RunCli(base + "--driver-file " + Q(folder / "d.json") + " --out " + Q(folder / "a.csv")).code,
+      0);
+  ASSERT_EQ(
+      RunCli(base + "--driver 3 --Kp 400000 --overspeed 0.5 --out " + Q(folder / "b.csv")).code, 0);
+  ASSERT_EQ(RunCli(base + "--driver-file " + Q(folder / "d.json") + " --Kp 700000 --out " +
+                   Q(folder / "c.csv"))
+                .code,
+            0);
+  ASSERT_EQ(
+      RunCli(base + "--driver 3 --Kp 700000 --overspeed 0.5 --out " + Q(folder / "e.csv")).code, 0);
+  const auto v = [&](const char* name) { return testing::ReadTable(folder / name).Column("v"); };
+  EXPECT_EQ(v("a.csv"), v("b.csv"));
+  EXPECT_EQ(v("c.csv"), v("e.csv"));
+  EXPECT_NE(v("a.csv"), v("c.csv"));
+}
+
+TEST(Driver3Cli, BadDriverFilesGetOneErrorLineAndNoOutput) {
+  const fs::path folder = Scratch("bad_file");
+  const std::string base = "predict --road " + Q(kRoad) + " --v0 20 --horizon 500 --out " +
+                           Q(folder / "p.csv") + " --driver-file ";
+  Write(folder / "unknown.json", "{\"driver\": 3,\n  \"Kpp\": 1}\n");
+  CliResult r = RunCli(base + Q(folder / "unknown.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "unknown.json:2:3: unknown key 'Kpp'");
+  Write(folder / "infinite.json", "{\"driver\": 3, \"Ki\": 1e999}\n");
+  r = RunCli(base + Q(folder / "infinite.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "not finite");
+  Write(folder / "range.json", "{\"driver\": 3, \"overspeed\": 50}\n");
+  r = RunCli(base + Q(folder / "range.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "range.json:1:15: overspeed must be between 0 and 10 m/s");
+  Write(folder / "other.json", "{\"driver\": 1, \"overspeed\": 1}\n");
+  r = RunCli(base + Q(folder / "other.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "is a parameter of driver #3");
+  EXPECT_FALSE(fs::exists(folder / "p.csv"));
+}
+
+TEST(EvaluateCli, WritesTheSummaryKeysAndTheStarts) {
+  const fs::path folder = Scratch("keys");
+  WriteDrive(folder, true);
+  const CliResult r =
+      RunCli("evaluate --data " + Q(folder / "log.csv") + " --road " + Q(folder / "road.csv") +
+             " --truck " + Q(kTruck) + " --driver 3 --every 500 --horizon 1000 --summary " +
+             Q(folder / "e.json") + " --out " + Q(folder / "starts.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json e = nlohmann::json::parse(ReadWholeFile(folder / "e.json"));
+  for (const char* key : {"starts", "v_rmse", "tau_rmse", "tau100_rmse", "work_error_rms",
+                          "yardsticks", "skipped_stop", "at"}) {
+    EXPECT_TRUE(e.contains(key)) << key;
+  }
+  EXPECT_TRUE(e["yardsticks"].contains("v0") && e["yardsticks"].contains("vlim"));
+  // Starts at 0, 500, ..., 3800 m: the log ends at 4800 m, so 8 starts of 1000 m.
+  EXPECT_EQ(e["starts"], 8);
+  EXPECT_EQ(testing::ReadTable(folder / "starts.csv").rows(), 8u);
+  // A steady drive at the limit on the flat: the prediction holds it (to the PI's settling from
+  // p0 = 60 kW to the steady power, a few cm/s).
+  EXPECT_LT(e["v_rmse"].get<double>(), 0.1);
+  EXPECT_EQ(e["yardsticks"]["v0"].get<double>(), 0.0);
+}
+
+TEST(EvaluateCli, ALogWithoutPowerIsRefused) {
+  const fs::path folder = Scratch("no_p");
+  WriteDrive(folder, false);
+  const CliResult r =
+      RunCli("evaluate --data " + Q(folder / "log.csv") + " --road " + Q(folder / "road.csv") +
+             " --driver 1 --summary " + Q(folder / "e.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "column 'p' is missing");
+  EXPECT_FALSE(fs::exists(folder / "e.json"));
+}
+
+TEST(EvaluateCli, ARoadThatDoesNotCoverTheLogIsRefused) {
+  const fs::path folder = Scratch("short_road");
+  WriteDrive(folder, true, 3000.0);
+  for (const char* command : {"evaluate", "fit-predictor"}) {
+    const CliResult r =
+        RunCli(std::string(command) + " --data " + Q(folder / "log.csv") + " --road " +
+               Q(folder / "road.csv") + " --driver 2 --summary " + Q(folder / "e.json"));
+    EXPECT_EQ(r.code, 1) << command;
+    testing::ExpectOneErrorLine(r, "the road covers 0 to 3000 m but the log");
+    EXPECT_FALSE(fs::exists(folder / "e.json"));
+  }
+}
+
+TEST(EvaluateCli, AMissingOutputFolderIsRefusedBeforeComputing) {
+  const fs::path folder = Scratch("no_folder");
+  WriteDrive(folder, true);
+  const CliResult r =
+      RunCli("evaluate --data " + Q(folder / "log.csv") + " --road " + Q(folder / "road.csv") +
+             " --summary " + Q(folder / "missing" / "e.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "does not exist");
+}
+
+// fit-predictor writes a driver file that predict and evaluate read back.
+TEST(FitPredictorCli, WritesADriverFileThatReadsBack) {
+  const fs::path folder = Scratch("fit");
+  WriteDrive(folder, true);
+  const CliResult r = RunCli("fit-predictor --data " + Q(folder / "log.csv") + " --road " +
+                             Q(folder / "road.csv") + " --truck " + Q(kTruck) +
+                             " --driver 3 --every 1000 --horizon 1000 --max-evaluations 20"
+                             " --summary " +
+                             Q(folder / "d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json d = nlohmann::json::parse(ReadWholeFile(folder / "d.json"));
+  EXPECT_EQ(d["driver"], 3);
+  EXPECT_TRUE(d.contains("fit") && d["fit"].contains("cost"));
+  const CliResult e =
+      RunCli("evaluate --data " + Q(folder / "log.csv") + " --road " + Q(folder / "road.csv") +
+             " --truck " + Q(kTruck) + " --driver-file " + Q(folder / "d.json") +
+             " --every 1000 --horizon 1000 --summary " + Q(folder / "e.json"));
+  ASSERT_EQ(e.code, 0) << e.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(folder / "e.json"));
+  EXPECT_EQ(j["driver"], 3);
+  // The fit's own training figure is what evaluate finds with its file on the same starts.
+  EXPECT_DOUBLE_EQ(j["v_rmse"].get<double>(), d["fit"]["training"]["v_rmse"].get<double>());
+}
+
+}  // namespace
+}  // namespace longhaul
