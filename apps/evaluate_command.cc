@@ -1,7 +1,9 @@
 // `longhaul evaluate`, `longhaul fit-predictor` and `longhaul vecto-log`: any closed loop
 // against a measured drive (prediction/drive_evaluation.h), the output-error fit of its driver
 // parameters, and VECTO's modal trace as a measurement log (problems/vecto_trace.h).
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -39,6 +41,8 @@ struct DriveArguments {
   std::optional<double> to_s;
   std::string summary;
   std::string out;
+  std::string reference;  // evaluate: compare with this log instead of --data
+  double start_window = 0.0;
   int max_evaluations = 600;
 };
 
@@ -69,12 +73,18 @@ void AddDriveOptions(CLI::App* command, DriveArguments* a) {
   command->add_option("--from-s", a->from_s, "first start position [m] (default: the log's)");
   command->add_option("--to-s", a->to_s,
                       "no horizon beyond this position [m] (default: the log's end)");
+  command
+      ->add_option("--start-window", a->start_window,
+                   "start from the mean v and p over the past this many metres (a noisy log's "
+                   "states; 0: the values at s0)")
+      ->capture_default_str();
   AddDriverOptions(command, &a->driver);
 }
 
 struct DriveSetup {
   Road road;
   prediction::MeasuredDrive drive;
+  std::optional<prediction::MeasuredDrive> reference;
   prediction::Predictor predictor;
   std::vector<double> starts;
 };
@@ -88,6 +98,9 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
     }
   }
   if (a.ds > a.horizon) throw OptionError("--ds must not exceed --horizon");
+  if (!(a.start_window >= 0.0 && a.start_window <= 10000.0)) {
+    throw OptionError("--start-window must be between 0 and 10000 m");
+  }
   if (a.from_s && !std::isfinite(*a.from_s)) throw OptionError("--from-s must be finite");
   if (a.to_s && !std::isfinite(*a.to_s)) throw OptionError("--to-s must be finite");
   const prediction::DriverFile file = ResolveDriver(a.driver);
@@ -95,6 +108,9 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   DriveSetup setup;
   const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p"});
   setup.drive = prediction::MeasuredDrive::FromLog(log);
+  if (!a.reference.empty()) {
+    setup.reference = prediction::MeasuredDrive::FromLog(ReadLog(a.reference, {"t", "s", "v", "p"}));
+  }
   setup.road = ReadRoad(a.road);
   const double from = a.from_s.value_or(setup.drive.start());
   const double to = a.to_s.value_or(setup.drive.end());
@@ -113,6 +129,7 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   prediction::Predictor& p = setup.predictor;
   p.driver = file.driver;
   p.ds = a.ds;
+  p.start_window = a.start_window;
   p.loop.truck = truck.params;
   p.loop.model = file.driver == 1 ? models::DriverModel::kModel1 : models::DriverModel::kModel2;
   p.loop3 = MakeDriver3Loop(truck, file.three);
@@ -201,7 +218,8 @@ void RunEvaluate(const DriveArguments& a) {
   CheckOutput(a.out, "--out");
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
   const prediction::Evaluation e = prediction::EvaluatePredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon);
+      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
+      setup.reference ? &*setup.reference : nullptr);
   Progress("evaluate", Brief(e));
   if (!a.summary.empty()) {
     nlohmann::json j = EvaluationJson(e);
@@ -245,6 +263,9 @@ void RunFit(const DriveArguments& a) {
 struct VectoLogArguments {
   std::string trace;
   std::string out;
+  bool noise = false;
+  std::uint64_t seed = 1;
+  double power_noise = 2000.0;
 };
 
 }  // namespace
@@ -259,6 +280,11 @@ void AddEvaluateCommand(CLI::App& app) {
   AddDriveOptions(command, a.get());
   command->add_option("--summary", a->summary, "JSON summary")->required();
   command->add_option("--out", a->out, "one CSV row per start");
+  command
+      ->add_option("--reference", a->reference,
+                   "compare with this log (t, s, v, p) instead of --data, e.g. the noise-free "
+                   "drive of a noisy log; the starts stay --data's")
+      ->check(CLI::ExistingFile);
   command->callback([a] { RunEvaluate(*a); });
 }
 
@@ -285,11 +311,26 @@ void AddVectoLogCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   command->add_option("--out", a->out, "the log to write (CSV)")->required();
+  command->add_flag("--noise", a->noise,
+                    "add Table 6.3 noise to s, v, theta and --power-noise to p (seeded)");
+  command->add_option("--seed", a->seed, "seed of the noise")->capture_default_str();
+  command->add_option("--power-noise", a->power_noise, "σ of the noise on p [W]")
+      ->capture_default_str();
   command->callback([a] {
     CheckOutput(a->out, "--out");
+    if (!(a->power_noise >= 0.0) || !std::isfinite(a->power_noise)) {
+      throw OptionError("--power-noise must be finite and not negative");
+    }
     const VectoTrace trace = ReadVectoTrace(a->trace);
-    WriteLog(a->out, VectoTraceToLog(trace),
-             {"longhaul vecto-log --trace " + a->trace,
+    MeasurementLog log = VectoTraceToLog(trace);
+    std::string noise = "no noise";
+    if (a->noise) {
+      log = AddMeasurementNoise(log, NoiseDeviations{}, a->power_noise, a->seed);
+      noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a->power_noise) +
+              " W on p, seed " + std::to_string(a->seed);
+    }
+    WriteLog(a->out, log,
+             {"longhaul vecto-log --trace " + a->trace + "; " + noise,
               "VECTO's trace: t [s] (time less the first row's), s [m] (dist), v [m/s] (v_act), "
               "p [W] (Pwheel), gear (Gear), vref [m/s] (v_targ), theta [rad] (atan(grad/100))"});
   });

@@ -186,20 +186,25 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
   return out;
 }
 
+// (D6): d/ds of (v, I, t) from the driver's output at speed v.
+template <typename T>
+SpaceLoopState<T> Driver3SpaceRate(const Driver3Output<T>& drive, const T& v) {
+  const T inverse_speed = T(1.0) / v;
+  SpaceLoopState<T> ydot;
+  ydot(0) = (drive.wheel_power * inverse_speed - drive.resistance) / (drive.mass * v);
+  ydot(1) = drive.integrator_rate * inverse_speed;
+  ydot(2) = inverse_speed;
+  return ydot;
+}
+
 // (D6): d/ds of (v, I, t); the driver's output into `drive`.
 template <typename T>
 SpaceLoopState<T> Driver3SpaceDynamics(const BasicTruckParams<T>& truck,
                                        const BasicPowertrainParams<T>* powertrain,
                                        const BasicDriver3Params<T>& d, const Driver3Inputs<T>& in,
                                        const SpaceLoopState<T>& y, Driver3Output<T>* drive) {
-  const T& v = y(0);
-  *drive = EvaluateDriver3(truck, powertrain, d, in, v, y(1));
-  const T inverse_speed = T(1.0) / v;
-  SpaceLoopState<T> ydot;
-  ydot(0) = (drive->wheel_power * inverse_speed - drive->resistance) / (drive->mass * v);
-  ydot(1) = drive->integrator_rate * inverse_speed;
-  ydot(2) = inverse_speed;
-  return ydot;
+  *drive = EvaluateDriver3(truck, powertrain, d, in, y(0), y(1));
+  return Driver3SpaceRate(*drive, y(0));
 }
 
 // (D1): √(v_c² + 2 a (s_c − s)) [m/s].

@@ -185,7 +185,8 @@ std::vector<double> StartPositions(const MeasuredDrive& drive, double from, doub
 
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
-                             double horizon) {
+                             double horizon, const MeasuredDrive* reference) {
+  const MeasuredDrive& truth = reference != nullptr ? *reference : drive;
   Evaluation result;
   std::vector<double> horizons;
   for (double h : {1000.0, 3000.0, 10000.0}) {
@@ -215,7 +216,17 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
     }
     InitialState start;
     start.v = drive.SpeedAt(s0);
-    const double power = drive.PowerAt(s0);
+    double power = drive.PowerAt(s0);
+    if (predictor.start_window > 0.0) {
+      const int samples = 1 + static_cast<int>(predictor.start_window);
+      double sum_v = 0.0, sum_p = 0.0;
+      for (int k = 0; k < samples; ++k) {
+        sum_v += drive.SpeedAt(s0 - k);
+        sum_p += drive.PowerAt(s0 - k);
+      }
+      start.v = sum_v / samples;
+      power = sum_p / samples;
+    }
     const double error = plan.vlim.front() - start.v;
     if (predictor.driver == 3) {
       start.I = Driver3IntegratorFromPower(predictor.loop3.driver, power, error);
@@ -233,11 +244,11 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
       continue;
     }
     StartFigures figures;
-    Accumulate(out, plan, drive, r, horizon, &overall, &figures);
+    Accumulate(out, plan, truth, r, horizon, &overall, &figures);
     figures.shifts = predictor.driver == 3 ? trace.shifts : 0;
     result.per_start.push_back(figures);
     for (std::size_t h = 0; h < horizons.size(); ++h) {
-      Accumulate(out, plan, drive, r, horizons[h], &sums[h], nullptr);
+      Accumulate(out, plan, truth, r, horizons[h], &sums[h], nullptr);
     }
   }
   const int ran = static_cast<int>(result.per_start.size());
@@ -252,7 +263,7 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
                           const std::vector<double>& starts, double horizon, int max_evaluations) {
   // The parameters x and how they map to the driver.
   const bool three = initial.driver == 3;
-  const std::size_t dims = three ? 6 : 3;
+  const std::size_t dims = three ? 5 : 3;
   using Point = std::vector<double>;
   const auto to_predictor = [&](const Point& x) {
     Predictor p = initial;
@@ -263,7 +274,6 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
       d.overspeed = std::clamp(x[2], 0.0, 5.0);
       d.coast_deceleration = std::clamp(x[3], 0.1, 2.0);
       d.brake_deceleration = std::clamp(x[4], 0.2, 3.0);
-      d.acceleration_limit = std::clamp(x[5], 0.05, 3.0);
     } else {
       models::DriverParams& d = p.loop.driver;
       d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
@@ -293,7 +303,7 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
     const models::DriverParams& d = initial.loop.driver;
     x0 = {std::log(d.Kp), std::log(d.Ki), d.pmax / 1e5};
   }
-  const Point step = three ? Point{0.7, 0.7, 0.5, 0.15, 0.2, 0.15} : Point{0.7, 0.7, 0.5};
+  const Point step = three ? Point{0.7, 0.7, 0.5, 0.15, 0.2} : Point{0.7, 0.7, 0.5};
   // Nelder–Mead (reflection 1, expansion 2, contraction ½, shrink ½).
   std::vector<Point> simplex(dims + 1, x0);
   for (std::size_t k = 1; k <= dims; ++k) simplex[k][k - 1] += step[k - 1];

@@ -59,6 +59,9 @@ struct Predictor {
   ClosedLoop loop;    // #1, #2
   Driver3Loop loop3;  // #3
   double ds = 1.0;    // grid step [m]
+  // The start state from the log's mean v and p over the past window [s0 − w, s0] (sampled
+  // every metre) instead of their values at s0: a causal filter of a noisy log's states. 0: none.
+  double start_window = 0.0;  // w [m]
   double speed_floor = kDefaultSpeedFloor;
 
   // The parameters as a driver file.
@@ -94,9 +97,11 @@ struct Evaluation {
 std::vector<double> StartPositions(const MeasuredDrive& drive, double from, double to, double every,
                                    double horizon);
 
+// `reference`, if not null, is the drive the predictions are compared with (e.g. the noise-free
+// truth of a noisy log); the starts are always taken from `drive`.
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
-                             double horizon);
+                             double horizon, const MeasuredDrive* reference = nullptr);
 
 struct PredictorFit {
   Predictor predictor;  // with the fitted parameters
@@ -106,7 +111,8 @@ struct PredictorFit {
 };
 
 // Output-error fit by Nelder–Mead of the driver's parameters (#1, #2: log K_p, log K_i, p_max;
-// #3: log K_p, log K_i, overspeed, coast and brake decelerations, acceleration limit) to
+// #3: log K_p, log K_i, overspeed, coast and brake decelerations; the acceleration limit is
+// the vehicle's declared one, as given) to
 //   J = (v_rmse / 0.25)² + (tau100_rmse / 550)² + (work_error_rms / 0.025)²
 // (each figure scaled by the target for it), from `initial`.
 PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,

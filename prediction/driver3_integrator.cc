@@ -61,6 +61,10 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
   if (!loop.IsValid(&why)) {
     return Stop(PredictionStatus::kInvalidInput, plan.s0, 0, why, out, trace);
   }
+  if (!(options_.decision_period >= 0.0 && options_.decision_period <= 10.0)) {
+    return Stop(PredictionStatus::kInvalidInput, plan.s0, 0,
+                "the decision period must be between 0 and 10 s", out, trace);
+  }
   if (!(options_.speed_floor > 0.0) || !std::isfinite(options_.speed_floor)) {
     return Stop(PredictionStatus::kInvalidInput, plan.s0, 0,
                 "the speed floor " + NumberText(options_.speed_floor) + " m/s must be positive",
@@ -125,7 +129,8 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
   }
   double interruption_end = -kInfinity;
   double last_shift = -kInfinity, last_upshift = -kInfinity, last_downshift = -kInfinity;
-  double previous_v = initial.v;
+  double previous_v = initial.v;  // at the previous decision
+  double last_decision = -kInfinity;
   std::size_t next_drop = 0;
 
   double* const s = out->s.data();
@@ -163,12 +168,16 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
     in.theta = i < n ? plan.theta[i] : plan.theta.empty() ? 0.0 : plan.theta[n - 1];
     const double speed = y(0);
     const double step_time = ds / speed;
-    // (S3) outside an interruption.
-    if (powertrain != nullptr && !options_.fixed_gear && !(y(2) < interruption_end)) {
+    // (S3) outside an interruption. `now` is also the step's evaluation if no shift starts.
+    bool evaluated = false;
+    models::Driver3Output<double> now{};
+    if (powertrain != nullptr && !options_.fixed_gear && !(y(2) < interruption_end) &&
+        !(y(2) < last_decision + options_.decision_period)) {
+      last_decision = y(2);
       in.gear = gear;
       in.interrupted = 0.0;
-      const models::Driver3Output<double> now =
-          models::EvaluateDriver3(truck, powertrain, d, in, speed, y(1));
+      now = models::EvaluateDriver3(truck, powertrain, d, in, speed, y(1));
+      evaluated = true;
       ++evaluations;
       double wish = now.power;
       if (d.acceleration_limit > 0.0) {
@@ -184,6 +193,7 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
       situation.since_upshift = y(2) - last_upshift;
       situation.since_downshift = y(2) - last_downshift;
       situation.decelerating = speed < previous_v;
+      previous_v = speed;
       situation.braking = braking;
       situation.wants_traction = !now.coasting && !braking && wish > 0.0;
       const models::ShiftDecision decision =
@@ -194,6 +204,7 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
         gear = decision.gear;
         interruption_end = y(2) + loop.shift.traction_interruption;
         ++shifts;
+        evaluated = false;  // the gear changed: evaluate anew
       }
     }
     in.gear = powertrain != nullptr ? gear : 0;
@@ -212,10 +223,14 @@ const PredictionSummary& Driver3Integrator::Predict(const RoadPlan& plan, const 
       }
       break;
     }
-    previous_v = speed;
-    const models::SpaceLoopState<double> rate =
-        models::Driver3SpaceDynamics(truck, powertrain, d, in, y, &drive);
-    ++evaluations;
+    models::SpaceLoopState<double> rate;
+    if (evaluated && in.interrupted == 0.0) {
+      drive = now;  // the same inputs as the shift decision's evaluation
+      rate = models::Driver3SpaceRate(drive, speed);
+    } else {
+      rate = models::Driver3SpaceDynamics(truck, powertrain, d, in, y, &drive);
+      ++evaluations;
+    }
     if (i == 0) {
       p[0] = drive.wheel_power;
       tau[0] = drive.wheel_power * truck.r_wheel / speed;

@@ -4,7 +4,8 @@
 //
 //   for i = 0..n−1:
 //     the preview (D1) from the lower limits in (s_i, s_i + preview distance]
-//     outside an interruption: (S3) at (g, v_i, the driver's wish) may start a shift to g',
+//     outside an interruption, at most once per decision period (0.1 s, the plant's controller
+//       period): (S3) at (g, v_i, the driver's wish) may start a shift to g',
 //       t_end = t_i + t_shift (the truck's traction interruption)
 //     φ_i = clamp((t_end − t_i)/(ds/v_i), 0, 1): the share of the step without traction, so
 //       that Σ φ_i ds/v_i = t_shift (the interruption lasts the shift time, in distance v·t_shift)
@@ -52,6 +53,9 @@ struct Driver3Options {
   double speed_floor = kDefaultSpeedFloor;  // [m/s] > 0
   int gear = 0;             // the gear at the start; 0: the shift strategy's choice (EngageGear)
   bool fixed_gear = false;  // true: no shifts, the start gear throughout
+  // (S3) is decided at most once per this time [s], as the plant's controller decides once per
+  // log step (PlantOptions::dt = 0.1 s); 0: at every grid step.
+  double decision_period = 0.1;
 };
 
 class Driver3Integrator {

@@ -9,6 +9,7 @@
 
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
+#include "problems/random.h"
 
 namespace longhaul {
 namespace {
@@ -126,6 +127,26 @@ MeasurementLog VectoTraceToLog(const VectoTrace& trace) {
   if (!trace.gradient.empty()) log.AddColumn("theta", trace.gradient);
   log.set_source(trace.source);
   return log;
+}
+
+MeasurementLog AddMeasurementNoise(const MeasurementLog& log, const NoiseDeviations& deviations,
+                                   double power_deviation, std::uint64_t seed) {
+  NormalGenerator normal(seed);
+  MeasurementLog noisy;
+  for (const std::string& name : log.names()) {
+    std::vector<double> values = log.Column(name);
+    double deviation = 0.0;
+    if (name == "s") deviation = deviations.s;
+    if (name == "v") deviation = deviations.v;
+    if (name == "theta") deviation = deviations.theta;
+    if (name == "p") deviation = power_deviation;
+    if (deviation > 0.0) {
+      for (double& x : values) x = normal(x, deviation);
+    }
+    noisy.AddColumn(name, std::move(values));
+  }
+  noisy.set_source(log.source());
+  return noisy;
 }
 
 VectoSums ReadVectoSums(const std::filesystem::path& path, const std::string& cycle,

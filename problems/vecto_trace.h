@@ -6,6 +6,7 @@
 //   air energy (the .vsum's Eroll, Eair), and the top gear's share of the moving time (v > 0).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -36,6 +37,13 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path);
 // (atan(grad/100)). t is VECTO's time less the first row's (VECTO writes the middle of each 1 s
 // step), so the log starts at 0 with VECTO's uniform step.
 MeasurementLog VectoTraceToLog(const VectoTrace& trace);
+
+// `log` with seeded normal noise on its measured columns: s, v, theta (where present) by
+// `deviations` (Table 6.3) and p by `power_deviation` [W]; other columns unchanged. Same seed,
+// same noise. Rows keep their order (a noisy s may then step back; readers by position drop the
+// rows that do not advance).
+MeasurementLog AddMeasurementNoise(const MeasurementLog& log, const NoiseDeviations& deviations,
+                                   double power_deviation, std::uint64_t seed);
 
 // One .vsum row [SI, energies as positive J where VECTO writes them negative].
 struct VectoSums {
