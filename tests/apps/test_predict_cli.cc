@@ -152,7 +152,7 @@ TEST(PredictCli, BadUsageExitsTwo) {
        {Case{road + " --v0 20 --s0 -5", "outside"},
         Case{road + " --v0 0.5", "below the speed floor"},
         Case{road + " --v0 20 --I0 1 --p0 3", "excludes"},
-        Case{road + " --v0 20 --driver 3", "--driver"},
+        Case{road + " --v0 20 --driver 4", "--driver"},
         Case{road + " --v0 20 --ds 0", "must be positive"},
         Case{road + " --v0 20 --horizon 0.2", "shorter than half a step"},
         Case{road + " --v0 20 --driver 2 --Kb 0", "Kb"},
