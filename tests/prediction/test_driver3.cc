@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "prediction/drive_evaluation.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/thesis_integrator.h"
 #include "problems/powertrain_file.h"
@@ -236,6 +237,78 @@ TEST(Driver3, RefusesOutOfRangeParameters) {
   Prediction out;
   EXPECT_EQ(integrator.Predict(plan, loop, {20.0, 0.0, 0.0}, &out).status,
             PredictionStatus::kInvalidInput);
+}
+
+}  // namespace
+}  // namespace longhaul::prediction
+
+namespace longhaul::prediction {
+namespace {
+
+// The evaluation against a drive that is the predictor's own prediction (written as a log on
+// the same grid): the prediction from its first row reproduces it, so every error is zero but
+// for rounding, and the vlim yardstick is the RMS of vlim − v computed here by hand.
+TEST(DriveEvaluation, APredictionEvaluatedOnItselfHasNoError) {
+  const Road road = MakeRoad({{0, 22, 0}, {1500, 22, 30}, {2500, 18, 30}, {5000, 18, -10}});
+  const RoadPlan plan = MakeRoadPlan(road, {0.0, 4000.0, 1.0});
+  Predictor predictor;
+  predictor.driver = 2;
+  predictor.loop.model = models::DriverModel::kModel2;
+  // Unsaturated at the start, so that (5.9)'s inverse gives back the same integrator state.
+  const InitialState start{20.0, IntegratorFromPower(predictor.loop, 80000.0, 2.0), 0.0};
+  Prediction out;
+  ASSERT_TRUE(PredictThesisForm(plan, predictor.loop, start, &out).ok());
+  ASSERT_LT(std::abs(out.p[0]), predictor.loop.driver.pmax);
+  MeasurementLog log;
+  log.AddColumn("t", out.t);
+  log.AddColumn("s", out.s);
+  log.AddColumn("v", out.v);
+  log.AddColumn("p", out.p);
+  const MeasuredDrive drive = MeasuredDrive::FromLog(log);
+  const Evaluation e = EvaluatePredictor(road, predictor, drive, {0.0}, 3000.0);
+  ASSERT_EQ(e.overall.starts, 1);
+  // Rounding only: the start state is rebuilt from p_0 (a few ulp of 1e5 W).
+  EXPECT_LT(e.overall.v_rmse, 1e-9);
+  EXPECT_LT(e.overall.tau100_rmse, 1e-6);
+  // The log's work is the rectangle rule with p and v of the same row, the prediction's the Euler
+  // step's (p_{i+1} over [s_i, s_{i+1}] at v_i): they differ by at most Σ |Δ max(p, 0)|/v_i ds.
+  double work = 0.0, bound = 0.0;
+  for (std::size_t i = 0; i < 3000; ++i) {
+    work += std::max(out.p[i + 1], 0.0) / out.v[i];
+    bound += std::abs(std::max(out.p[i + 1], 0.0) - std::max(out.p[i], 0.0)) / out.v[i];
+  }
+  EXPECT_LE(e.overall.work_error_rms, bound / work * (1 + 1e-9));
+  // and that difference is small against the 2.5 % the work figure is judged by.
+  EXPECT_LT(bound / work, 0.01);
+  double sum = 0.0;
+  for (std::size_t i = 0; i <= 3000; ++i)
+    sum += (plan.vlim[i] - out.v[i]) * (plan.vlim[i] - out.v[i]);
+  EXPECT_NEAR(e.overall.vlim_rmse, std::sqrt(sum / 3001.0), 1e-12);
+  ASSERT_EQ(e.at.size(), 2u);  // 1 and 3 km
+  EXPECT_EQ(e.at[0].horizon, 1000.0);
+}
+
+// A stop inside the horizon skips the start and counts it.
+TEST(DriveEvaluation, AHorizonWithAStopIsSkippedAndCounted) {
+  Road road = MakeRoad({{0, 22, 0}, {2000, 22, 0}, {2001, 22, 0}, {6000, 22, 0}});
+  road.stop[1] = 30.0;
+  MeasurementLog log;
+  std::vector<double> t, s, v, p;
+  for (int k = 0; k <= 300; ++k) {
+    t.push_back(k);
+    s.push_back(20.0 * k);
+    v.push_back(20.0);
+    p.push_back(60000.0);
+  }
+  log.AddColumn("t", t);
+  log.AddColumn("s", s);
+  log.AddColumn("v", v);
+  log.AddColumn("p", p);
+  Predictor predictor;
+  const Evaluation e =
+      EvaluatePredictor(road, predictor, MeasuredDrive::FromLog(log), {0.0, 2500.0}, 3000.0);
+  EXPECT_EQ(e.skipped_stop, 1);
+  EXPECT_EQ(e.overall.starts, 1);
 }
 
 }  // namespace
