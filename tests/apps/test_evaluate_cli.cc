@@ -205,5 +205,17 @@ TEST(FitPredictorCli, WritesADriverFileThatReadsBack) {
   EXPECT_DOUBLE_EQ(j["v_rmse"].get<double>(), d["fit"]["training"]["v_rmse"].get<double>());
 }
 
+// uncertainty has no closed loop #3 yet: a usage error that says so, nothing written.
+TEST(Driver3Cli, UncertaintyRefusesDriver3) {
+  const fs::path folder = Scratch("uncertainty3");
+  const CliResult r = RunCli("uncertainty --road " + Q(kRoad) +
+                             " --v0 20 --horizon 1000 "
+                             "--driver 3 --samples 10 --summary " +
+                             Q(folder / "u.json"));
+  EXPECT_EQ(r.code, 2);
+  testing::ExpectOneErrorLine(r, "closed loop #3 is not implemented");
+  EXPECT_FALSE(fs::exists(folder / "u.json"));
+}
+
 }  // namespace
 }  // namespace longhaul
