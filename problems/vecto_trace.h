@@ -6,6 +6,7 @@
 //   air energy (the .vsum's Eroll, Eair), and the top gear's share of the moving time (v > 0).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,11 +23,27 @@ struct VectoTrace {
   std::vector<double> speed;        // [m/s] ("v_act [km/h]" / 3.6)
   std::vector<double> gear;         // ("Gear [-]", 0 = neutral or shifting)
   std::vector<double> wheel_power;  // [W] ("Pwheel [kW]" · 1000)
+  std::vector<double> target_speed;  // [m/s] ("v_targ [km/h]" / 3.6; empty if the trace has none)
+  std::vector<double> gradient;      // [rad] (atan of "grad [%]" / 100; empty if none)
   std::string source;
 };
 
 // Throws InputError naming the file if it cannot be read or lacks one of the columns.
 VectoTrace ReadVectoTrace(const std::filesystem::path& path);
+
+// The trace as a measurement log (docs/formats.md, "Measurement log"), the columns that
+// `longhaul evaluate` and `fit-predictor` read: t [s], s [m] (dist), v [m/s] (v_act), p [W]
+// (Pwheel), gear (Gear), and, where the trace has them, vref [m/s] (v_targ) and theta [rad]
+// (atan(grad/100)). t is VECTO's time less the first row's (VECTO writes the middle of each 1 s
+// step), so the log starts at 0 with VECTO's uniform step.
+MeasurementLog VectoTraceToLog(const VectoTrace& trace);
+
+// `log` with seeded normal noise on its measured columns: s, v, theta (where present) by
+// `deviations` (Table 6.3) and p by `power_deviation` [W]; other columns unchanged. Same seed,
+// same noise. Rows keep their order (a noisy s may then step back; readers by position drop the
+// rows that do not advance).
+MeasurementLog AddMeasurementNoise(const MeasurementLog& log, const NoiseDeviations& deviations,
+                                   double power_deviation, std::uint64_t seed);
 
 // One .vsum row [SI, energies as positive J where VECTO writes them negative].
 struct VectoSums {
