@@ -23,6 +23,8 @@ void AddDriverMheCommand(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
 void AddUncertaintyCommand(CLI::App& app);
+void AddEstimateCommand(CLI::App& app);
+void AddStudyCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
   longhaul::apps::AddSimulateCommand(app);
   longhaul::apps::AddPredictCommand(app);
   longhaul::apps::AddUncertaintyCommand(app);
+  longhaul::apps::AddEstimateCommand(app);
+  longhaul::apps::AddStudyCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;

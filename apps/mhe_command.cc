@@ -1,7 +1,10 @@
 // `longhaul mhe` (moving horizon estimation over a whole log), `longhaul solve-window` (one
 // window solved to convergence by one back end) and `longhaul compare` (the same window by every
 // back end, and one RTI step): parse, call estimation/, write the outputs.
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -12,6 +15,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "estimation/baseline_estimators.h"
 #include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
 #include "estimation/window_solver.h"
@@ -181,28 +185,12 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
   WriteFileAtomically(path, [&](std::ostream& out) { out << object.dump(2) << "\n"; });
 }
 
-void RunMheCommand(const MheArguments& a) {
-  Setup setup = Resolve(a);
-  MheOptions options;
-  options.estimated = setup.estimated;
-  options.horizon = a.horizon;
-  options.iterations = a.iterations;
-  options.converge = a.solver == "sqp";
-  if (a.solver != "rti" && a.solver != "sqp") options.window_solver = ParseWindowSolver(a.solver);
-  options.window_solver_options = ResolveBackends(a, a.kkt);
-  options.arrival = ParseArrivalMode(a.arrival);
-  options.arrival_weight = setup.arrival_weight;
-  options.initial = setup.initial;
-  options.sigma = setup.sigma;
-  options.kkt = ParseKktBackend(a.kkt);
-  Progress("mhe", "estimating " + a.estimate + " over " + std::to_string(setup.log.rows()) +
-                      " samples of " + a.data + " (" + a.solver + ", " + a.kkt +
-                      ", N = " + std::to_string(a.horizon) + ")");
-  const MheResult result =
-      RunMhe(setup.log, setup.truck.params, options, [](std::size_t done, std::size_t all) {
-        Progress("mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
-      });
-  if (!a.out.empty()) {
+// The estimates CSV (t, each name, std_<name>, failed) and the JSON summary (estimates, std,
+// steps, failed steps, step times, plus `keys`) of an MHE or baseline run.
+void WriteEstimateOutputs(const Setup& setup, const MheResult& result, const std::string& out,
+                          const std::string& summary_path, const std::string& provenance,
+                          const nlohmann::json& keys) {
+  if (!out.empty()) {
     MeasurementLog table;
     std::vector<double> t;
     for (const MheSample& sample : result.samples) t.push_back(sample.t);
@@ -224,33 +212,60 @@ void RunMheCommand(const MheArguments& a) {
                            ? 0.0
                            : 1.0);
     table.AddColumn("failed", status);
-    WriteLog(a.out, table,
-             {"longhaul mhe --data " + a.data + " --estimate " + a.estimate + " --solver " +
-                  a.solver + " --kkt " + a.kkt + " --horizon " + std::to_string(a.horizon) +
-                  " --arrival " + a.arrival,
+    WriteLog(out, table,
+             {provenance,
               "std_<name> = -1 where the covariance could not be computed; failed = 1 where the "
               "step failed and the last good estimate was kept"});
   }
-  if (!a.summary.empty()) {
+  if (!summary_path.empty()) {
     const MheSample& last = result.samples.back();
     const TimeStatistics times = StepTimeStatistics(result);
     nlohmann::json summary = {
         {"estimates", NamedValues(setup.estimated, last.estimate)},
         {"std", NamedValues(setup.estimated, last.deviation)},
-        {"solver", a.solver},
-        {"kkt", a.kkt},
-        {"horizon", a.horizon},
-        {"iterations", a.iterations},
-        {"arrival", a.arrival},
         {"steps", result.samples.size()},
         {"failed_steps", result.failed_steps},
         {"failed_arrival_updates", result.failed_arrival},
         {"step_time_us", {{"median", times.median}, {"p90", times.p90}, {"max", times.max}}},
-        {"data", a.data},
+        {"total_time_us", result.total_time_us},
     };
+    for (const auto& [key, value] : keys.items()) summary[key] = value;
     if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
-    WriteJson(a.summary, summary);
+    WriteJson(summary_path, summary);
   }
+}
+
+void RunMheCommand(const MheArguments& a) {
+  Setup setup = Resolve(a);
+  MheOptions options;
+  options.estimated = setup.estimated;
+  options.horizon = a.horizon;
+  options.iterations = a.iterations;
+  options.converge = a.solver == "sqp";
+  if (a.solver != "rti" && a.solver != "sqp") options.window_solver = ParseWindowSolver(a.solver);
+  options.window_solver_options = ResolveBackends(a, a.kkt);
+  options.arrival = ParseArrivalMode(a.arrival);
+  options.arrival_weight = setup.arrival_weight;
+  options.initial = setup.initial;
+  options.sigma = setup.sigma;
+  options.kkt = ParseKktBackend(a.kkt);
+  Progress("mhe", "estimating " + a.estimate + " over " + std::to_string(setup.log.rows()) +
+                      " samples of " + a.data + " (" + a.solver + ", " + a.kkt +
+                      ", N = " + std::to_string(a.horizon) + ")");
+  const MheResult result =
+      RunMhe(setup.log, setup.truck.params, options, [](std::size_t done, std::size_t all) {
+        Progress("mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
+      });
+  WriteEstimateOutputs(setup, result, a.out, a.summary,
+                       "longhaul mhe --data " + a.data + " --estimate " + a.estimate +
+                           " --solver " + a.solver + " --kkt " + a.kkt + " --horizon " +
+                           std::to_string(a.horizon) + " --arrival " + a.arrival,
+                       {{"solver", a.solver},
+                        {"kkt", a.kkt},
+                        {"horizon", a.horizon},
+                        {"iterations", a.iterations},
+                        {"arrival", a.arrival},
+                        {"data", a.data}});
   if (result.failed_steps > 0) {
     Progress("mhe",
              std::to_string(result.failed_steps) +
@@ -418,6 +433,129 @@ void RunCompare(const CompareArguments& a) {
   if (!failures.empty()) throw std::runtime_error("the window could not be solved by " + failures);
 }
 
+// `longhaul estimate`: the mhe options plus the method and the baselines' own.
+struct EstimateArguments : MheArguments {
+  std::string method = "mhe";
+  std::string random_walk;
+  double ukf_alpha = 1.0;
+  double ukf_beta = 2.0;
+  double ukf_kappa = 0.0;
+  int rls_window = 50;
+  std::string forgetting;
+};
+
+// Throws InputError unless `path`'s folder exists and is writable (checked before computing, so
+// that a failing command writes nothing and wastes no time).
+void CheckOutputPath(const std::string& path, const std::string& option) {
+  if (path.empty()) return;
+  const std::filesystem::path folder =
+      std::filesystem::absolute(std::filesystem::path(path)).parent_path();
+  std::error_code error;
+  if (!std::filesystem::is_directory(folder, error)) {
+    throw InputError(path, 0, 0, option + ": the folder " + folder.string() + " does not exist");
+  }
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, 0, option + ": is a folder, not a file");
+  }
+  if (::access(folder.c_str(), W_OK) != 0) {
+    throw InputError(path, 0, 0, option + ": the folder " + folder.string() + " is not writable");
+  }
+}
+
+// Per-parameter values NAME=VAL of `list` in the order of `estimated`; `fallback` where unnamed.
+ParameterVector PerParameter(const std::string& list, const std::vector<TruckParameter>& estimated,
+                             double fallback, const std::string& option) {
+  const std::vector<std::string> names = Names(estimated);
+  ParameterVector values = ParameterVector::Constant(static_cast<int>(estimated.size()), fallback);
+  for (const auto& [name, value] : ParseNamedValues(list, names, option)) {
+    for (std::size_t j = 0; j < names.size(); ++j) {
+      if (names[j] == name) values(static_cast<int>(j)) = value;
+    }
+  }
+  return values;
+}
+
+void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
+  const EstimatorMethod method = ParseEstimatorMethod(a.method);
+  // Options that would do nothing with this method are usage errors.
+  auto reject = [&](const char* option, bool applies) {
+    if (command.count(option) > 0 && !applies) {
+      throw OptionError(std::string(option) + " does not apply to --method " + a.method);
+    }
+  };
+  const bool kalman = method == EstimatorMethod::kEkf || method == EstimatorMethod::kUkf;
+  const bool mhe = method == EstimatorMethod::kMhe;
+  const bool batch = method == EstimatorMethod::kBatch;
+  reject("--iterations", mhe);
+  reject("--arrival", mhe);
+  reject("--horizon", mhe);
+  reject("--solver", mhe || batch);
+  reject("--kkt", mhe || batch);
+  reject("--process-noise", mhe || batch);
+  reject("--ipopt-hessian", mhe || batch);
+  reject("--random-walk", kalman);
+  reject("--ukf-alpha", method == EstimatorMethod::kUkf);
+  reject("--ukf-beta", method == EstimatorMethod::kUkf);
+  reject("--ukf-kappa", method == EstimatorMethod::kUkf);
+  reject("--rls-window", method == EstimatorMethod::kRls);
+  reject("--forgetting", method == EstimatorMethod::kRls);
+  if (batch && command.count("--solver") > 0 && a.solver == "rti") {
+    throw OptionError("--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
+  }
+  CheckOutputPath(a.out, "--out");
+  CheckOutputPath(a.summary, "--summary");
+  if (mhe) {
+    RunMheCommand(a);
+    return;
+  }
+  Setup setup = Resolve(a);
+  EstimatorConfig config;
+  config.method = method;
+  config.SetCommon(setup.estimated, setup.initial, setup.arrival_weight, setup.sigma);
+  config.kalman.random_walk = PerParameter(a.random_walk, setup.estimated, 0.0, "--random-walk");
+  config.kalman.alpha = a.ukf_alpha;
+  config.kalman.beta = a.ukf_beta;
+  config.kalman.kappa = a.ukf_kappa;
+  config.rls.window = a.rls_window;
+  config.rls.forgetting = PerParameter(a.forgetting, setup.estimated, 1.0, "--forgetting");
+  const std::string solver = command.count("--solver") > 0 ? a.solver : "sqp";
+  if (method == EstimatorMethod::kBatch) {
+    config.batch.solver = ParseWindowSolver(solver);
+    config.batch.solver_options = ResolveBackends(a, a.kkt);
+  }
+  std::string why;
+  const bool valid = kalman ? config.kalman.IsValid(&why)
+                     : method == EstimatorMethod::kRls ? config.rls.IsValid(&why)
+                                                       : config.batch.IsValid(&why);
+  if (!valid) throw OptionError("--method " + a.method + ": " + why);
+  Progress("estimate", "estimating " + a.estimate + " over " + std::to_string(setup.log.rows()) +
+                           " samples of " + a.data + " (" + a.method + ")");
+  const MheResult result = RunEstimator(config, setup.log, setup.truck.params);
+  nlohmann::json keys = {{"method", a.method}, {"data", a.data}};
+  std::string provenance = "longhaul estimate --method " + a.method + " --data " + a.data +
+                           " --estimate " + a.estimate;
+  if (method == EstimatorMethod::kBatch) {
+    keys["solver"] = solver;
+    keys["kkt"] = a.kkt;
+    keys["horizon"] = setup.log.rows() - 1;
+    provenance += " --solver " + solver;
+  }
+  if (method == EstimatorMethod::kUkf) {
+    keys["ukf"] = {{"alpha", a.ukf_alpha}, {"beta", a.ukf_beta}, {"kappa", a.ukf_kappa}};
+  }
+  if (method == EstimatorMethod::kRls) {
+    keys["rls_window"] = a.rls_window;
+    keys["forgetting"] = NamedValues(setup.estimated, config.rls.forgetting);
+  }
+  if (kalman) keys["random_walk"] = NamedValues(setup.estimated, config.kalman.random_walk);
+  WriteEstimateOutputs(setup, result, a.out, a.summary, provenance, keys);
+  if (result.failed_steps > 0) {
+    Progress("estimate", std::to_string(result.failed_steps) +
+                             " steps failed and kept the last good estimate; first: " +
+                             result.first_failure);
+  }
+}
+
 }  // namespace
 
 void AddMheCommand(CLI::App& app) {
@@ -494,6 +632,48 @@ void AddCompareCommand(CLI::App& app) {
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   command->callback([a] { RunCompare(*a); });
+}
+
+void AddEstimateCommand(CLI::App& app) {
+  auto a = std::make_shared<EstimateArguments>();
+  a->solver = "rti";
+  CLI::App* command = app.add_subcommand(
+      "estimate",
+      "One estimator over a whole log: the MHE (as `mhe`) or a baseline: EKF, UKF, RLS with\n"
+      "forgetting, or the batch (full-information) MAP estimate; writes the estimates and their\n"
+      "deviations in the columns of `mhe`.");
+  AddWindowOptions(command, a.get());
+  command->add_option("--method", a->method, "mhe, ekf, ukf, rls or batch")
+      ->check(CLI::IsMember({"mhe", "ekf", "ukf", "rls", "batch"}))
+      ->capture_default_str();
+  command
+      ->add_option("--solver", a->solver,
+                   "mhe: rti, sqp, ceres, ceres-ms, ipopt (default rti); batch: sqp, ceres, "
+                   "ceres-ms, ipopt (default sqp)")
+      ->check(CLI::IsMember({"rti", "sqp", "ceres", "ceres-ms", "ipopt"}));
+  command->add_option("--iterations", a->iterations, "mhe: Gauss-Newton steps per sample (rti)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  command->add_option("--arrival", a->arrival, "mhe: fixed or updated")
+      ->check(CLI::IsMember({"fixed", "updated"}))
+      ->capture_default_str();
+  command->add_option("--kkt", a->kkt, "mhe, batch: KKT solver of (3.11) and the covariance")
+      ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
+      ->capture_default_str();
+  command->add_option("--random-walk", a->random_walk,
+                      "ekf, ukf: random-walk deviations of the parameters NAME=VAL,... per "
+                      "sqrt(s) (default 0: constant)");
+  command->add_option("--ukf-alpha", a->ukf_alpha, "ukf: sigma-point spread alpha in (0, 1]")
+      ->capture_default_str();
+  command->add_option("--ukf-beta", a->ukf_beta, "ukf: beta (2: Gaussian)")->capture_default_str();
+  command->add_option("--ukf-kappa", a->ukf_kappa, "ukf: kappa")->capture_default_str();
+  command->add_option("--rls-window", a->rls_window, "rls: samples L per regression row")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  command->add_option("--forgetting", a->forgetting,
+                      "rls: forgetting factors NAME=VAL,... in (0, 1] (default 1)");
+  command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->callback([a, command] { RunEstimateCommand(*a, *command); });
 }
 
 }  // namespace longhaul::apps

@@ -16,3 +16,6 @@ target_link_libraries(bench_driver_mhe PRIVATE longhaul_estimation benchmark::be
 
 add_executable(bench_uncertainty bench_uncertainty.cc)
 target_link_libraries(bench_uncertainty PRIVATE longhaul_prediction benchmark::benchmark)
+
+add_executable(bench_estimators bench_estimators.cc)
+target_link_libraries(bench_estimators PRIVATE longhaul_estimation benchmark::benchmark)

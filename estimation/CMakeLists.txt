@@ -2,20 +2,24 @@
 # cost, the moving-horizon runner. May include models and problems.
 add_library(longhaul_estimation
   arrival.cc
+  batch_estimator.cc
   ceres/ceres_window_solver.cc
   ceres/window_residuals.cc
   driver_fit.cc
   driver_mhe.cc
   ipopt/ipopt_window_solver.cc
   ipopt/window_nlp.cc
+  kalman_filters.cc
   kkt.cc
   kkt_dense.cc
   kkt_layout.cc
   kkt_riccati.cc
   kkt_sparse.cc
   mhe_runner.cc
+  rls.cc
   solver_summary.cc
   stage_riccati.cc
+  study.cc
   sqp.cc
   window_solver.cc
 )

@@ -119,6 +119,7 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
   ArrivalCost next_arrival;
 
   MheResult result;
+  const auto run_begin = std::chrono::steady_clock::now();
   const std::size_t windows = log.rows() - n;
   result.samples.reserve(windows);
   const auto& t = log.Column("t");
@@ -137,10 +138,14 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     sample.status = summary.status;
     sample.deviation = ParameterVector::Constant(window.num_parameters(),
                                                  std::numeric_limits<double>::quiet_NaN());
+    sample.covariance = ParameterMatrix::Constant(window.num_parameters(),
+                                                  window.num_parameters(),
+                                                  std::numeric_limits<double>::quiet_NaN());
     if (summary.usable()) {
       last_good = z.rho;
       if (solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
         sample.deviation = covariance.diagonal().cwiseSqrt();
+        sample.covariance = covariance;
       }
     } else {
       ++result.failed_steps;
@@ -167,6 +172,9 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     result.samples.push_back(sample);
     if (progress && (start % 1000 == 0 || start + 1 == windows)) progress(start + 1, windows);
   }
+  result.total_time_us = std::chrono::duration<double, std::micro>(
+                             std::chrono::steady_clock::now() - run_begin)
+                             .count();
   return result;
 }
 

@@ -58,6 +58,7 @@ struct MheSample {
   double t = 0.0;             // time of the window's last sample [s]
   ParameterVector estimate;   // ρ after this sample's solve
   ParameterVector deviation;  // its standard deviation from (3.33) (NaN if unavailable)
+  ParameterMatrix covariance;  // the whole covariance (3.33) (NaN if unavailable), for the NEES
   SolverStatus status = SolverStatus::kMaxIterations;
   double step_time_us = 0.0;  // measured wall time of this sample's solve [µs]
 };
@@ -67,6 +68,7 @@ struct MheResult {
   int failed_steps = 0;       // samples whose solve did not succeed (estimate kept)
   int failed_arrival = 0;     // samples whose arrival update failed (previous arrival kept)
   std::string first_failure;  // the message of the first failure, if any
+  double total_time_us = 0.0;  // measured wall time of the whole run [µs]
 };
 
 // Runs the estimator over `log` (columns t,s,v,tau,theta). Throws InputError if the log is

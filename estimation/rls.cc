@@ -1,0 +1,298 @@
+// RLS with multiple forgetting on the linear-in-parameters form of (2.4) (see
+// estimation/baseline_estimators.h for the regression, the acceleration and how W enters).
+#include <ceres/jet.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "estimation/baseline_estimators.h"
+#include "problems/errors.h"
+
+namespace longhaul {
+namespace {
+
+constexpr double kDefaultPriorWeight = 0.5;  // Table 6.2's q_A
+// The nuisance unknown's prior deviation, in multiples of its delta-method deviation: weak, so
+// that the data decide it.
+constexpr double kNuisancePriorScale = 10.0;
+constexpr int kMaxUnknowns = kMaxEstimated + 1;  // C, CdAf, CdAf·W, CdAf·W² (nuisance)
+using UnknownVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
+using UnknownMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
+using Clock = std::chrono::steady_clock;
+
+// Which unknowns the estimated subset needs, and where they sit in β.
+struct Layout {
+  int c = -1, a = -1, aw = -1, nuisance = -1;  // indices in β, −1 if absent
+  int rho_c = -1, rho_a = -1, rho_w = -1;      // indices in ρ
+  int size = 0;
+  bool lumped = false;  // CdAf·W²·φ_AW2 lumped into C_roll's coefficient
+};
+
+Layout MakeLayout(const std::vector<TruckParameter>& estimated) {
+  Layout l;
+  for (int j = 0; j < static_cast<int>(estimated.size()); ++j) {
+    if (estimated[j] == TruckParameter::kRollingResistance) l.rho_c = j;
+    if (estimated[j] == TruckParameter::kDragArea) l.rho_a = j;
+    if (estimated[j] == TruckParameter::kWind) l.rho_w = j;
+  }
+  if (l.rho_c >= 0) l.c = l.size++;
+  if (l.rho_a >= 0) l.a = l.size++;
+  if (l.rho_w >= 0) {
+    l.aw = l.size++;
+    if (l.rho_c >= 0) {
+      l.lumped = true;
+    } else {
+      l.nuisance = l.size++;
+    }
+  }
+  return l;
+}
+
+// The parameter values (estimated from ρ, the others from the truck).
+template <typename T>
+void Values(const Layout& l, const models::TruckParams& truck, const T* rho, T* c, T* a, T* w) {
+  *c = l.rho_c >= 0 ? rho[l.rho_c] : T(truck.C_roll);
+  *a = l.rho_a >= 0 ? rho[l.rho_a] : T(truck.CdAf);
+  *w = l.rho_w >= 0 ? rho[l.rho_w] : T(truck.W);
+}
+
+// β = T(ρ), with κ = φ_AW2/φ_C at θ = 0.
+template <typename T>
+void Forward(const Layout& l, const models::TruckParams& truck, double kappa, const T* rho,
+             T* beta) {
+  T c, a, w;
+  Values(l, truck, rho, &c, &a, &w);
+  if (l.c >= 0) beta[l.c] = l.lumped ? c + a * w * w * T(kappa) : c;
+  if (l.a >= 0) beta[l.a] = a;
+  if (l.aw >= 0) beta[l.aw] = a * w;
+  if (l.nuisance >= 0) beta[l.nuisance] = a * w * w;
+}
+
+// ρ = T⁻¹(β) (the nuisance unknown is not needed).
+template <typename T>
+void Inverse(const Layout& l, const models::TruckParams& truck, double kappa, const T* beta,
+             T* rho) {
+  const T a = l.a >= 0 ? beta[l.a] : T(truck.CdAf);
+  const T w = l.aw >= 0 ? beta[l.aw] / a : T(truck.W);
+  if (l.rho_a >= 0) rho[l.rho_a] = a;
+  if (l.rho_w >= 0) rho[l.rho_w] = w;
+  if (l.rho_c >= 0) rho[l.rho_c] = l.lumped ? beta[l.c] - a * w * w * T(kappa) : beta[l.c];
+}
+
+// ResistanceForce with C_roll = c, CdAf = a, W = w.
+double Resistance(models::TruckParams p, double c, double a, double w, double v, double theta) {
+  p.C_roll = c;
+  p.CdAf = a;
+  p.W = w;
+  return models::ResistanceForce(p, v, theta);
+}
+
+}  // namespace
+
+bool RlsOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& reason) {
+    if (why != nullptr) *why = reason;
+    return false;
+  };
+  const int np = static_cast<int>(estimated.size());
+  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
+  if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
+    return fail("one finite initial value per estimated parameter");
+  }
+  if (prior_weight.size() != 0 &&
+      (prior_weight.size() != np || !(prior_weight.array() > 0.0).all() ||
+       !prior_weight.allFinite())) {
+    return fail("RLS needs a positive, finite prior weight (--arrival-weight) per parameter");
+  }
+  if (window < 1) return fail("the RLS window must be at least 1 sample");
+  if (forgetting.size() != 0 && (forgetting.size() != np || !(forgetting.array() > 0.0).all() ||
+                                 !(forgetting.array() <= 1.0).all())) {
+    return fail("one forgetting factor in (0, 1] per estimated parameter");
+  }
+  if (!(sigma.s > 0.0 && sigma.v > 0.0 && sigma.tau > 0.0 && sigma.theta > 0.0)) {
+    return fail("the noise deviations must be positive");
+  }
+  return true;
+}
+
+MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
+                 const RlsOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw OptionError(why);
+  const std::size_t window = static_cast<std::size_t>(options.window);
+  if (log.rows() < window + 1) {
+    throw InputError(log.source(), 0, 0,
+                     "the log has " + std::to_string(log.rows()) +
+                         " samples, fewer than one RLS window of " + std::to_string(window) +
+                         " + 1");
+  }
+  const int np = static_cast<int>(options.estimated.size());
+  const Layout layout = MakeLayout(options.estimated);
+  const int nb = layout.size;
+  const double dt = log.dt();
+  const double mass = models::EquivalentMass(truck);
+  const auto& t = log.Column("t");
+  const auto& v = log.Column("v");
+  const auto& tau = log.Column("tau");
+  const auto& theta = log.Column("theta");
+
+  // The truck whose acceleration gives the regression's left side: the estimated contributions
+  // removed (C_roll → 0; CdAf → 0 if estimated; W → 0 if estimated, leaving CdAf·½ρ_a v²).
+  models::TruckParams known = truck;
+  if (layout.rho_c >= 0) known.C_roll = 0.0;
+  if (layout.rho_a >= 0) known.CdAf = 0.0;
+  if (layout.rho_w >= 0) known.W = 0.0;
+  const double kappa = (Resistance(truck, 0, 1, 1, 0, 0) + Resistance(truck, 0, 1, -1, 0, 0) -
+                        2.0 * Resistance(truck, 0, 1, 0, 0, 0)) /
+                       2.0 / (Resistance(truck, 1, 0, 0, 0, 0) - Resistance(truck, 0, 0, 0, 0, 0));
+
+  // The per-transition left side and regressors.
+  auto row = [&](std::size_t j, double* y, double* phi) {
+    *y = mass * models::TruckAcceleration(known, v[j], tau[j], theta[j]);
+    const double g0 = Resistance(truck, 0, 0, 0, v[j], theta[j]);
+    const double w = layout.rho_w >= 0 ? 0.0 : truck.W;
+    if (layout.c >= 0) phi[layout.c] = Resistance(truck, 1, 0, 0, v[j], theta[j]) - g0;
+    if (layout.a >= 0) phi[layout.a] = Resistance(truck, 0, 1, w, v[j], theta[j]) - g0;
+    if (layout.aw >= 0) {
+      phi[layout.aw] = (Resistance(truck, 0, 1, 1, v[j], theta[j]) -
+                        Resistance(truck, 0, 1, -1, v[j], theta[j])) /
+                       2.0;
+    }
+    if (layout.nuisance >= 0) {
+      phi[layout.nuisance] = (Resistance(truck, 0, 1, 1, v[j], theta[j]) +
+                              Resistance(truck, 0, 1, -1, v[j], theta[j])) /
+                                 2.0 -
+                             Resistance(truck, 0, 1, 0, v[j], theta[j]);
+    }
+  };
+
+  // σ_e² of a row: the speed difference, and the τ and θ noise averaged over L transitions.
+  using Jet2 = ceres::Jet<double, 2>;
+  const Jet2 y0 = Jet2(mass) * models::TruckAcceleration(known.Cast<Jet2>(), Jet2(v[0]),
+                                                         Jet2(tau[0], 0), Jet2(theta[0], 1));
+  const double speed_term = mass * options.sigma.v / (static_cast<double>(window) * dt);
+  const double error_variance =
+      2.0 * speed_term * speed_term +
+      (std::pow(y0.v(0) * options.sigma.tau, 2) + std::pow(y0.v(1) * options.sigma.theta, 2)) /
+          static_cast<double>(window);
+
+  // Prior: β̄ = T(ρ̄), P = J_T diag(1/q_A) J_Tᵀ, the nuisance widened.
+  ParameterVector initial(np);
+  for (int j = 0; j < np; ++j) {
+    initial(j) = options.initial.size() == np ? options.initial(j)
+                                              : ParameterField(truck, options.estimated[j]);
+  }
+  const ParameterVector weights = options.prior_weight.size() == np
+                                      ? options.prior_weight
+                                      : ParameterVector::Constant(np, kDefaultPriorWeight);
+  using Jet3 = ceres::Jet<double, kMaxEstimated>;
+  Jet3 rho_jet[kMaxEstimated], beta_jet[kMaxUnknowns];
+  for (int j = 0; j < np; ++j) rho_jet[j] = Jet3(initial(j), j);
+  Forward(layout, truck, kappa, rho_jet, beta_jet);
+  UnknownVector beta(nb);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxEstimated> forward(nb,
+                                                                                                np);
+  for (int i = 0; i < nb; ++i) {
+    beta(i) = beta_jet[i].a;
+    for (int j = 0; j < np; ++j) forward(i, j) = beta_jet[i].v(j);
+  }
+  UnknownMatrix p = forward * weights.cwiseInverse().asDiagonal() * forward.transpose();
+  if (layout.nuisance >= 0) {
+    const int i = layout.nuisance;
+    const double deviation = std::sqrt(p(i, i)) + std::abs(beta(i)) + 1.0;
+    p.row(i).setZero();
+    p.col(i).setZero();
+    p(i, i) = std::pow(kNuisancePriorScale * deviation, 2);
+  }
+  // Λ^{-1/2} per unknown; the nuisance takes the smallest λ.
+  UnknownVector inflate = UnknownVector::Ones(nb);
+  if (options.forgetting.size() == np) {
+    const int from_rho[] = {layout.rho_c, layout.rho_a, layout.rho_w};
+    const int in_beta[] = {layout.c, layout.a, layout.aw};
+    for (int q = 0; q < 3; ++q) {
+      if (in_beta[q] >= 0) inflate(in_beta[q]) = 1.0 / std::sqrt(options.forgetting(from_rho[q]));
+    }
+    if (layout.nuisance >= 0) {
+      inflate(layout.nuisance) = 1.0 / std::sqrt(options.forgetting.minCoeff());
+    }
+  }
+
+  MheResult result;
+  result.samples.reserve(log.rows() - window);
+  const auto run_begin = Clock::now();
+  double y_sum = 0.0;
+  UnknownVector phi_sum = UnknownVector::Zero(nb);
+  double y_j;
+  double phi_j[kMaxUnknowns];
+  for (std::size_t j = 0; j < window; ++j) {
+    row(j, &y_j, phi_j);
+    y_sum += y_j;
+    for (int i = 0; i < nb; ++i) phi_sum(i) += phi_j[i];
+  }
+  for (std::size_t k = window; k < log.rows(); ++k) {
+    const auto begin = Clock::now();
+    if (k > window) {  // slide: add transition k−1, drop transition k−1−L
+      row(k - 1, &y_j, phi_j);
+      y_sum += y_j;
+      for (int i = 0; i < nb; ++i) phi_sum(i) += phi_j[i];
+      row(k - 1 - window, &y_j, phi_j);
+      y_sum -= y_j;
+      for (int i = 0; i < nb; ++i) phi_sum(i) -= phi_j[i];
+    }
+    const double inverse_length = 1.0 / static_cast<double>(window);
+    const double y = (y_sum - mass * (v[k] - v[k - window]) / dt) * inverse_length;
+    const UnknownVector phi = phi_sum * inverse_length;
+    p = inflate.asDiagonal() * p * inflate.asDiagonal();
+    const UnknownVector p_phi = p * phi;
+    const double denominator = error_variance + phi.dot(p_phi);
+    const UnknownVector gain = p_phi / denominator;
+    const UnknownVector next_beta = beta + gain * (y - phi.dot(beta));
+    UnknownMatrix next_p = p - gain * p_phi.transpose();
+    next_p = 0.5 * (next_p + next_p.transpose());
+    MheSample sample;
+    sample.t = t[k];
+    sample.status = SolverStatus::kConverged;
+    if (next_beta.allFinite() && next_p.allFinite() && denominator > 0.0) {
+      beta = next_beta;
+      p = next_p;
+    } else {
+      sample.status = SolverStatus::kNonFinite;
+      ++result.failed_steps;
+      if (result.first_failure.empty()) {
+        result.first_failure = "t = " + std::to_string(t[k]) + " s: non-finite RLS update";
+      }
+    }
+    // ρ and its covariance by the delta method.
+    Jet3 beta_in[kMaxUnknowns], rho_out[kMaxEstimated];
+    for (int i = 0; i < nb; ++i) beta_in[i] = Jet3(beta(i));
+    Inverse(layout, truck, kappa, beta_in, rho_out);
+    // The Jacobian ∂ρ/∂β, column by column (β has up to 4 entries, the Jet 3 slots: two passes).
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxEstimated, kMaxUnknowns> inverse(
+        np, nb);
+    for (int first = 0; first < nb; first += kMaxEstimated) {
+      for (int i = 0; i < nb; ++i) {
+        beta_in[i] = Jet3(beta(i));
+        if (i >= first && i < first + kMaxEstimated) beta_in[i].v(i - first) = 1.0;
+      }
+      Inverse(layout, truck, kappa, beta_in, rho_out);
+      for (int j = 0; j < np; ++j) {
+        for (int i = first; i < std::min(nb, first + kMaxEstimated); ++i) {
+          inverse(j, i) = rho_out[j].v(i - first);
+        }
+      }
+    }
+    sample.estimate.resize(np);
+    for (int j = 0; j < np; ++j) sample.estimate(j) = rho_out[j].a;
+    sample.covariance = inverse * p * inverse.transpose();
+    sample.deviation = sample.covariance.diagonal().cwiseSqrt();
+    sample.step_time_us = std::chrono::duration<double, std::micro>(Clock::now() - begin).count();
+    result.samples.push_back(sample);
+  }
+  result.total_time_us =
+      std::chrono::duration<double, std::micro>(Clock::now() - run_begin).count();
+  return result;
+}
+
+}  // namespace longhaul

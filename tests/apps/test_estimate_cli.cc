@@ -1,0 +1,98 @@
+// `longhaul estimate` as a user meets it: every method writes the mhe columns and summary keys,
+// the same numbers as the library, and bad input gets one error line and no file.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "problems/atomic_file.h"
+#include "problems/measurement_log.h"
+#include "tests/support/cli_testing.h"
+
+namespace longhaul {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CliResult;
+using testing::ExpectOneErrorLine;
+using testing::Q;
+using testing::RunCli;
+using testing::Scratch;
+
+class EstimateCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    folder_ = new fs::path(Scratch("estimate"));
+    ASSERT_EQ(
+        RunCli("construct --kind rich --duration 60 --seed 3 --out " + Q(*folder_ / "rich.csv"))
+            .code,
+        0);
+  }
+  static void TearDownTestSuite() { delete folder_; }
+  static fs::path* folder_;
+};
+fs::path* EstimateCli::folder_ = nullptr;
+
+TEST_F(EstimateCli, EveryMethodWritesTheMheColumnsAndKeys) {
+  for (const char* method : {"ekf", "ukf", "rls", "batch", "mhe"}) {
+    const fs::path est = *folder_ / (std::string(method) + ".csv");
+    const fs::path summary = *folder_ / (std::string(method) + ".json");
+    const CliResult r =
+        RunCli(std::string("estimate --method ") + method + " --data " + Q(*folder_ / "rich.csv") +
+               " --estimate C_roll,CdAf,W --init C_roll=0.0072 --out " + Q(est) + " --summary " +
+               Q(summary));
+    ASSERT_EQ(r.code, 0) << method << ": " << r.err;
+    const MeasurementLog table =
+        ReadLog(est, {"t", "C_roll", "std_C_roll", "CdAf", "std_CdAf", "W", "std_W"});
+    EXPECT_GT(table.rows(), 400u) << method;
+    const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(summary));
+    for (const char* key : {"estimates", "std", "steps", "step_time_us"}) {
+      EXPECT_TRUE(j.contains(key)) << method << " " << key;
+    }
+    EXPECT_EQ(j["steps"].get<std::size_t>(), table.rows()) << method;
+    EXPECT_DOUBLE_EQ(j["estimates"]["CdAf"].get<double>(), table.Column("CdAf").back()) << method;
+    EXPECT_GT(table.Column("std_W").back(), 0.0) << method;
+  }
+}
+
+TEST_F(EstimateCli, OutputIsReproducible) {
+  const std::string base =
+      "estimate --method ukf --data " + Q(*folder_ / "rich.csv") + " --estimate CdAf --out ";
+  ASSERT_EQ(RunCli(base + Q(*folder_ / "a.csv")).code, 0);
+  ASSERT_EQ(RunCli(base + Q(*folder_ / "b.csv")).code, 0);
+  EXPECT_EQ(ReadWholeFile(*folder_ / "a.csv"), ReadWholeFile(*folder_ / "b.csv"));
+}
+
+TEST_F(EstimateCli, BadInputGetsOneErrorLineAndNoFile) {
+  const std::string data = " --data " + Q(*folder_ / "rich.csv");
+  const fs::path never = *folder_ / "never.csv";
+  CliResult r = RunCli("estimate --method kalman" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--method");
+  r = RunCli("estimate --method ekf --horizon 30" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--horizon does not apply to --method ekf");
+  r = RunCli("estimate --method rls --random-walk C_roll=1e-6" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "--random-walk does not apply");
+  r = RunCli("estimate --method ekf --arrival-weight 0" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "prior weight");
+  r = RunCli("estimate --method rls --forgetting C_roll=1.5" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "forgetting");
+  r = RunCli("estimate --method batch --solver rti" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 2);
+  // An output folder that does not exist: checked before any computation.
+  r = RunCli("estimate --method ekf" + data + " --out " + Q(*folder_ / "no" / "such.csv"));
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "does not exist");
+  // A window longer than the log.
+  r = RunCli("estimate --method rls --rls-window 5000" + data + " --out " + Q(never));
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "fewer than one RLS window");
+  EXPECT_FALSE(fs::exists(never));
+}
+
+}  // namespace
+}  // namespace longhaul
