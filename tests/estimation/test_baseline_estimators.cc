@@ -13,6 +13,7 @@
 #include "problems/constructed.h"
 #include "problems/random.h"
 #include "tests/estimation/window_fixtures.h"
+#include "tests/support/allocation_counter.h"
 
 namespace longhaul {
 namespace {
@@ -276,6 +277,24 @@ void ExpectConsistent(MheResult (*run)(const MeasurementLog&, const models::Truc
 
 TEST(BaselineEstimators, EkfIsConsistentOverSeeds) { ExpectConsistent(&RunEkf); }
 TEST(BaselineEstimators, UkfIsConsistentOverSeeds) { ExpectConsistent(&RunUkf); }
+
+// "Hot paths allocate nothing after construction": the EKF step is the filter's hot path.
+TEST(BaselineEstimators, EkfStepAllocatesNothing) {
+  const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 10.0, 1);
+  KalmanOptions options;
+  options.estimated = {kC, kA, kW};
+  ExtendedKalmanFilter filter(models::TruckParams{}, log.dt(), options);
+  filter.Reset({log.Column("s")[0], log.Column("v")[0]});
+  const std::size_t before = testing::AllocationCount();
+  bool ok = true;
+  for (std::size_t k = 0; k + 1 < log.rows(); ++k) {
+    ok = filter.Step({log.Column("tau")[k], log.Column("theta")[k]},
+                     {log.Column("s")[k + 1], log.Column("v")[k + 1]}) &&
+         ok;
+  }
+  EXPECT_EQ(testing::AllocationCount(), before);
+  EXPECT_TRUE(ok);
+}
 
 TEST(BaselineEstimators, ShortLogsAreInputErrors) {
   const MeasurementLog log = LinearLog(20, 1);
