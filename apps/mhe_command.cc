@@ -1,11 +1,12 @@
 // `longhaul mhe` (moving horizon estimation over a whole log), `longhaul solve-window` (one
 // window solved to convergence by one back end) and `longhaul compare` (the same window by every
-// back end, and one RTI step): parse, call estimation/, write the outputs.
+// back end, and one RTI step), and `longhaul estimate` (the MHE or a baseline estimator, issue 13):
+// parse, call estimation/, write the outputs.
 #include <unistd.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
@@ -500,7 +501,8 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
   reject("--rls-window", method == EstimatorMethod::kRls);
   reject("--forgetting", method == EstimatorMethod::kRls);
   if (batch && command.count("--solver") > 0 && a.solver == "rti") {
-    throw OptionError("--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
+    throw OptionError(
+        "--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
   }
   CheckOutputPath(a.out, "--out");
   CheckOutputPath(a.summary, "--summary");
