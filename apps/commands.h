@@ -26,6 +26,8 @@ void AddUncertaintyCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
 void AddFitPredictorCommand(CLI::App& app);
 void AddVectoLogCommand(CLI::App& app);
+void AddEstimateCommand(CLI::App& app);
+void AddStudyCommand(CLI::App& app);
 
 // A number for messages, reports and file comments with `significant` digits (%g).
 std::string FormatNumber(double value, int significant = 10);

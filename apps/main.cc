@@ -59,6 +59,8 @@ int main(int argc, char** argv) {
   longhaul::apps::AddEvaluateCommand(app);
   longhaul::apps::AddFitPredictorCommand(app);
   longhaul::apps::AddVectoLogCommand(app);
+  longhaul::apps::AddEstimateCommand(app);
+  longhaul::apps::AddStudyCommand(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;
