@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iterator>
+#include <limits>
 
 #include "prediction/number_text.h"
 #include "problems/errors.h"
@@ -153,15 +154,31 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
     }
   }
   const double ds = options.ds;
-  const auto requested = static_cast<std::size_t>(std::round(options.horizon / ds));
-  const auto reachable = static_cast<std::size_t>(std::floor((limit - s0) / ds + kCutTolerance));
-  const std::size_t n = std::min(requested, reachable);
+  // Grid positions s0 + i*ds carry a rounding error of up to eps*|s|; keeping it below 1e-3 of a
+  // step keeps them distinct and the steps equal to ds within 0.1 %. Far from the origin (a road
+  // at 1e300 m) no step small enough for the road is resolvable.
+  const double far = std::max(std::abs(s0), std::abs(std::min(limit, s0 + options.horizon)));
+  if (!(ds > 1e3 * std::numeric_limits<double>::epsilon() * far)) {
+    return Refuse(RoadPlanStatus::kInvalidOptions,
+                  "the step ds = " + NumberText(ds) + " m is too small to resolve positions near " +
+                      NumberText(far) + " m of " + name +
+                      " in double precision; use a larger step or positions nearer 0",
+                  plan, why);
+  }
+  // IsValid bounds the requested steps by 1e9; the reachable ones are bounded only by the road,
+  // whose length over ds may exceed any integer (a road from 0 to 1e300 m): compared as doubles,
+  // converted to an integer only once known to be at most the requested count.
+  const double requested_steps = std::round(options.horizon / ds);
+  const double reachable_steps = std::floor((limit - s0) / ds + kCutTolerance);
+  const auto requested = static_cast<std::size_t>(requested_steps);
+  const bool cut = requested_steps > reachable_steps;
+  const std::size_t n = cut ? static_cast<std::size_t>(reachable_steps) : requested;
 
   plan->s0 = s0;
   plan->ds = ds;
   plan->source = road.source;
   plan->requested_steps = requested;
-  plan->cut = requested > reachable ? limit_kind : HorizonCut::kNone;
+  plan->cut = cut ? limit_kind : HorizonCut::kNone;
   plan->cut_position = plan->cut == HorizonCut::kNone ? 0.0 : limit;
   plan->s.resize(n + 1);
   plan->vlim.resize(n + 1);

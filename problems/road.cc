@@ -57,6 +57,22 @@ class RoadBuilder {
                            " is not positive at a point that is not a stop (the speed limit must "
                            "be > 0 except at a stop; give the limit or a stop time > 0)");
     }
+    if (!road_.s.empty() && !std::isfinite(s - road_.s.front())) {
+      throw InputError(source_, s_place.line, s_place.column,
+                       "position " + text::FormatShortest(s) + " is too far from the first " +
+                           text::FormatShortest(road_.s.front()) +
+                           ": the road's length overflows a double (positions are metres; "
+                           "check the unit)");
+    }
+    if (!std::isfinite(alt) || (!road_.alt.empty() && !std::isfinite(alt - road_.alt.back()))) {
+      throw InputError(source_, s_place.line, s_place.column,
+                       "the altitude at position " + text::FormatShortest(s) +
+                           (std::isfinite(alt) ? " differs from the previous point's by more "
+                                                 "than a double holds"
+                                               : " is not finite (the grade over the distance "
+                                                 "from the previous point overflows)") +
+                           "; check the units of the altitude or grade");
+    }
     road_.s.push_back(s);
     road_.vlim.push_back(vlim);
     road_.alt.push_back(alt);
@@ -438,6 +454,11 @@ Road ReadRoad(const std::filesystem::path& path) {
 }
 
 void WriteRoadCsv(const std::filesystem::path& path, const Road& road) {
+  const std::string out = FormatRoadCsv(road);
+  WriteFileAtomically(path, [&out](std::ostream& stream) { stream << out; });
+}
+
+std::string FormatRoadCsv(const Road& road) {
   const std::size_t n = road.s.size();
   if (road.vlim.size() != n || road.alt.size() != n ||
       (!road.stop.empty() && road.stop.size() != n)) {
@@ -459,7 +480,7 @@ void WriteRoadCsv(const std::filesystem::path& path, const Road& road) {
     }
     out += '\n';
   }
-  WriteFileAtomically(path, [&out](std::ostream& stream) { stream << out; });
+  return out;
 }
 
 }  // namespace longhaul

@@ -39,5 +39,7 @@ Road ReadRoad(const std::filesystem::path& path);
 // Writes the road in the CSV format (s,vlim,alt; a stop column `stop` is added when the road has
 // a stop); written beside and renamed.
 void WriteRoadCsv(const std::filesystem::path& path, const Road& road);
+// The text WriteRoadCsv writes; ParseRoad reads it back to the same values.
+std::string FormatRoadCsv(const Road& road);
 
 }  // namespace longhaul

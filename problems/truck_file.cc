@@ -121,6 +121,31 @@ std::vector<KeyAt> TopLevelKeys(std::string_view text) {
   return keys;
 }
 
+// The deepest nesting of arrays and objects a truck file may have. The deepest valid file is
+// truck -> powertrain -> gearbox/engine -> table -> row: 5 levels; 64 leaves room for any layout
+// a user might write while keeping nlohmann-json's recursive parser (and the recursive dump and
+// compare of the result) far from the stack's end.
+constexpr std::size_t kMaxJsonDepth = 64;
+
+// The offset of the first '[' or '{' that opens a level deeper than kMaxJsonDepth, outside
+// strings; npos when the nesting stays within it. Runs before json::parse, whose recursion a
+// deeply nested file (e.g. 300 000 '[') would otherwise overflow.
+std::size_t TooDeepAt(std::string_view text) {
+  std::size_t depth = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') {
+      ++i;
+      while (i < text.size() && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
+    } else if (c == '{' || c == '[') {
+      if (++depth > kMaxJsonDepth) return i;
+    } else if ((c == '}' || c == ']') && depth > 0) {
+      --depth;
+    }
+  }
+  return std::string_view::npos;
+}
+
 // The JSON type of a value, for messages.
 std::string Describe(const json& value) {
   std::string dumped = value.dump();
@@ -152,6 +177,14 @@ TruckFile ParseTruck(std::string_view file_text, const std::string& source) {
     throw InputError(source, 0, 0,
                      "the file is empty (write a JSON object such as {\"m\": 40000}; {} gives the "
                      "Table 6.1 truck)");
+  }
+  if (const std::size_t deep = TooDeepAt(file_text); deep != std::string_view::npos) {
+    const Position at = PositionOf(file_text, deep);
+    throw InputError(source, at.line, at.column,
+                     "the JSON nests arrays and objects more than " +
+                         std::to_string(kMaxJsonDepth) +
+                         " levels deep here (a truck file needs at most 5); remove the extra "
+                         "brackets");
   }
   json document;
   try {

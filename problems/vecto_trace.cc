@@ -5,18 +5,20 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
-#include <sstream>
 
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
+#include "problems/text_fields.h"
 
 namespace longhaul {
 namespace {
 
-// A VECTO CSV: header names (trimmed, byte order mark dropped) and the rows as text fields.
+// A VECTO CSV: header names (trimmed, byte order mark dropped) and the rows as text fields, each
+// row with its line number.
 struct CsvTable {
   std::vector<std::string> names;
   std::vector<std::vector<std::string>> rows;
+  std::vector<std::size_t> row_lines;
 
   std::size_t Index(const std::string& name, const std::string& source) const {
     const auto found = std::find(names.begin(), names.end(), name);
@@ -34,31 +36,35 @@ std::string Trim(std::string text) {
   return text;
 }
 
-CsvTable ReadCsv(const std::filesystem::path& path) {
-  std::string content = ReadWholeFile(path);
-  if (content.rfind("\xEF\xBB\xBF", 0) == 0) content.erase(0, 3);
-  std::istringstream in(content);
-  std::string line;
+CsvTable ParseCsv(std::string_view file_text, const std::string& source) {
+  const std::vector<text::Line> lines = text::SplitLines(file_text);
+  if (lines.empty()) throw InputError(source, 0, 0, "the file is empty");
   CsvTable table;
-  if (!std::getline(in, line)) throw InputError(path.string(), 0, 0, "the file is empty");
-  std::stringstream header(line);
-  std::string field;
-  while (std::getline(header, field, ',')) table.names.push_back(Trim(field));
-  while (std::getline(in, line)) {
-    if (Trim(line).empty()) continue;
+  for (const std::string_view field : text::SplitFields(lines.front().text)) {
+    table.names.push_back(Trim(std::string(field)));
+  }
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    if (text::IsBlank(lines[i].text)) continue;
     std::vector<std::string> row;
-    std::stringstream fields(line);
-    while (std::getline(fields, field, ',')) row.push_back(Trim(field));
+    for (const std::string_view field : text::SplitFields(lines[i].text)) {
+      row.push_back(Trim(std::string(field)));
+    }
     row.resize(table.names.size());
     table.rows.push_back(std::move(row));
+    table.row_lines.push_back(lines[i].number);
   }
   return table;
 }
 
-// A field as a number; VECTO writes "-" where a value does not apply (read as 0).
-double Number(const std::string& field) {
+// A field as a number; VECTO writes "-" where a value does not apply (read as 0). Anything else
+// must be a finite number: an InputError at its line and column otherwise.
+double Number(const std::string& field, const std::string& source, std::size_t line,
+              std::size_t column) {
   if (field.empty() || field == "-") return 0.0;
-  return std::strtod(field.c_str(), nullptr);
+  double value = 0.0;
+  const std::string why = text::ParseFiniteNumber(field, &value);
+  if (!why.empty()) throw InputError(source, line, column + 1, why);
+  return value;
 }
 
 double Interpolate(const std::vector<double>& x, const std::vector<double>& y, double at) {
@@ -82,8 +88,11 @@ void OnDistance(const std::vector<double>& s, const std::vector<double>& v, std:
 }  // namespace
 
 VectoTrace ReadVectoTrace(const std::filesystem::path& path) {
-  const std::string source = path.string();
-  const CsvTable table = ReadCsv(path);
+  return ParseVectoTrace(ReadWholeFile(path), path.string());
+}
+
+VectoTrace ParseVectoTrace(std::string_view file_text, const std::string& source) {
+  const CsvTable table = ParseCsv(file_text, source);
   const std::size_t time = table.Index("time [s]", source);
   const std::size_t distance = table.Index("dist [m]", source);
   const std::size_t speed = table.Index("v_act [km/h]", source);
@@ -91,12 +100,16 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path) {
   const std::size_t power = table.Index("Pwheel [kW]", source);
   VectoTrace trace;
   trace.source = source;
-  for (const std::vector<std::string>& row : table.rows) {
-    trace.time.push_back(Number(row[time]));
-    trace.distance.push_back(Number(row[distance]));
-    trace.speed.push_back(Number(row[speed]) / 3.6);
-    trace.gear.push_back(Number(row[gear]));
-    trace.wheel_power.push_back(1000.0 * Number(row[power]));
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const std::vector<std::string>& row = table.rows[r];
+    const auto number = [&](std::size_t column) {
+      return Number(row[column], source, table.row_lines[r], column);
+    };
+    trace.time.push_back(number(time));
+    trace.distance.push_back(number(distance));
+    trace.speed.push_back(number(speed) / 3.6);
+    trace.gear.push_back(number(gear));
+    trace.wheel_power.push_back(1000.0 * number(power));
   }
   if (trace.time.size() < 2) throw InputError(source, 0, 0, "the trace has fewer than two rows");
   return trace;
@@ -105,7 +118,7 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path) {
 VectoSums ReadVectoSums(const std::filesystem::path& path, const std::string& cycle,
                         double loading) {
   const std::string source = path.string();
-  const CsvTable table = ReadCsv(path);
+  const CsvTable table = ParseCsv(ReadWholeFile(path), source);
   const std::size_t cycle_column = table.Index("Cycle [-]", source);
   const std::size_t loading_column = table.Index("Loading [kg]", source);
   const std::size_t time = table.Index("time [s]", source);
@@ -115,15 +128,19 @@ VectoSums ReadVectoSums(const std::filesystem::path& path, const std::string& cy
   const std::size_t brake = table.Index("Ebrake [kWh]", source);
   const std::size_t positive = table.Index("PwheelPos [kW]", source);
   constexpr double kWh = 3.6e6;
-  for (const std::vector<std::string>& row : table.rows) {
-    if (row[cycle_column] != cycle || Number(row[loading_column]) != loading) continue;
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const std::vector<std::string>& row = table.rows[r];
+    const auto number = [&](std::size_t column) {
+      return Number(row[column], source, table.row_lines[r], column);
+    };
+    if (row[cycle_column] != cycle || number(loading_column) != loading) continue;
     VectoSums sums;
-    sums.time = Number(row[time]);
-    sums.distance = 1000.0 * Number(row[distance]);
-    sums.roll = -kWh * Number(row[roll]);
-    sums.air = -kWh * Number(row[air]);
-    sums.brake = -kWh * Number(row[brake]);
-    sums.wheel_positive = 1000.0 * Number(row[positive]) * sums.time;
+    sums.time = number(time);
+    sums.distance = 1000.0 * number(distance);
+    sums.roll = -kWh * number(roll);
+    sums.air = -kWh * number(air);
+    sums.brake = -kWh * number(brake);
+    sums.wheel_positive = 1000.0 * number(positive) * sums.time;
     return sums;
   }
   throw InputError(

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "problems/measurement_log.h"
@@ -27,6 +28,9 @@ struct VectoTrace {
 
 // Throws InputError naming the file if it cannot be read or lacks one of the columns.
 VectoTrace ReadVectoTrace(const std::filesystem::path& path);
+// The same from a file's text; `source` names it in errors. Every field the trace uses is a
+// finite number or VECTO's "-" (read as 0); otherwise an InputError at its line and column.
+VectoTrace ParseVectoTrace(std::string_view text, const std::string& source);
 
 // One .vsum row [SI, energies as positive J where VECTO writes them negative].
 struct VectoSums {
