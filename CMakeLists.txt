@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(LONGHAUL_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LONGHAUL_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(LONGHAUL_FUZZ "Build the libFuzzer targets under fuzz/ (clang; `make fuzz`)" OFF)
 
 # A missing dependency stops the configure step with the Debian package that provides it.
 # scripts/install-deps installs all of them.
@@ -70,3 +71,6 @@ if(LONGHAUL_BUILD_BENCHMARKS)
   longhaul_require(benchmark_FOUND libbenchmark-dev "Google Benchmark")
   add_subdirectory(benchmarks)
 endif()
+
+# Fuzz targets: libFuzzer executables with LONGHAUL_FUZZ, corpus replays among the tests otherwise.
+add_subdirectory(fuzz)

@@ -110,6 +110,10 @@ VectoTrace ParseVectoTrace(std::string_view file_text, const std::string& source
     trace.speed.push_back(number(speed) / 3.6);
     trace.gear.push_back(number(gear));
     trace.wheel_power.push_back(1000.0 * number(power));
+    if (!std::isfinite(trace.wheel_power.back())) {
+      throw InputError(source, table.row_lines[r], power + 1,
+                       "'" + row[power] + "' kW overflows a double in W; write a finite power");
+    }
   }
   if (trace.time.size() < 2) throw InputError(source, 0, 0, "the trace has fewer than two rows");
   return trace;
