@@ -17,6 +17,7 @@ add_executable(longhaul
   predict_command.cc
   prediction_options.cc
   simulate_command.cc
+  size_limits.cc
   uncertainty_command.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)

@@ -1,9 +1,11 @@
 // `longhaul construct`: constructed data of Section 6.1.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/size_limits.h"
 #include "problems/constructed.h"
 #include "problems/driver_data.h"
 #include "problems/errors.h"
@@ -37,6 +39,12 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
 }
 
 void Run(const ConstructArguments& a) {
+  if (a.dt > 0.0 && std::isfinite(a.duration)) {  // otherwise the options' own check says why
+    CheckMemory((a.duration / a.dt + 1.0) * kBytesPerLogRow,
+                "--duration " + FormatNumber(a.duration) + " s at --dt " + FormatNumber(a.dt) +
+                    " s (" + FormatNumber(a.duration / a.dt + 1.0, 3) + " rows)",
+                "use a larger --dt or a shorter --duration");
+  }
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   if (a.kind == "driver1" || a.kind == "driver2") {
     const bool second = a.kind == "driver2";

@@ -1,9 +1,11 @@
 // The options of the prediction commands; see prediction_options.h.
 #include "apps/prediction_options.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "apps/commands.h"
+#include "apps/size_limits.h"
 #include "problems/errors.h"
 #include "problems/road.h"
 
@@ -79,7 +81,18 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
                       "faster)");
   }
 
-  const Road road = ReadRoad(a.road);  // InputError (exit 1) for a bad file
+  const Road road = ReadRoad(a.road);   // InputError (exit 1) for a bad file
+  if (a.ds > 0.0 && a.horizon > 0.0) {  // otherwise the plan's own check says what is wrong
+    // The steps the plan will hold: the horizon's, or fewer where the road (its end) cuts it.
+    const double s0 = a.s0.value_or(road.s.front());
+    const double requested = std::round(a.horizon / a.ds);
+    const double reachable = std::floor((road.s.back() - s0) / a.ds) + 1.0;
+    const double steps = std::min(requested, std::max(reachable, 1.0));
+    CheckMemory(steps * kBytesPerPlanStep,
+                "--horizon " + FormatNumber(a.horizon) + " m over --ds " + FormatNumber(a.ds) +
+                    " m (" + FormatNumber(steps, 3) + " steps on " + a.road + ")",
+                "use a larger --ds or a shorter --horizon");
+  }
   setup.truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   loop.truck = setup.truck.params;
   setup.plan = prediction::MakeRoadPlan(road, {a.s0.value_or(road.s.front()), a.horizon, a.ds});

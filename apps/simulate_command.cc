@@ -1,5 +1,6 @@
 // `longhaul simulate`: the reference plant (problems/plant.h) drives a truck along a road and
 // writes the measurement log; optionally a JSON summary (energies, shifts, times).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/size_limits.h"
 #include "problems/atomic_file.h"
 #include "problems/default_road.h"
 #include "problems/errors.h"
@@ -101,6 +103,21 @@ void Run(const SimulateArguments& a) {
   const Road road = a.road.empty() ? DefaultRoad() : ReadRoad(a.road);
   const PlantTruck truck =
       a.truck.empty() ? MakePlantTruck(DefaultTruck()) : ReadPlantTruck(a.truck);
+  {
+    // A lower bound of the drive's rows: the road at its highest speed limit, plus its stops.
+    double fastest = 0.0;
+    double stopped = 0.0;
+    for (std::size_t j = 0; j < road.size(); ++j) {
+      fastest = std::max(fastest, road.vlim[j]);
+      if (j < road.stop.size()) stopped += road.stop[j];
+    }
+    const double rows = (road.length() / fastest + stopped) / a.dt;
+    CheckMemory(rows * kBytesPerLogRow,
+                "driving " + road.source + " (" + FormatNumber(road.length(), 3) +
+                    " m at no more than " + FormatNumber(fastest, 3) + " m/s) at --dt " +
+                    FormatNumber(a.dt) + " s",
+                "use a larger --dt or a shorter road");
+  }
   options.progress = [&road](double fraction) {
     Progress("simulate", FormatNumber(std::round(100 * fraction), 3) + " % of " + road.source);
   };

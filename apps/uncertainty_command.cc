@@ -11,6 +11,7 @@
 
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
+#include "apps/size_limits.h"
 #include "prediction/uncertainty.h"
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
@@ -65,6 +66,10 @@ void Run(const UncertaintyArguments& a) {
   }
   if (!linear && a.samples < 2) {
     throw OptionError("--samples " + std::to_string(a.samples) + " must be at least 2");
+  }
+  if (!linear) {
+    CheckMemory(static_cast<double>(a.samples) * kBytesPerSample,
+                "--samples " + std::to_string(a.samples), "use fewer samples");
   }
   const PredictionSetup setup = SetUpPrediction(a.prediction, "uncertainty");
   const prediction::UncertaintyDeviations deviations;  // Table 5.1

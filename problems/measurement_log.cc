@@ -37,6 +37,18 @@ std::string_view Unquote(std::string_view name) {
   return name;
 }
 
+// The first character a column name may not hold (npos if none): a control character (a line
+// break, a NUL, ...), ',' (the separator), '"' (the reader drops surrounding quotes, so a name
+// holding them would not read back) or '#' (a header starting with it would be a comment). What
+// the reader refuses, the writer refuses too, so every log written reads back.
+std::size_t BadNameCharacter(std::string_view name) {
+  for (std::size_t i = 0; i < name.size(); ++i) {
+    const auto c = static_cast<unsigned char>(name[i]);
+    if (c < 0x20 || c == 0x7f || c == ',' || c == '"' || c == '#') return i;
+  }
+  return std::string_view::npos;
+}
+
 std::string Join(const std::vector<std::string>& names) {
   std::string joined;
   for (const std::string& name : names) {
@@ -144,6 +156,15 @@ MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
       throw InputError(source, header_line.number, column,
                        "header column " + std::to_string(column) +
                            " has no name (remove the extra comma or name the column)");
+    }
+    if (const std::size_t bad = BadNameCharacter(name); bad != std::string_view::npos) {
+      char code[8];
+      std::snprintf(code, sizeof(code), "0x%02x", static_cast<unsigned char>(name[bad]));
+      throw InputError(source, header_line.number, column,
+                       "header column " + std::to_string(column) + " has a name with character " +
+                           code +
+                           " (control characters, '\"' inside a name and '#' are not allowed; "
+                           "name the column with plain text)");
     }
     const auto previous = std::find(names.begin(), names.end(), name);
     if (previous != names.end()) {
@@ -269,10 +290,11 @@ std::string FormatLog(const MeasurementLog& log, const std::vector<std::string>&
     }
   }
   for (const std::string& name : log.names()) {
-    if (name.find_first_of(",\n\r#") != std::string::npos || text::Trim(name) != name) {
+    if (name.empty() || BadNameCharacter(name) != std::string_view::npos ||
+        text::Trim(name) != name) {
       throw std::invalid_argument("FormatLog: column name '" + name +
-                                  "' cannot be written to CSV (a comma, '#', line break or "
-                                  "surrounding space)");
+                                  "' cannot be written to CSV (empty, or a comma, '#', '\"', "
+                                  "control character or surrounding space)");
     }
   }
   out += Join(log.names()) + "\n";

@@ -176,6 +176,24 @@ TEST(RoundTrip, TruckAndPowertrainReadBackToTheSameValues) {
   EXPECT_EQ(FormatTruck(table61), FormatTruck(DefaultTruck()));
 }
 
+// Found by fuzz_measurement_log (fuzz/corpus/measurement_log/crash_control_character_in_name):
+// the reader took a column name with control characters that FormatLog then refused to write.
+TEST(HardenedLog, ColumnNamesTheWriterCannotWriteAreRefusedByTheReader) {
+  EXPECT_TRUE(ThrowsInputError(
+      [] { ParseLog(std::string("\"t\",\"v\"\r\x02\0x\n0,1\n1,2\n", 20), "l.csv", {}); }, "l.csv",
+      1, 2, "character 0x22"));
+  EXPECT_TRUE(ThrowsInputError([] { ParseLog("t,v\x01\n0,1\n1,2\n", "l.csv", {}); }, "l.csv", 1, 2,
+                               "character 0x01"));
+  EXPECT_TRUE(ThrowsInputError([] { ParseLog("t,\"\"v\"\"\n0,1\n1,2\n", "l.csv", {}); }, "l.csv", 1,
+                               2, "character 0x22"));
+  EXPECT_TRUE(ThrowsInputError([] { ParseLog("t,v#2\n0,1\n1,2\n", "l.csv", {}); }, "l.csv", 1, 2,
+                               "character 0x23"));
+  MeasurementLog log;
+  log.AddColumn("t", {0.0, 1.0});
+  log.AddColumn("a\"b", {0.0, 1.0});
+  EXPECT_THROW(FormatLog(log), std::invalid_argument);
+}
+
 // --- The VECTO trace reader: fields checked where they are. -----------------------------------
 
 TEST(HardenedVectoTrace, BadFieldIsALocatedError) {

@@ -1,0 +1,29 @@
+// The memory budget of the commands (apps/size_limits.h).
+#include "apps/size_limits.h"
+
+#include <unistd.h>
+
+#include <cmath>
+
+#include "apps/commands.h"
+#include "problems/errors.h"
+
+namespace longhaul::apps {
+
+double MemoryBudgetBytes() {
+  const long pages = ::sysconf(_SC_PHYS_PAGES);
+  const long page_size = ::sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page_size <= 0) return 1024.0 * 1024.0 * 1024.0;
+  return 0.5 * static_cast<double>(pages) * static_cast<double>(page_size);
+}
+
+void CheckMemory(double bytes, const std::string& what, const std::string& hint) {
+  const double budget = MemoryBudgetBytes();
+  if (std::isfinite(bytes) && bytes <= budget) return;
+  constexpr double kGigabyte = 1e9;
+  throw OptionError(what + " needs about " + FormatNumber(bytes / kGigabyte, 3) +
+                    " GB of memory; the limit is " + FormatNumber(budget / kGigabyte, 3) +
+                    " GB (half this machine's memory); " + hint);
+}
+
+}  // namespace longhaul::apps
