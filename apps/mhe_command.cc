@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/size_limits.h"
 #include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
 #include "estimation/window_solver.h"
@@ -182,6 +183,13 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
 }
 
 void RunMheCommand(const MheArguments& a) {
+  if (a.kkt == "dense" && a.horizon > 0) {
+    // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
+    // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 3.
+    const double n = static_cast<double>(a.horizon) * (6.0 + 2.0 * 3.0) + 2.0;
+    CheckMemory(4.0 * n * n * 8.0, "--horizon " + std::to_string(a.horizon) + " with --kkt dense",
+                "use --kkt riccati or sparse (memory linear in N) or a shorter --horizon");
+  }
   Setup setup = Resolve(a);
   MheOptions options;
   options.estimated = setup.estimated;

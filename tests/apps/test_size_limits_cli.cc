@@ -88,5 +88,14 @@ TEST(SizeLimitsCli, SimulatedDriveBeyondMemoryIsRefused) {
   ExpectRefused({"simulate --road " + Q(LongRoad(folder)), "driving"}, folder / "s.csv");
 }
 
+TEST(SizeLimitsCli, DenseKktHorizonBeyondMemoryIsRefused) {
+  const fs::path folder = testing::Scratch("size_mhe");
+  const fs::path log = folder / "log.csv";
+  ASSERT_EQ(RunCli("construct --kind rich --duration 20 --out " + Q(log)).code, 0);
+  // N = 100 000: the dense KKT matrix alone is 1.2e6 squared doubles, 11 TB.
+  ExpectRefused({"mhe --data " + Q(log) + " --horizon 100000 --kkt dense", "--kkt dense"},
+                folder / "e.csv");
+}
+
 }  // namespace
 }  // namespace longhaul
