@@ -17,6 +17,7 @@ add_executable(longhaul
   predict_command.cc
   prediction_options.cc
   simulate_command.cc
+  size_limits.cc
   uncertainty_command.cc
   evaluate_command.cc
   study_command.cc

@@ -47,6 +47,22 @@ Position PositionOf(std::string_view text, std::size_t offset) {
 }
 
 // Where each key of the top-level object starts (the offset of its opening quote), in order.
+std::size_t TooDeepAt(std::string_view text, std::size_t max_depth) {
+  std::size_t depth = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') {
+      ++i;
+      while (i < text.size() && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
+    } else if (c == '{' || c == '[') {
+      if (++depth > max_depth) return i;
+    } else if ((c == '}' || c == ']') && depth > 0) {
+      --depth;
+    }
+  }
+  return std::string_view::npos;
+}
+
 std::vector<KeyAt> TopLevelKeys(std::string_view text) {
   std::vector<KeyAt> keys;
   int depth = 0;

@@ -31,6 +31,11 @@ struct KeyAt {
 };
 std::vector<KeyAt> TopLevelKeys(std::string_view text);
 
+// The offset of the first '[' or '{' that opens a level deeper than `max_depth`, outside strings;
+// npos when the nesting stays within it. The readers call it before json::parse, whose recursion
+// a deeply nested file (e.g. 300 000 '[') would otherwise overflow.
+std::size_t TooDeepAt(std::string_view text, std::size_t max_depth);
+
 // The JSON type of a value, for messages.
 std::string Describe(const nlohmann::json& value);
 

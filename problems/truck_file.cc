@@ -57,6 +57,12 @@ std::string AllowedKeys() {
   return allowed + "description, powertrain";
 }
 
+// The deepest nesting of arrays and objects a truck file may have. The deepest valid file is
+// truck -> powertrain -> gearbox/engine -> table -> row: 5 levels; 64 leaves room for any layout
+// a user might write while keeping nlohmann-json's recursive parser (and the recursive dump and
+// compare of the result) far from the stack's end.
+constexpr std::size_t kMaxJsonDepth = 64;
+
 }  // namespace
 
 TruckFile DefaultTruck() { return TruckFile{}; }
@@ -68,6 +74,14 @@ TruckFile ParseTruck(std::string_view file_text, const std::string& source) {
     throw InputError(source, 0, 0,
                      "the file is empty (write a JSON object such as {\"m\": 40000}; {} gives the "
                      "Table 6.1 truck)");
+  }
+  if (const std::size_t deep = json_text::TooDeepAt(file_text, kMaxJsonDepth); deep != std::string_view::npos) {
+    const Position at = PositionOf(file_text, deep);
+    throw InputError(source, at.line, at.column,
+                     "the JSON nests arrays and objects more than " +
+                         std::to_string(kMaxJsonDepth) +
+                         " levels deep here (a truck file needs at most 5); remove the extra "
+                         "brackets");
   }
   json document;
   try {

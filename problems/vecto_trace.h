@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "problems/measurement_log.h"
@@ -30,6 +31,9 @@ struct VectoTrace {
 
 // Throws InputError naming the file if it cannot be read or lacks one of the columns.
 VectoTrace ReadVectoTrace(const std::filesystem::path& path);
+// The same from a file's text; `source` names it in errors. Every field the trace uses is a
+// finite number or VECTO's "-" (read as 0); otherwise an InputError at its line and column.
+VectoTrace ParseVectoTrace(std::string_view text, const std::string& source);
 
 // The trace as a measurement log (docs/formats.md, "Measurement log"), the columns that
 // `longhaul evaluate` and `fit-predictor` read: t [s], s [m] (dist), v [m/s] (v_act), p [W]
