@@ -62,7 +62,7 @@ test-sanitize: deps $(SANITIZE_DIR)/build.ninja
 # that made it, saved as $(FUZZ_DIR)/crash-* ; add it to the corpus once fixed.
 FUZZ_DIR ?= build-fuzz
 FUZZ_SECONDS ?= 60
-FUZZ_TARGETS = measurement_log road_csv road_matrix road_vdri road_plan truck powertrain vecto_trace
+FUZZ_TARGETS = measurement_log road_csv road_matrix road_vdri road_plan truck powertrain vecto_trace driver_file study_spec
 FUZZ_FLAGS = -fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow -fno-sanitize-recover=all
 
 $(FUZZ_DIR)/build.ninja: | deps

@@ -41,3 +41,5 @@ longhaul_add_fuzz_target(truck SOURCES fuzz_truck.cc LIBS longhaul_problems)
 longhaul_add_fuzz_target(powertrain SOURCES fuzz_truck.cc LIBS longhaul_problems
   DEFINITIONS LONGHAUL_FUZZ_POWERTRAIN)
 longhaul_add_fuzz_target(vecto_trace SOURCES fuzz_vecto_trace.cc LIBS longhaul_problems)
+longhaul_add_fuzz_target(driver_file SOURCES fuzz_driver_file.cc LIBS longhaul_prediction)
+longhaul_add_fuzz_target(study_spec SOURCES fuzz_study_spec.cc LIBS longhaul_estimation)
