@@ -19,6 +19,7 @@ add_executable(longhaul
   simulate_command.cc
   uncertainty_command.cc
   evaluate_command.cc
+  demo_drive_evaluation.cc
 )
 target_link_libraries(longhaul PRIVATE longhaul_prediction longhaul_estimation longhaul_problems)
 if(TARGET CLI11::CLI11)

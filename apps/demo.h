@@ -52,6 +52,10 @@ std::string DemoUncertainty(const DemoContext& context);
 // scaling with N, robustness from poor initial guesses (issue 4).
 std::string DemoSolvers(const DemoContext& context);
 
+// Drivers #1, #2 and #3 (defaults) predicting the reference plant's drive and VECTO's
+// reference-loading trace: the evaluation's table and a Fig. 6.20-style stretch (issue 12).
+std::string DemoDriveEvaluation(const DemoContext& context);
+
 // Every section, in report order.
 std::vector<DemoSection> DemoSections();
 

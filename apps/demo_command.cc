@@ -129,6 +129,7 @@ std::vector<DemoSection> DemoSections() {
       {"reference plant", DemoPlant},
       {"prediction", DemoPrediction},
       {"uncertainty", DemoUncertainty},
+      {"drive evaluation", DemoDriveEvaluation},
   };
 }
 

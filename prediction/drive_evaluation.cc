@@ -183,6 +183,41 @@ std::vector<double> StartPositions(const MeasuredDrive& drive, double from, doub
   return starts;
 }
 
+const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor& predictor,
+                                          const MeasuredDrive& drive,
+                                          Driver3Integrator* integrator, Prediction* out,
+                                          Driver3Trace* trace) {
+  const double s0 = plan.s0;
+  InitialState start;
+  start.v = drive.SpeedAt(s0);
+  double power = drive.PowerAt(s0);
+  if (predictor.start_window > 0.0) {
+    const int samples = 1 + static_cast<int>(predictor.start_window);
+    double sum_v = 0.0, sum_p = 0.0;
+    for (int k = 0; k < samples; ++k) {
+      sum_v += drive.SpeedAt(s0 - k);
+      sum_p += drive.PowerAt(s0 - k);
+    }
+    start.v = sum_v / samples;
+    power = sum_p / samples;
+  }
+  const double error = plan.vlim.front() - start.v;
+  if (predictor.driver == 3) {
+    start.I = Driver3IntegratorFromPower(predictor.loop3.driver, power, error);
+    const int gear = drive.GearAt(s0);
+    const int gears =
+        predictor.loop3.has_powertrain ? predictor.loop3.powertrain.gear_count() : 0;
+    integrator->set_gear(gear >= 1 && gear <= gears ? gear : 0);
+    integrator->Predict(plan, predictor.loop3, start, out, trace);
+  } else {
+    start.I = IntegratorFromPower(predictor.loop, power, error);
+    ThesisIntegratorOptions thesis;
+    thesis.speed_floor = predictor.speed_floor;
+    PredictThesisForm(plan, predictor.loop, start, out, thesis);
+  }
+  return out->summary;
+}
+
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
                              double horizon, const MeasuredDrive* reference) {
@@ -198,8 +233,6 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
   Prediction out;
   Driver3Trace trace;
   Driver3Integrator integrator({predictor.speed_floor, 0});
-  ThesisIntegratorOptions thesis;
-  thesis.speed_floor = predictor.speed_floor;
   const double r =
       predictor.driver == 3 ? predictor.loop3.truck.r_wheel : predictor.loop.truck.r_wheel;
   for (double s0 : starts) {
@@ -214,31 +247,7 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
       ++result.skipped_stop;
       continue;
     }
-    InitialState start;
-    start.v = drive.SpeedAt(s0);
-    double power = drive.PowerAt(s0);
-    if (predictor.start_window > 0.0) {
-      const int samples = 1 + static_cast<int>(predictor.start_window);
-      double sum_v = 0.0, sum_p = 0.0;
-      for (int k = 0; k < samples; ++k) {
-        sum_v += drive.SpeedAt(s0 - k);
-        sum_p += drive.PowerAt(s0 - k);
-      }
-      start.v = sum_v / samples;
-      power = sum_p / samples;
-    }
-    const double error = plan.vlim.front() - start.v;
-    if (predictor.driver == 3) {
-      start.I = Driver3IntegratorFromPower(predictor.loop3.driver, power, error);
-      const int gear = drive.GearAt(s0);
-      const int gears =
-          predictor.loop3.has_powertrain ? predictor.loop3.powertrain.gear_count() : 0;
-      integrator.set_gear(gear >= 1 && gear <= gears ? gear : 0);
-      integrator.Predict(plan, predictor.loop3, start, &out, &trace);
-    } else {
-      start.I = IntegratorFromPower(predictor.loop, power, error);
-      PredictThesisForm(plan, predictor.loop, start, &out, thesis);
-    }
+    PredictFromDrive(plan, predictor, drive, &integrator, &out, &trace);
     if (!out.summary.ok()) {
       ++result.failed;
       continue;

@@ -28,6 +28,7 @@
 #include "prediction/driver3_integrator.h"
 #include "prediction/driver_file.h"
 #include "prediction/prediction.h"
+#include "prediction/road_plan.h"
 #include "problems/measurement_log.h"
 #include "problems/road.h"
 
@@ -102,6 +103,15 @@ std::vector<double> StartPositions(const MeasuredDrive& drive, double from, doub
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
                              double horizon, const MeasuredDrive* reference = nullptr);
+
+// One prediction from the drive's state at plan.s.front(), exactly as EvaluatePredictor makes
+// each of its predictions (the start state from the log, the start window, the log's gear for
+// #3), into `out` (and, for #3, `trace` if not null). `integrator` runs closed loop #3; #1 and #2
+// ignore it. For a figure of one stretch.
+const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor& predictor,
+                                          const MeasuredDrive& drive,
+                                          Driver3Integrator* integrator, Prediction* out,
+                                          Driver3Trace* trace = nullptr);
 
 struct PredictorFit {
   Predictor predictor;  // with the fitted parameters

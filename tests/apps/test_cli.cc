@@ -106,10 +106,10 @@ TEST(Cli, DemoWritesTheReportAndItsFigures) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("[1/"), std::string::npos) << "progress lines on stderr";
   const std::string report = ReadWholeFile(folder / "report.md");
-  for (const char* name :
-       {"fig_rich_data.png", "fig_poor_data.png", "rich.csv", "poor.csv",
-        "fig_uncertainty_final_v.png", "fig_uncertainty_final_tau.png", "fig_uncertainty_bands.png",
-        "fig_uncertainty_mean_bands.png", "uncertainty_bands.csv"}) {
+  for (const char* name : {"fig_rich_data.png", "fig_poor_data.png", "rich.csv", "poor.csv",
+                           "fig_uncertainty_final_v.png", "fig_uncertainty_final_tau.png",
+                           "fig_uncertainty_bands.png", "fig_uncertainty_mean_bands.png",
+                           "uncertainty_bands.csv", "fig_drivers_plant.png", "drivers_plant.csv"}) {
     EXPECT_TRUE(fs::exists(folder / name)) << name;
     EXPECT_NE(report.find(name), std::string::npos) << name;
   }
