@@ -288,6 +288,45 @@ TEST(DriveEvaluation, APredictionEvaluatedOnItselfHasNoError) {
   EXPECT_EQ(e.at[0].horizon, 1000.0);
 }
 
+// PredictFromDrive (the demo's stretch figure) starts where EvaluatePredictor does: from the log's
+// speed, power and gear at s0. A log written from a closed-loop #3 prediction that starts in the
+// log's gear is predicted again row for row (rounding only: the integrator state is rebuilt from
+// p_0, a few ulp of 1e5 W), with the same shifts.
+TEST(DriveEvaluation, PredictFromDriveStartsFromTheLogsStateAndGear) {
+  const Road road = MakeRoad({{0, 22, 0}, {1000, 22, 0}, {2500, 22, 60}, {5000, 22, 40}});
+  const RoadPlan plan = MakeRoadPlan(road, {0.0, 4000.0, 1.0});
+  Predictor predictor;
+  predictor.driver = 3;
+  predictor.loop3 = VectoLoop();
+  const double v0 = 21.0, p0 = 100000.0;
+  const InitialState start{
+      v0, Driver3IntegratorFromPower(predictor.loop3.driver, p0, plan.vlim[0] - v0), 0.0};
+  Driver3Integrator integrator;  // starts in the shift strategy's gear
+  Prediction out;
+  Driver3Trace trace;
+  ASSERT_TRUE(integrator.Predict(plan, predictor.loop3, start, &out, &trace).ok());
+  const int gear = static_cast<int>(trace.gear[0]);
+  ASSERT_GT(gear, 6);
+  ASSERT_NEAR(out.p[0], p0, 1e-6 * p0) << "p_0 must be the commanded power (no limit active)";
+  ASSERT_GT(trace.shifts, 0u) << "the climb must make the loop shift";
+  MeasurementLog log;
+  log.AddColumn("t", out.t);
+  log.AddColumn("s", out.s);
+  log.AddColumn("v", out.v);
+  log.AddColumn("p", out.p);
+  log.AddColumn("gear", std::vector<double>(out.rows(), gear));
+  const MeasuredDrive drive = MeasuredDrive::FromLog(log);
+  Driver3Integrator other({kDefaultSpeedFloor, 6});  // the log's gear overrides this one
+  Prediction again;
+  Driver3Trace again_trace;
+  ASSERT_TRUE(PredictFromDrive(plan, predictor, drive, &other, &again, &again_trace).ok());
+  ASSERT_EQ(again.rows(), out.rows());
+  for (std::size_t i = 0; i < out.rows(); ++i) {
+    ASSERT_NEAR(again.v[i], out.v[i], 1e-9 * out.v[i]) << "row " << i;
+  }
+  EXPECT_EQ(again_trace.shifts, trace.shifts);
+}
+
 // A stop inside the horizon skips the start and counts it.
 TEST(DriveEvaluation, AHorizonWithAStopIsSkippedAndCounted) {
   Road road = MakeRoad({{0, 22, 0}, {2000, 22, 0}, {2001, 22, 0}, {6000, 22, 0}});
