@@ -8,6 +8,7 @@
 // the window warm-started from the converged solution of the previous sample (as in the runner).
 #include <benchmark/benchmark.h>
 
+#include "benchmarks/mhe_window_fixture.h"
 #include "estimation/sqp.h"
 #include "problems/constructed.h"
 #include "problems/mhe_window.h"
@@ -16,27 +17,7 @@ namespace {
 
 using namespace longhaul;
 
-struct Fixture {
-  MeasurementLog log;
-  MheWindow window;
-  MheVariables warm;
-
-  explicit Fixture(int horizon)
-      : log(ConstructData(models::TruckParams{}, ConstructOptions{})),
-        window(models::TruckParams{},
-               {TruckParameter::kRollingResistance, TruckParameter::kDragArea,
-                TruckParameter::kWind},
-               horizon, 0.1, NoiseDeviations{}) {
-    window.SetMeasurements(log, 1000);
-    ParameterVector prior(3);
-    prior << 0.0048, 4.77, 5.0;
-    window.SetArrival(ArrivalCost::OnParameters(prior, ParameterVector::Constant(3, 0.5)));
-    warm = window.InitialGuess();
-    SqpSolver(horizon, 3).Solve(window, &warm);
-    // Perturb as a shifted window would be: the last state predicted, not fitted.
-    for (auto& x : warm.x) x(1) += 0.01;
-  }
-};
+using Fixture = benchmarks::MheWindowFixture;
 
 void BM_RtiStep(benchmark::State& state, KktBackend backend) {
   const int horizon = static_cast<int>(state.range(0));
@@ -67,6 +48,32 @@ void BM_BuildConstraints(benchmark::State& state) {
   if (!qp.dynamics.back().A.allFinite()) state.SkipWithError("non-finite linearization");
 }
 
+// The KKT solve (3.11) alone on the window's QP at the warm start (issue 14): the same QP that
+// bench_hpipm hands to HPIPM.
+void BM_KktSolve(benchmark::State& state, KktBackend backend) {
+  const int horizon = static_cast<int>(state.range(0));
+  const Fixture fixture(horizon);
+  const WindowQp qp = fixture.Qp();
+  auto solver = MakeKktSolver(backend, horizon, 3);
+  WindowStep step;
+  step.Resize(horizon, 3);
+  KktStatus status = KktStatus::kOk;
+  for (auto _ : state) {
+    status = solver->Solve(qp, &step);
+    benchmark::DoNotOptimize(step.drho.data());
+  }
+  if (status != KktStatus::kOk) state.SkipWithError(KktStatusName(status));
+  state.counters["N"] = horizon;
+}
+
+BENCHMARK_CAPTURE(BM_KktSolve, riccati, KktBackend::kRiccati)
+    ->Name("BM_KktSolve/riccati")
+    ->Arg(50)->Arg(70)->Arg(140)->Arg(280)->Arg(560)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_KktSolve, sparse, KktBackend::kSparse)
+    ->Name("BM_KktSolve/sparse")
+    ->Arg(70)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_RtiStep, dense, KktBackend::kDense)
     ->Name("BM_RtiStep/dense")
     ->Arg(50)->Arg(70)->Arg(140)->Arg(280)

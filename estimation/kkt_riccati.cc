@@ -11,8 +11,21 @@
 // then Δξ_0 = −(P_0 + Π)⁻¹(p_0 + Π(ξ_0 − ξ̄)), and forward Δu_k = K_kΔξ_k + k_k,
 // Δξ_{k+1} = ÂΔξ_k + B̂Δu_k + ĉ. (P_0 + Π) is the information of ξ_0 with every other variable
 // minimized out: its inverse's ρ block is the null-space covariance (3.33).
-// Every matrix is fixed-size or bounded-size (≤ 5×5): nothing is allocated after construction.
+//
+// Implementation (issue 14). The number of estimated parameters n_ρ ∈ {1, 2, 3} is a template
+// argument chosen once at construction, so every block has its size at compile time. The products
+// with Â and B̂ are taken block by block on P = [P_xx P_xρ; P_ρx P_ρρ] (the zero and identity blocks
+// of Â, B̂ are never multiplied):
+//   M = P_xx B,  N = P_xx E + P_xρ,
+//   Q_uu = H_u + BᵀM,  Q_uξ = [MᵀA, BᵀN],
+//   Q_ξξ = H_ξ + [AᵀP_xxA, AᵀN; ·, EᵀN + P_xρᵀE + P_ρρ],  r_x = p_x + P_xx c,  r_ρ = p_ρ + P_xρᵀc,
+// and Q_uu = LLᵀ (a 2×2 Cholesky written out) gives W = L⁻¹Q_uξ, w = L⁻¹q_u and
+//   P_k = Q_ξξ − WᵀW,  p_k = q_ξ − Wᵀw,  K_k = −L⁻ᵀW,  k_k = −L⁻ᵀw.
+// Only the upper triangle of P_k is formed; it is mirrored, so P_k is symmetric exactly.
+// Nothing is allocated after construction.
 #include <Eigen/Cholesky>
+#include <cmath>
+#include <stdexcept>
 #include <vector>
 
 #include "estimation/kkt.h"
@@ -20,15 +33,19 @@
 namespace longhaul::internal {
 namespace {
 
-using GainMatrix = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxAugmented>;
-
+template <int Np>
 class RiccatiKktSolver final : public KktSolver {
  public:
-  RiccatiKktSolver(int horizon, int num_parameters)
-      : horizon_(horizon),
-        nx_(2 + num_parameters),
-        feedback_(horizon, GainMatrix::Zero(2, 2 + num_parameters)),
-        feedforward_(horizon, Eigen::Vector2d::Zero()) {}
+  static constexpr int kNx = 2 + Np;
+  using Xi = Eigen::Matrix<double, kNx, 1>;
+  using XiMatrix = Eigen::Matrix<double, kNx, kNx>;
+  using Gain = Eigen::Matrix<double, 2, kNx>;
+  using Rho = Eigen::Matrix<double, Np, 1>;
+  using RhoMatrix = Eigen::Matrix<double, Np, Np>;
+  using Coupling = Eigen::Matrix<double, 2, Np>;
+
+  explicit RiccatiKktSolver(int horizon)
+      : horizon_(horizon), feedback_(horizon, Gain::Zero()), feedforward_(horizon) {}
 
   KktBackend backend() const override { return KktBackend::kRiccati; }
 
@@ -36,35 +53,38 @@ class RiccatiKktSolver final : public KktSolver {
     const KktStatus status = Backward(qp);
     if (status != KktStatus::kOk) return status;
     // Δξ_0 from the information on ξ_0.
-    const Eigen::LLT<AugmentedMatrix> llt(information_);
+    const Eigen::LLT<XiMatrix> llt(information_);
     if (llt.info() != Eigen::Success) return KktStatus::kSingular;
-    AugmentedVector dxi = -llt.solve(linear_);
-    if (!dxi.allFinite()) return KktStatus::kNonFinite;
-    const int np = nx_ - 2;
-    step->drho = dxi.tail(np);
+    const Xi dxi0 = -llt.solve(linear_);
+    if (!dxi0.allFinite()) return KktStatus::kNonFinite;
+    const Rho drho = dxi0.template tail<Np>();
+    step->drho = drho;
     step->lambda.clear();
+    Eigen::Vector2d dx = dxi0.template head<2>();
     for (int k = 0; k < horizon_; ++k) {
-      step->dx[k] = dxi.head<2>();
-      const Eigen::Vector2d du = feedback_[k] * dxi + feedforward_[k];
+      step->dx[k] = dx;
+      const Eigen::Vector2d du = feedback_[k].template leftCols<2>() * dx +
+                                 feedback_[k].template rightCols<Np>() * drho + feedforward_[k];
       step->du[k] = du;
       const StageLinearization& stage = qp.dynamics[k];
-      Eigen::Vector2d next = stage.A * dxi.head<2>() + stage.E * dxi.tail(np) + stage.B * du +
-                             stage.defect;
-      dxi.head<2>() = next;
+      dx = stage.A * dx + Eigen::Map<const Coupling>(stage.E.data()) * drho + stage.B * du +
+           stage.defect;
     }
-    step->dx[horizon_] = dxi.head<2>();
-    if (!dxi.allFinite()) return KktStatus::kNonFinite;
+    step->dx[horizon_] = dx;
+    if (!dx.allFinite()) return KktStatus::kNonFinite;
     return KktStatus::kOk;
   }
 
   KktStatus ParameterCovariance(const WindowQp& qp, ParameterMatrix* covariance) override {
     const KktStatus status = Backward(qp);
     if (status != KktStatus::kOk) return status;
-    const Eigen::LLT<AugmentedMatrix> llt(information_);
+    const Eigen::LLT<XiMatrix> llt(information_);
     if (llt.info() != Eigen::Success) return KktStatus::kSingular;
-    const AugmentedMatrix inverse = llt.solve(AugmentedMatrix::Identity(nx_, nx_));
-    const int np = nx_ - 2;
-    *covariance = inverse.bottomRightCorner(np, np);
+    const XiMatrix inverse = llt.solve(XiMatrix::Identity());
+    covariance->resize(Np, Np);
+    for (int j = 0; j < Np; ++j) {
+      for (int i = 0; i < Np; ++i) (*covariance)(i, j) = inverse(2 + i, 2 + j);
+    }
     if (!covariance->allFinite()) return KktStatus::kNonFinite;
     return KktStatus::kOk;
   }
@@ -72,55 +92,111 @@ class RiccatiKktSolver final : public KktSolver {
  private:
   // The backward recursion; leaves P_0 + Π in information_ and p_0 + Π(ξ_0 − ξ̄) in linear_.
   KktStatus Backward(const WindowQp& qp) {
-    const int np = nx_ - 2;
-    AugmentedMatrix P = AugmentedMatrix::Zero(nx_, nx_);
-    AugmentedVector p = AugmentedVector::Zero(nx_);
-    P.topLeftCorner<2, 2>() = qp.state_weight.asDiagonal();
-    p.head<2>() = qp.state_gradient[horizon_];
-    AugmentedMatrix A_hat = AugmentedMatrix::Identity(nx_, nx_);
-    GainMatrix B_hat_t = GainMatrix::Zero(2, nx_);  // B̂ᵀ
+    const Eigen::Vector2d qx = qp.state_weight;
+    const Eigen::Vector2d qu = qp.input_weight;
+    // P and p by blocks.
+    Eigen::Matrix2d Pxx = qx.asDiagonal();
+    Coupling Pxr = Coupling::Zero();
+    RhoMatrix Prr = RhoMatrix::Zero();
+    Eigen::Vector2d px = qp.state_gradient[horizon_];
+    Rho pr = Rho::Zero();
     for (int k = horizon_ - 1; k >= 0; --k) {
       const StageLinearization& stage = qp.dynamics[k];
-      A_hat.topLeftCorner<2, 2>() = stage.A;
-      A_hat.topRightCorner(2, np) = stage.E;
-      B_hat_t.leftCols<2>() = stage.B.transpose();
-      AugmentedVector r = p;
-      r.noalias() += P.leftCols<2>() * stage.defect;
-      const GainMatrix BtP = B_hat_t * P;
-      Eigen::Matrix2d Quu = BtP * B_hat_t.transpose();
-      Quu.diagonal() += qp.input_weight;
-      const GainMatrix Qux = BtP * A_hat;
-      AugmentedMatrix Qxx = A_hat.transpose() * P * A_hat;
-      Qxx.diagonal().head<2>() += qp.state_weight;
-      const Eigen::Vector2d qu = qp.input_gradient[k] + B_hat_t * r;
-      AugmentedVector qx = A_hat.transpose() * r;
-      qx.head<2>() += qp.state_gradient[k];
-      const Eigen::LLT<Eigen::Matrix2d> llt(Quu);
-      if (llt.info() != Eigen::Success) return KktStatus::kSingular;
-      feedback_[k] = -llt.solve(Qux);
-      feedforward_[k] = -llt.solve(qu);
-      P = Qxx + Qux.transpose() * feedback_[k];
-      P = 0.5 * (P + P.transpose()).eval();
-      p = qx + Qux.transpose() * feedforward_[k];
-      if (!P.allFinite() || !p.allFinite()) return KktStatus::kNonFinite;
+      const Eigen::Matrix2d& A = stage.A;
+      const Eigen::Matrix2d& B = stage.B;
+      const Eigen::Map<const Coupling> E(stage.E.data());
+      const Eigen::Vector2d& c = stage.defect;
+      // r = Pĉ + p.
+      const Eigen::Vector2d rx = px + Pxx * c;
+      const Rho rr = pr + Pxr.transpose() * c;
+      const Eigen::Matrix2d M = Pxx * B;
+      const Coupling N = Pxx * E + Pxr;
+      // Q_uu = H_u + BᵀP_xxB and its Cholesky factor L = [l00 0; l10 l11].
+      Eigen::Matrix2d Quu = B.transpose() * M;
+      const double q00 = Quu(0, 0) + qu(0);
+      const double q10 = 0.5 * (Quu(1, 0) + Quu(0, 1));
+      const double q11 = Quu(1, 1) + qu(1);
+      if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
+      const double l00 = std::sqrt(q00);
+      const double l10 = q10 / l00;
+      const double d11 = q11 - l10 * l10;
+      if (!(d11 > 0.0)) return d11 == d11 ? KktStatus::kSingular : KktStatus::kNonFinite;
+      const double l11 = std::sqrt(d11);
+      // Q_uξ = [MᵀA, BᵀN] and q_u = g_u + Bᵀr_x.
+      Gain Qux;
+      Qux.template leftCols<2>().noalias() = M.transpose() * A;
+      Qux.template rightCols<Np>().noalias() = B.transpose() * N;
+      const Eigen::Vector2d gu = qp.input_gradient[k] + B.transpose() * rx;
+      // W = L⁻¹Q_uξ, w = L⁻¹q_u (forward substitution).
+      const double inv00 = 1.0 / l00;
+      const double inv11 = 1.0 / l11;
+      Gain W;
+      W.row(0) = inv00 * Qux.row(0);
+      W.row(1) = inv11 * (Qux.row(1) - l10 * W.row(0));
+      Eigen::Vector2d w;
+      w(0) = inv00 * gu(0);
+      w(1) = inv11 * (gu(1) - l10 * w(0));
+      // K = −L⁻ᵀW, k = −L⁻ᵀw (back substitution).
+      Gain& K = feedback_[k];
+      K.row(1) = -inv11 * W.row(1);
+      K.row(0) = -inv00 * (W.row(0) + l10 * K.row(1));
+      Eigen::Vector2d& kff = feedforward_[k];
+      kff(1) = -inv11 * w(1);
+      kff(0) = -inv00 * (w(0) + l10 * kff(1));
+      // P_k = Q_ξξ − WᵀW by blocks.
+      const Eigen::Matrix<double, 2, 2> Wx = W.template leftCols<2>();
+      const Coupling Wr = W.template rightCols<Np>();
+      Eigen::Matrix2d Pxx_new = A.transpose() * (Pxx * A) - Wx.transpose() * Wx;
+      Pxx_new(0, 0) += qx(0);
+      Pxx_new(1, 1) += qx(1);
+      const Coupling Pxr_new = A.transpose() * N - Wx.transpose() * Wr;
+      RhoMatrix Prr_new = E.transpose() * N + Pxr.transpose() * E + Prr - Wr.transpose() * Wr;
+      // p_k = q_ξ − Wᵀw.
+      px = qp.state_gradient[k] + A.transpose() * rx - Wx.transpose() * w;
+      pr = E.transpose() * rx + rr - Wr.transpose() * w;
+      Pxx(0, 0) = Pxx_new(0, 0);
+      Pxx(1, 1) = Pxx_new(1, 1);
+      Pxx(0, 1) = Pxx(1, 0) = 0.5 * (Pxx_new(0, 1) + Pxx_new(1, 0));
+      Pxr = Pxr_new;
+      if constexpr (Np == 1) {
+        Prr = Prr_new;
+      } else {
+        Prr = 0.5 * (Prr_new + Prr_new.transpose());
+      }
     }
-    information_ = P + qp.arrival_information;
-    linear_ = p + qp.arrival_gradient;
+    information_.template topLeftCorner<2, 2>() = Pxx;
+    information_.template topRightCorner<2, Np>() = Pxr;
+    information_.template bottomLeftCorner<Np, 2>() = Pxr.transpose();
+    information_.template bottomRightCorner<Np, Np>() = Prr;
+    information_ += Eigen::Map<const XiMatrix>(qp.arrival_information.data());
+    linear_.template head<2>() = px;
+    linear_.template tail<Np>() = pr;
+    linear_ += Eigen::Map<const Xi>(qp.arrival_gradient.data());
+    if (!information_.allFinite() || !linear_.allFinite()) return KktStatus::kNonFinite;
     return KktStatus::kOk;
   }
 
   int horizon_;
-  int nx_;
-  std::vector<GainMatrix> feedback_;
+  std::vector<Gain> feedback_;
   std::vector<Eigen::Vector2d> feedforward_;
-  AugmentedMatrix information_;
-  AugmentedVector linear_;
+  XiMatrix information_;
+  Xi linear_;
 };
 
 }  // namespace
 
 std::unique_ptr<KktSolver> MakeRiccatiKktSolver(int horizon, int num_parameters) {
-  return std::make_unique<RiccatiKktSolver>(horizon, num_parameters);
+  switch (num_parameters) {
+    case 1:
+      return std::make_unique<RiccatiKktSolver<1>>(horizon);
+    case 2:
+      return std::make_unique<RiccatiKktSolver<2>>(horizon);
+    case 3:
+      return std::make_unique<RiccatiKktSolver<3>>(horizon);
+    default:
+      break;
+  }
+  throw std::invalid_argument("MakeRiccatiKktSolver: between 1 and 3 estimated parameters");
 }
 
 }  // namespace longhaul::internal

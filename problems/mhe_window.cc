@@ -10,9 +10,10 @@
 namespace longhaul {
 namespace {
 
-// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_3).
-constexpr int kJetSize = 4 + kMaxEstimated;
-using Jet = ceres::Jet<double, kJetSize>;
+// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_Np): no larger Jet than the
+// window's parameters need.
+template <int Np>
+using Jet = ceres::Jet<double, 4 + Np>;
 
 }  // namespace
 
@@ -114,34 +115,35 @@ double MheWindow::Objective(const MheVariables& z) const {
 
 double MheWindow::MaxDefect(const MheVariables& z) const {
   double worst = 0.0;
+  const models::TruckParams truck = TruckWith<double>(z.rho.data());
   for (int k = 0; k < horizon_; ++k) {
-    const models::TruckState<double> next =
-        Transition<double>(z.x[k], z.u[k](0), z.u[k](1), z.rho.data());
+    const models::TruckState<double> next = Transition<double>(truck, z.x[k], z.u[k](0), z.u[k](1));
     worst = std::max(worst, (next - z.x[k + 1]).cwiseAbs().maxCoeff());
   }
   return worst;
 }
 
-void MheWindow::Linearize(const MheVariables& z, WindowQp* qp) const {
-  const int np = num_parameters();
+template <int Np>
+void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
+  using J = Jet<Np>;
   qp->horizon = horizon_;
-  qp->num_parameters = np;
+  qp->num_parameters = Np;
   qp->state_weight = state_weight();
   qp->input_weight = input_weight();
-  Jet rho[kMaxEstimated];
-  for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), 4 + j);
+  J rho[Np];
+  for (int j = 0; j < Np; ++j) rho[j] = J(z.rho(j), 4 + j);
+  const models::BasicTruckParams<J> truck = TruckWith<J>(rho);
   for (int k = 0; k < horizon_; ++k) {
-    const models::TruckState<Jet> x(Jet(z.x[k](0), 0), Jet(z.x[k](1), 1));
-    const models::TruckState<Jet> next =
-        Transition<Jet>(x, Jet(z.u[k](0), 2), Jet(z.u[k](1), 3), rho);
+    const models::TruckState<J> x(J(z.x[k](0), 0), J(z.x[k](1), 1));
+    const models::TruckState<J> next = Transition<J>(truck, x, J(z.u[k](0), 2), J(z.u[k](1), 3));
     StageLinearization& stage = qp->dynamics[k];
-    stage.E.resize(2, np);
+    stage.E.resize(2, Np);
     for (int i = 0; i < 2; ++i) {
       stage.A(i, 0) = next(i).v(0);
       stage.A(i, 1) = next(i).v(1);
       stage.B(i, 0) = next(i).v(2);
       stage.B(i, 1) = next(i).v(3);
-      for (int j = 0; j < np; ++j) stage.E(i, j) = next(i).v(4 + j);
+      for (int j = 0; j < Np; ++j) stage.E(i, j) = next(i).v(4 + j);
       stage.defect(i) = next(i).a - z.x[k + 1](i);
     }
     qp->input_gradient[k] = qp->input_weight.cwiseProduct(z.u[k] - measured_inputs_[k]);
@@ -149,10 +151,21 @@ void MheWindow::Linearize(const MheVariables& z, WindowQp* qp) const {
   for (int k = 0; k <= horizon_; ++k) {
     qp->state_gradient[k] = qp->state_weight.cwiseProduct(z.x[k] - measured_states_[k]);
   }
-  AugmentedVector xi(2 + np);
+  AugmentedVector xi(2 + Np);
   xi << z.x[0], z.rho;
   qp->arrival_information = arrival_.information;
   qp->arrival_gradient = arrival_.information * (xi - arrival_.mean);
+}
+
+void MheWindow::Linearize(const MheVariables& z, WindowQp* qp) const {
+  switch (num_parameters()) {
+    case 1:
+      return LinearizeFixed<1>(z, qp);
+    case 2:
+      return LinearizeFixed<2>(z, qp);
+    default:
+      return LinearizeFixed<3>(z, qp);
+  }
 }
 
 MheVariables MheWindow::InitialGuess() const {

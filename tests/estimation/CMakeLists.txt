@@ -6,3 +6,4 @@ longhaul_add_test(test_window_solvers SOURCES test_window_solvers.cc LIBS longha
 longhaul_add_test(test_ceres_residuals SOURCES test_ceres_residuals.cc LIBS longhaul_estimation)
 longhaul_add_test(test_ipopt_adapter SOURCES test_ipopt_adapter.cc LIBS longhaul_estimation PkgConfig::IPOPT)
 longhaul_add_test(test_driver_mhe SOURCES test_driver_mhe.cc ../support/allocation_counter.cc LIBS longhaul_estimation)
+longhaul_add_test(test_rti_fixed_size SOURCES test_rti_fixed_size.cc ../support/allocation_counter.cc LIBS longhaul_estimation Ceres::ceres)
