@@ -29,6 +29,7 @@ extern "C" {
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -44,7 +45,22 @@ using namespace longhaul;
 // Riccati recursion; the step's relative error of each is a small multiple of eps times the
 // condition of the reduced Hessians (the test suite asks the same 1e-9 of longhaul's back ends
 // against dense LU, tests/estimation/test_kkt.cc). A larger difference is a mapping error.
+// The check is made on the window's QP linearized at the measurements (InitialGuess), whose step
+// is of the size of the measurement noise. At the warm start the step is ~1e-9 of the parameters
+// (the window is nearly converged), so its relative rounding error is ~1e-6 for every solver:
+// dense LU and UMFPACK differ by as much there. That difference is reported as the counter
+// warm_difference. The matrices, and so the work, are the same in both QPs.
 constexpr double kAgreement = 1e-9;
+
+// The window's QP linearized at the measurements: the agreement check's QP.
+WindowQp ColdQp(const benchmarks::MheWindowFixture& fixture) {
+  WindowQp qp = fixture.window.MakeQp();
+  fixture.window.Linearize(fixture.window.InitialGuess(), &qp);
+  return qp;
+}
+
+class HpipmWindow;
+bool SameStep(const WindowQp& qp, HpipmWindow* hpipm, KktSolver* longhaul, std::string* why);
 
 constexpr int kNp = 3;
 constexpr int kNx = 2 + kNp;
@@ -163,7 +179,7 @@ double RelativeDifference(const WindowStep& a, const WindowStep& b) {
   return worst;
 }
 
-// Checks that HPIPM and longhaul return the same step; false with the reason in *why.
+// Checks that HPIPM and longhaul return the same step on `qp`; false with the reason in *why.
 bool SameStep(const WindowQp& qp, HpipmWindow* hpipm, KktSolver* longhaul, std::string* why) {
   WindowStep ours, theirs;
   ours.Resize(qp.horizon, kNp);
@@ -180,7 +196,9 @@ bool SameStep(const WindowQp& qp, HpipmWindow* hpipm, KktSolver* longhaul, std::
   hpipm->Get(&theirs);
   const double difference = RelativeDifference(theirs, ours);
   if (!(difference <= kAgreement)) {
-    *why = "HPIPM and longhaul differ by " + std::to_string(difference) + " relative";
+    char text[120];
+    std::snprintf(text, sizeof text, "HPIPM and longhaul differ by %.3g relative", difference);
+    *why = text;
     return false;
   }
   return true;
@@ -189,14 +207,16 @@ bool SameStep(const WindowQp& qp, HpipmWindow* hpipm, KktSolver* longhaul, std::
 void BM_HpipmSolve(benchmark::State& state, int ric_alg) {
   const int horizon = static_cast<int>(state.range(0));
   const benchmarks::MheWindowFixture fixture(horizon);
-  const WindowQp qp = fixture.Qp();
-  HpipmWindow hpipm(qp, ric_alg);
+  const WindowQp cold = ColdQp(fixture);
+  HpipmWindow hpipm(cold, ric_alg);
   auto longhaul = MakeKktSolver(KktBackend::kRiccati, horizon, kNp);
   std::string why;
-  if (!SameStep(qp, &hpipm, longhaul.get(), &why)) {
+  if (!SameStep(cold, &hpipm, longhaul.get(), &why)) {
     state.SkipWithError(why.c_str());
     return;
   }
+  const WindowQp qp = fixture.Qp();
+  hpipm.Set(qp);
   for (auto _ : state) benchmark::DoNotOptimize(hpipm.Solve());
   state.counters["N"] = horizon;
 }
@@ -227,14 +247,16 @@ void BM_Alternated(benchmark::State& state) {
   using Clock = std::chrono::steady_clock;
   const int horizon = static_cast<int>(state.range(0));
   const benchmarks::MheWindowFixture fixture(horizon);
-  const WindowQp qp = fixture.Qp();
-  HpipmWindow hpipm(qp, 1);
+  const WindowQp cold = ColdQp(fixture);
+  HpipmWindow hpipm(cold, 1);
   auto longhaul = MakeKktSolver(KktBackend::kRiccati, horizon, kNp);
   std::string why;
-  if (!SameStep(qp, &hpipm, longhaul.get(), &why)) {
+  if (!SameStep(cold, &hpipm, longhaul.get(), &why)) {
     state.SkipWithError(why.c_str());
     return;
   }
+  const WindowQp qp = fixture.Qp();
+  hpipm.Set(qp);
   WindowStep step;
   step.Resize(horizon, kNp);
   std::vector<double> ours, theirs;
@@ -257,6 +279,10 @@ void BM_Alternated(benchmark::State& state) {
   state.counters["longhaul_us"] = ours_median;
   state.counters["hpipm_us"] = theirs_median;
   state.counters["longhaul/hpipm"] = ours_median / theirs_median;
+  WindowStep theirs_step;
+  theirs_step.Resize(horizon, kNp);
+  hpipm.Get(&theirs_step);
+  state.counters["warm_difference"] = RelativeDifference(theirs_step, step);
 }
 
 BENCHMARK(BM_KktSolve)
