@@ -52,6 +52,13 @@ endif()
 # -Wno-restrict: GCC 12 reports false positives on std::string concatenation (GCC bug 105329).
 set(LONGHAUL_WARNINGS -Wall -Wextra -Wpedantic -Wno-restrict)
 
+# Optional instruction set of the whole build (issue 14), e.g. -DLONGHAUL_MARCH=x86-64-v3 (AVX2 +
+# FMA) or native. Empty (the default): the compiler's baseline, x86-64 with SSE2.
+set(LONGHAUL_MARCH "" CACHE STRING "Value of -march for every target (empty: compiler default)")
+if(LONGHAUL_MARCH)
+  add_compile_options(-march=${LONGHAUL_MARCH})
+endif()
+
 add_subdirectory(models)
 add_subdirectory(problems)
 add_subdirectory(estimation)

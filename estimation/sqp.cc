@@ -88,8 +88,8 @@ double SqpSolver::ScaledStepNorm(const MheWindow& window) const {
   for (int k = 0; k <= horizon_; ++k) {
     norm = std::max({norm, std::abs(step_.dx[k](0)) / sigma.s, std::abs(step_.dx[k](1)) / sigma.v});
     if (k < horizon_) {
-      norm = std::max({norm, std::abs(step_.du[k](0)) / sigma.tau,
-                       std::abs(step_.du[k](1)) / sigma.theta});
+      norm = std::max(
+          {norm, std::abs(step_.du[k](0)) / sigma.tau, std::abs(step_.du[k](1)) / sigma.theta});
     }
   }
   for (int j = 0; j < num_parameters_; ++j) {
@@ -131,6 +131,9 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
     return summary;
   }
   merit_penalty_ = 0.0;
+  // max defect of the current z, once evaluated (the convergence test and the summary share it).
+  bool defect_known = false;
+  double defect = 0.0;
   for (int iteration = 0; iteration < max_steps; ++iteration) {
     if (!ComputeStep(window, *z, &summary)) break;
     summary.last_step = ScaledStepNorm(window);
@@ -152,16 +155,16 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
       gradient_step += qp_.arrival_gradient.dot(dxi);
       curvature += dxi.dot(qp_.arrival_information * dxi);
       if (defect_norm > 0.0) {
-        merit_penalty_ = std::max(merit_penalty_,
-                                  (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
+        merit_penalty_ =
+            std::max(merit_penalty_, (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
       }
       const double derivative = gradient_step - merit_penalty_ * defect_norm;
       auto merit = [&](const MheVariables& v) {
         double defects = 0.0;
         for (int k = 0; k < horizon_; ++k) {
-          defects += (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) -
-                      v.x[k + 1])
-                         .lpNorm<1>();
+          defects +=
+              (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) - v.x[k + 1])
+                  .lpNorm<1>();
         }
         return 0.5 * window.Objective(v) + merit_penalty_ * defects;
       };
@@ -201,13 +204,17 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
     std::swap(z->rho, trial_.rho);
     summary.final_cost = cost;
     summary.iterations = iteration + 1;
-    if (summary.last_step * gamma <= options_.step_tolerance &&
-        window.MaxDefect(*z) <= options_.defect_tolerance) {
-      summary.status = SolverStatus::kConverged;
-      break;
+    defect_known = false;
+    if (summary.last_step * gamma <= options_.step_tolerance) {
+      defect = window.MaxDefect(*z);
+      defect_known = true;
+      if (defect <= options_.defect_tolerance) {
+        summary.status = SolverStatus::kConverged;
+        break;
+      }
     }
   }
-  summary.max_defect = window.MaxDefect(*z);
+  summary.max_defect = defect_known ? defect : window.MaxDefect(*z);
   summary.time_us = Microseconds(start);
   return summary;
 }
