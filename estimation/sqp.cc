@@ -88,8 +88,8 @@ double SqpSolver::ScaledStepNorm(const MheWindow& window) const {
   for (int k = 0; k <= horizon_; ++k) {
     norm = std::max({norm, std::abs(step_.dx[k](0)) / sigma.s, std::abs(step_.dx[k](1)) / sigma.v});
     if (k < horizon_) {
-      norm = std::max(
-          {norm, std::abs(step_.du[k](0)) / sigma.tau, std::abs(step_.du[k](1)) / sigma.theta});
+      norm = std::max({norm, std::abs(step_.du[k](0)) / sigma.tau,
+                       std::abs(step_.du[k](1)) / sigma.theta});
     }
   }
   for (int j = 0; j < num_parameters_; ++j) {
@@ -155,16 +155,16 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
       gradient_step += qp_.arrival_gradient.dot(dxi);
       curvature += dxi.dot(qp_.arrival_information * dxi);
       if (defect_norm > 0.0) {
-        merit_penalty_ =
-            std::max(merit_penalty_, (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
+        merit_penalty_ = std::max(merit_penalty_,
+                                  (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
       }
       const double derivative = gradient_step - merit_penalty_ * defect_norm;
       auto merit = [&](const MheVariables& v) {
         double defects = 0.0;
         for (int k = 0; k < horizon_; ++k) {
-          defects +=
-              (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) - v.x[k + 1])
-                  .lpNorm<1>();
+          defects += (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) -
+                      v.x[k + 1])
+                         .lpNorm<1>();
         }
         return 0.5 * window.Objective(v) + merit_penalty_ * defects;
       };
