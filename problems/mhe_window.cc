@@ -10,10 +10,11 @@
 namespace longhaul {
 namespace {
 
-// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_Np): no larger Jet than the
-// window's parameters need.
+// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_Np): 4 + Np derivatives,
+// rounded up to an even count so that Eigen vectorizes the Jet's derivative part in pairs (a Jet
+// of 7 is not: measured, a stage's F with a Jet of 8 costs 20-25 % less than with 7, issue 14).
 template <int Np>
-using Jet = ceres::Jet<double, 4 + Np>;
+using Jet = ceres::Jet<double, (4 + Np + 1) / 2 * 2>;
 
 }  // namespace
 

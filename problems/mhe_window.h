@@ -161,7 +161,8 @@ class MheWindow {
   std::vector<Eigen::Vector2d> measured_inputs_;
   ArrivalCost arrival_;
 
-  // Linearize() with n_ρ = Np known at compile time: the Jet carries 4 + Np derivatives.
+  // Linearize() with n_ρ = Np known at compile time: the Jet carries 4 + Np derivatives (and
+  // one unused when that is odd, see mhe_window.cc).
   template <int Np>
   void LinearizeFixed(const MheVariables& z, WindowQp* qp) const;
 };
