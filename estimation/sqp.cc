@@ -131,6 +131,9 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
     return summary;
   }
   merit_penalty_ = 0.0;
+  // max defect of the current z, once evaluated (the convergence test and the summary share it).
+  bool defect_known = false;
+  double defect = 0.0;
   for (int iteration = 0; iteration < max_steps; ++iteration) {
     if (!ComputeStep(window, *z, &summary)) break;
     summary.last_step = ScaledStepNorm(window);
@@ -201,13 +204,17 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
     std::swap(z->rho, trial_.rho);
     summary.final_cost = cost;
     summary.iterations = iteration + 1;
-    if (summary.last_step * gamma <= options_.step_tolerance &&
-        window.MaxDefect(*z) <= options_.defect_tolerance) {
-      summary.status = SolverStatus::kConverged;
-      break;
+    defect_known = false;
+    if (summary.last_step * gamma <= options_.step_tolerance) {
+      defect = window.MaxDefect(*z);
+      defect_known = true;
+      if (defect <= options_.defect_tolerance) {
+        summary.status = SolverStatus::kConverged;
+        break;
+      }
     }
   }
-  summary.max_defect = window.MaxDefect(*z);
+  summary.max_defect = defect_known ? defect : window.MaxDefect(*z);
   summary.time_us = Microseconds(start);
   return summary;
 }

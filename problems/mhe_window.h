@@ -103,8 +103,21 @@ class MheWindow {
   template <typename T>
   models::TruckState<T> Transition(const models::TruckState<T>& x, const T& tau, const T& theta,
                                    const T* rho) const {
+    return Transition(TruckWith(rho), x, tau, theta);
+  }
+  // The truck's parameters in the scalar T with the estimated ones replaced by ρ, and F with
+  // them: Transition(x, τ, θ, ρ) = Transition(TruckWith(ρ), x, τ, θ), the cast done once for
+  // many stages.
+  template <typename T>
+  models::BasicTruckParams<T> TruckWith(const T* rho) const {
     models::BasicTruckParams<T> truck = truck_.Cast<T>();
     for (int j = 0; j < num_parameters(); ++j) ParameterField(truck, estimated_[j]) = rho[j];
+    return truck;
+  }
+  template <typename T>
+  models::TruckState<T> Transition(const models::BasicTruckParams<T>& truck,
+                                   const models::TruckState<T>& x, const T& tau,
+                                   const T& theta) const {
     return models::EulerStep(
         [&](double, const models::TruckState<T>& state) {
           return models::TruckDynamics(truck, state, tau, theta);
@@ -147,6 +160,11 @@ class MheWindow {
   std::vector<Eigen::Vector2d> measured_states_;
   std::vector<Eigen::Vector2d> measured_inputs_;
   ArrivalCost arrival_;
+
+  // Linearize() with n_ρ = Np known at compile time: the Jet carries 4 + Np derivatives (and
+  // one unused when that is odd, see mhe_window.cc).
+  template <int Np>
+  void LinearizeFixed(const MheVariables& z, WindowQp* qp) const;
 };
 
 }  // namespace longhaul
