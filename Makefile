@@ -4,7 +4,7 @@ BUILD_DIR ?= build
 DEMO_DIR ?= demo-output
 JOBS ?= $(shell nproc)
 
-.PHONY: all deps configure build test demo bench format clean test-sanitize fuzz
+.PHONY: all deps configure build test demo bench format clean test-sanitize test-sanitize-ci fuzz
 
 all: build
 
@@ -55,6 +55,21 @@ test-sanitize: deps $(SANITIZE_DIR)/build.ninja
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	ctest --test-dir $(SANITIZE_DIR) --output-on-failure -j $(JOBS) -E '$(SANITIZE_EXCLUDE)'
+
+# What .ci/run runs: the sanitizer build of the models, the readers, the plant and the prediction
+# with their tests and every fuzz corpus replay but the study spec's (everything that links no
+# Ceres solver, Ipopt or MPI). The whole suite under the sanitizers (`make test-sanitize`) takes
+# about an hour to build on 2 cores, which with `make test` would not fit CI's 90 minutes.
+SANITIZE_CI_TARGETS = test_models test_formats test_constructed test_default_road \
+  test_powertrain_file test_plant test_prediction test_drive_comparison test_uncertainty \
+  test_driver3 test_hardening replay_measurement_log replay_road_csv replay_road_matrix \
+  replay_road_vdri replay_road_plan replay_truck replay_powertrain replay_vecto_trace \
+  replay_driver_file
+test-sanitize-ci: deps $(SANITIZE_DIR)/build.ninja
+	cmake --build $(SANITIZE_DIR) -j $(JOBS) --target $(SANITIZE_CI_TARGETS)
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	ctest --test-dir $(SANITIZE_DIR) --output-on-failure -j $(JOBS) \
+	  -E '$(SANITIZE_EXCLUDE)|_NOT_BUILT|^fuzz_replay\.study_spec$$|^(Cli|MheCli|SimulateCli|FitDriverCli|PredictCli|CompareCli|DriverMheCli|UncertaintyCli|EvaluateCli|EstimateCli|StudyCli|SizeLimitsCli)\.'
 
 # Fuzz targets (fuzz/README.md): built with clang's libFuzzer, AddressSanitizer and
 # UndefinedBehaviorSanitizer in their own build dir, each run for FUZZ_SECONDS on a scratch copy
