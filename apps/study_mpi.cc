@@ -6,11 +6,14 @@
 #define OMPI_SKIP_MPICXX 1
 #include <mpi.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #endif
 
 namespace longhaul::apps {
@@ -29,6 +32,11 @@ std::vector<RunScore> RunStudyMpi(
 
 namespace {
 
+int& Provided() {
+  static int provided = 0;
+  return provided;
+}
+
 // MPI_Init, MPI_Comm_rank and MPI_Finalize are called by their PMPI_ names (the same functions):
 // Ipopt's sequential MUMPS (libdmumps_seq, libmumps_common_seq) exports stubs under the MPI_
 // names, which would otherwise shadow OpenMPI's and make every rank rank 0.
@@ -40,8 +48,11 @@ int& Size() {
     if (std::getenv("OMPI_COMM_WORLD_SIZE") == nullptr && std::getenv("PMI_SIZE") == nullptr) {
       return 0;
     }
+    // SERIALIZED: rank 0's dispatcher thread makes the MPI calls while its main thread runs
+    // (never two at once).
     int provided = 0;
-    PMPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+    PMPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided);
+    Provided() = provided;
     std::atexit([] { PMPI_Finalize(); });
     int n = 1;
     MPI_Comm_size(MPI_COMM_WORLD, &n);
@@ -133,29 +144,77 @@ std::vector<RunScore> RunStudyMpi(
     const StudySpec& spec, const std::filesystem::path& scratch,
     const std::function<void(std::size_t, std::size_t, const RunScore&)>& progress) {
   const int rank = Rank();
+  const int ranks = StudyMpiSize();
   const std::uint64_t runs = spec.runs();
-  // The shared counter of the next run, on rank 0.
-  std::uint64_t counter = 0;
-  MPI_Win window;
-  MPI_Win_create(rank == 0 ? &counter : nullptr, rank == 0 ? sizeof counter : 0, sizeof counter,
-                 MPI_INFO_NULL, MPI_COMM_WORLD, &window);
   nlohmann::json mine = nlohmann::json::array();
-  const std::uint64_t one = 1;
-  for (;;) {
-    std::uint64_t index = 0;
-    MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, window);
-    MPI_Fetch_and_op(&one, &index, MPI_UINT64_T, 0, 0, MPI_SUM, window);
-    MPI_Win_unlock(0, window);
-    if (index >= runs) break;
+  const auto run = [&](std::uint64_t index) {
     const RunScore score = RunOneStudyRun(spec, index, scratch);
     if (rank == 0 && progress) progress(index + 1, runs, score);
     mine.push_back(ToJson(score));
+  };
+  if (Provided() >= MPI_THREAD_SERIALIZED) {
+    // Dynamic scheduling by a dispatcher on rank 0: a thread that answers each worker's request
+    // with the next run's index from the counter that rank 0's own loop also takes from. It
+    // polls (MPI_Iprobe, then 0.2 ms of sleep), so that it neither spins on a core the runs
+    // need nor leaves a worker waiting for rank 0 to finish a run, which a one-sided counter
+    // without asynchronous progress did (two ranks ran no faster than one).
+    constexpr int kRequest = 1, kReply = 2;
+    if (rank == 0) {
+      std::atomic<std::uint64_t> next{0};
+      std::thread dispatcher([&] {
+        int stopped = 0;
+        while (stopped < ranks - 1) {
+          int flag = 0;
+          MPI_Status status;
+          MPI_Iprobe(MPI_ANY_SOURCE, kRequest, MPI_COMM_WORLD, &flag, &status);
+          if (flag == 0) {
+            std::this_thread::sleep_for(std::chrono::microseconds(200));
+            continue;
+          }
+          char request = 0;
+          MPI_Recv(&request, 1, MPI_CHAR, status.MPI_SOURCE, kRequest, MPI_COMM_WORLD,
+                   MPI_STATUS_IGNORE);
+          const std::uint64_t index = next.fetch_add(1);
+          MPI_Send(&index, 1, MPI_UINT64_T, status.MPI_SOURCE, kReply, MPI_COMM_WORLD);
+          if (index >= runs) ++stopped;
+        }
+      });
+      for (std::uint64_t index = next.fetch_add(1); index < runs; index = next.fetch_add(1)) {
+        run(index);
+      }
+      dispatcher.join();
+    } else {
+      for (;;) {
+        const char request = 1;
+        std::uint64_t index = 0;
+        MPI_Send(&request, 1, MPI_CHAR, 0, kRequest, MPI_COMM_WORLD);
+        MPI_Recv(&index, 1, MPI_UINT64_T, 0, kReply, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        if (index >= runs) break;
+        run(index);
+      }
+    }
+  } else {
+    // Without thread support: the shared counter of the next run, on rank 0, by one-sided
+    // fetch-and-add (as dynamic, but rank 0 answers only between its own runs).
+    std::uint64_t counter = 0;
+    MPI_Win window;
+    MPI_Win_create(rank == 0 ? &counter : nullptr, rank == 0 ? sizeof counter : 0, sizeof counter,
+                   MPI_INFO_NULL, MPI_COMM_WORLD, &window);
+    const std::uint64_t one = 1;
+    for (;;) {
+      std::uint64_t index = 0;
+      MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, window);
+      MPI_Fetch_and_op(&one, &index, MPI_UINT64_T, 0, 0, MPI_SUM, window);
+      MPI_Win_unlock(0, window);
+      if (index >= runs) break;
+      run(index);
+    }
+    MPI_Win_free(&window);
   }
-  MPI_Win_free(&window);
   // Gather the serialized scores on rank 0.
   const std::string text = mine.dump();
   int length = static_cast<int>(text.size());
-  int size = StudyMpiSize();
+  int size = ranks;
   std::vector<int> lengths(rank == 0 ? size : 0), offsets(rank == 0 ? size : 0);
   MPI_Gather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
   std::string all;
