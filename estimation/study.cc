@@ -206,17 +206,7 @@ StudyEstimator ParseEstimator(const SpecReader& r, const json& e, const StudySpe
 
 StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& source) {
   const SpecReader r(text, source);
-  // A spec nests a few levels (estimators → options → values); 64 keeps json::parse's recursion
-  // far from the stack's end on a file of a million '['.
-  constexpr std::size_t kMaxJsonDepth = 64;
-  if (const std::size_t deep = json_text::TooDeepAt(text, kMaxJsonDepth);
-      deep != std::string_view::npos) {
-    const json_text::Position at = json_text::PositionOf(text, deep);
-    throw InputError(source.string(), at.line, at.column,
-                     "the JSON nests arrays and objects more than " +
-                         std::to_string(kMaxJsonDepth) +
-                         " levels deep here (a study spec needs a few); remove the extra brackets");
-  }
+  json_text::CheckJsonDepth(text, source.string(), "a study spec needs a few");
   json root;
   try {
     root = json::parse(text);

@@ -85,18 +85,7 @@ DriverFile ParseDriverFile(std::string_view file_text, const std::string& source
                      "the file is empty (a driver file is a JSON object such as {\"driver\": 3, "
                      "\"Kp\": 758320})");
   }
-  // A driver file is flat (its one nested object, "fit", holds numbers): 64 levels are far more
-  // than any, and keep json::parse's recursion far from the stack's end.
-  constexpr std::size_t kMaxJsonDepth = 64;
-  if (const std::size_t deep = json_text::TooDeepAt(file_text, kMaxJsonDepth);
-      deep != std::string_view::npos) {
-    const Position at = PositionOf(file_text, deep);
-    throw InputError(source, at.line, at.column,
-                     "the JSON nests arrays and objects more than " +
-                         std::to_string(kMaxJsonDepth) +
-                         " levels deep here (a driver file is one flat object); remove the extra "
-                         "brackets");
-  }
+  json_text::CheckJsonDepth(file_text, source, "a driver file is one flat object");
   json document;
   try {
     document = json::parse(file_text);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cctype>
 
+#include "problems/errors.h"
 #include "problems/text_fields.h"
 
 namespace longhaul::json_text {
@@ -61,6 +62,15 @@ std::size_t TooDeepAt(std::string_view text, std::size_t max_depth) {
     }
   }
   return std::string_view::npos;
+}
+
+void CheckJsonDepth(std::string_view text, const std::string& source, const std::string& needs) {
+  const std::size_t deep = TooDeepAt(text, kMaxJsonDepth);
+  if (deep == std::string_view::npos) return;
+  const Position at = PositionOf(text, deep);
+  throw InputError(source, at.line, at.column,
+                   "the JSON nests arrays and objects more than " + std::to_string(kMaxJsonDepth) +
+                       " levels deep here (" + needs + "); remove the extra brackets");
 }
 
 std::vector<KeyAt> TopLevelKeys(std::string_view text) {

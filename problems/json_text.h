@@ -36,6 +36,14 @@ std::vector<KeyAt> TopLevelKeys(std::string_view text);
 // a deeply nested file (e.g. 300 000 '[') would otherwise overflow.
 std::size_t TooDeepAt(std::string_view text, std::size_t max_depth);
 
+// The readers' depth bound: 64 levels, far more than any of their files needs, and far from the
+// stack's end in json::parse's recursion.
+inline constexpr std::size_t kMaxJsonDepth = 64;
+
+// Throws InputError at the bracket that opens level kMaxJsonDepth + 1, if there is one; `needs`
+// says how deep the file's kind nests (e.g. "a truck file needs at most 5").
+void CheckJsonDepth(std::string_view text, const std::string& source, const std::string& needs);
+
 // The JSON type of a value, for messages.
 std::string Describe(const nlohmann::json& value);
 

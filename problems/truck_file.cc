@@ -21,7 +21,6 @@
 namespace longhaul {
 namespace {
 
-using nlohmann::json;
 using json_text::Describe;
 using json_text::KeyAt;
 using json_text::LooksLike;
@@ -29,6 +28,7 @@ using json_text::ParseErrorText;
 using json_text::Position;
 using json_text::PositionOf;
 using json_text::TopLevelKeys;
+using nlohmann::json;
 
 // The numeric keys, their valid range and what they are, in the order they are written.
 enum class Range { kPositive, kNonNegative, kWind };
@@ -57,12 +57,6 @@ std::string AllowedKeys() {
   return allowed + "description, powertrain";
 }
 
-// The deepest nesting of arrays and objects a truck file may have. The deepest valid file is
-// truck -> powertrain -> gearbox/engine -> table -> row: 5 levels; 64 leaves room for any layout
-// a user might write while keeping nlohmann-json's recursive parser (and the recursive dump and
-// compare of the result) far from the stack's end.
-constexpr std::size_t kMaxJsonDepth = 64;
-
 }  // namespace
 
 TruckFile DefaultTruck() { return TruckFile{}; }
@@ -75,14 +69,7 @@ TruckFile ParseTruck(std::string_view file_text, const std::string& source) {
                      "the file is empty (write a JSON object such as {\"m\": 40000}; {} gives the "
                      "Table 6.1 truck)");
   }
-  if (const std::size_t deep = json_text::TooDeepAt(file_text, kMaxJsonDepth); deep != std::string_view::npos) {
-    const Position at = PositionOf(file_text, deep);
-    throw InputError(source, at.line, at.column,
-                     "the JSON nests arrays and objects more than " +
-                         std::to_string(kMaxJsonDepth) +
-                         " levels deep here (a truck file needs at most 5); remove the extra "
-                         "brackets");
-  }
+  json_text::CheckJsonDepth(file_text, source, "a truck file needs at most 5");
   json document;
   try {
     document = json::parse(file_text);
