@@ -57,13 +57,17 @@ ReferenceDrive ReferenceDrive::FromLog(const MeasurementLog& log) {
   return drive;
 }
 
-double ReferenceDrive::At(const std::vector<double>& y, double s) const {
-  if (s <= s_.front()) return y.front();
-  if (s >= s_.back()) return y.back();
+double InterpolateAlong(const std::vector<double>& s, const std::vector<double>& y, double at) {
+  if (at <= s.front()) return y.front();
+  if (at >= s.back()) return y.back();
   const std::size_t k =
-      static_cast<std::size_t>(std::upper_bound(s_.begin(), s_.end(), s) - s_.begin());
-  const double w = (s - s_[k - 1]) / (s_[k] - s_[k - 1]);
+      static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), at) - s.begin());
+  const double w = (at - s[k - 1]) / (s[k] - s[k - 1]);
   return y[k - 1] + (y[k] - y[k - 1]) * w;
+}
+
+double ReferenceDrive::At(const std::vector<double>& y, double s) const {
+  return InterpolateAlong(s_, y, s);
 }
 
 TrackingErrors CompareWithDrive(const Road& road, const ClosedLoop& loop,

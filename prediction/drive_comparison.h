@@ -25,6 +25,10 @@
 
 namespace longhaul::prediction {
 
+// y at position `at` by linear interpolation between the points (s_k, y_k), s strictly
+// increasing, held at the end values outside [s_0, s_n]. The drives' columns along the road.
+double InterpolateAlong(const std::vector<double>& s, const std::vector<double>& y, double at);
+
 // A drive sampled in time, read by position (the truth columns of a plant log).
 class ReferenceDrive {
  public:

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "prediction/drive_comparison.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
 #include "problems/errors.h"
@@ -139,12 +140,7 @@ MeasuredDrive MeasuredDrive::FromLog(const MeasurementLog& log) {
 }
 
 double MeasuredDrive::At(const std::vector<double>& y, double s) const {
-  if (s <= s_.front()) return y.front();
-  if (s >= s_.back()) return y.back();
-  const std::size_t k =
-      static_cast<std::size_t>(std::upper_bound(s_.begin(), s_.end(), s) - s_.begin());
-  const double w = (s - s_[k - 1]) / (s_[k] - s_[k - 1]);
-  return y[k - 1] + (y[k] - y[k - 1]) * w;
+  return InterpolateAlong(s_, y, s);
 }
 
 int MeasuredDrive::GearAt(double s) const {
@@ -184,9 +180,8 @@ std::vector<double> StartPositions(const MeasuredDrive& drive, double from, doub
 }
 
 const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor& predictor,
-                                          const MeasuredDrive& drive,
-                                          Driver3Integrator* integrator, Prediction* out,
-                                          Driver3Trace* trace) {
+                                          const MeasuredDrive& drive, Driver3Integrator* integrator,
+                                          Prediction* out, Driver3Trace* trace) {
   const double s0 = plan.s0;
   InitialState start;
   start.v = drive.SpeedAt(s0);
@@ -205,8 +200,7 @@ const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor&
   if (predictor.driver == 3) {
     start.I = Driver3IntegratorFromPower(predictor.loop3.driver, power, error);
     const int gear = drive.GearAt(s0);
-    const int gears =
-        predictor.loop3.has_powertrain ? predictor.loop3.powertrain.gear_count() : 0;
+    const int gears = predictor.loop3.has_powertrain ? predictor.loop3.powertrain.gear_count() : 0;
     integrator->set_gear(gear >= 1 && gear <= gears ? gear : 0);
     integrator->Predict(plan, predictor.loop3, start, out, trace);
   } else {
