@@ -179,8 +179,13 @@ TEST_P(FixedSize, RiccatiStepIsTheReferenceStep) {
 }
 
 // The small Jet carries the same derivatives as the 7-slot Jet: each derivative component is the
-// same sequence of operations, so they agree to a few rounding errors of the entry (4 eps of the
-// largest entry of each row of [A B E], an affordance for a compiler's different contraction).
+// same sequence of operations, so in one build they are equal; a compiler that fuses a·b + c
+// into an FMA (-march with FMA) may fuse differently in the two instantiations, which changes
+// that rounding by at most one ulp of the sum. Along the Euler step (2.5) of (2.4) a derivative
+// component is a chain of products with at most three sums of two non-zero terms (the drag's
+// (v − W)², the force balance, x + h·ẋ), and every entry of a row of [A B E] is at most its
+// largest (∂x⁺_i/∂x_i = 1 + O(h), or h·g·cos θ ≈ 1 for θ and C_roll): ≤ 3 ulps of the row's
+// scale, so 4 ε. The defect: x⁺ = x + h·ẋ is one such sum after the same chain, ≤ 4 ε of |x⁺|.
 TEST_P(FixedSize, LinearizationIsTheFullJetLinearization) {
   const Case& c = GetParam();
   const MheWindow window = WindowFor(c);

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -84,14 +85,29 @@ TEST(Uncertainty, BadInputIsAStatusWithAReason) {
 
 // ---- the draws -------------------------------------------------------------------------------
 
+// Log and QuarterTurnCosSin against <cmath>, bounds from counting roundings (u = ε/2):
+//  - Log: m − 1 is exact (Sterbenz), m + 1 and the division round f by ≤ 2u; 2f + 2f·f²·S adds
+//    ≤ u (the product term is below f²/3 ≤ 1 % of 2f); e·ln2_lo + log_m and e·ln2_hi + (…) add
+//    ≤ u each, without cancellation since |log_m| ≤ ln√2 < ln2/2: ≤ 5u relative; the series
+//    leaves out < 2e-18; glibc's log is within 1 ulp (≤ 2u relative): 7u in all, so 4 ε = 8u.
+//    Measured on a grid of (0.5, 2) 1e-7 apart: 1.92 ε, with and without glibc's FMA paths and
+//    with -march=x86-64-v3. The former bound, 4e-16 = 1.8 ε, held only on this test's coarser
+//    grid of x.
+//  - cos, sin for |a| ≤ π/4: the last sum 1 + a²·c (or a + a·a²·s) rounds by ≤ ε/2 absolute, the
+//    terms before it carry ≤ 3u of a²|c| ≤ 0.31 (≤ 0.5 ε); <cmath>'s by ≤ 1 ulp ≤ ε/2: ≤ 1.5 ε
+//    absolute, so 2 ε. Measured: 0.5 ε.
+// A wrong reduction or a wrong low-order coefficient is off by orders of magnitude more.
+constexpr double kLogUlps = 4.0;
+constexpr double kTrigUlps = 2.0;
+
 TEST(CounterNormal, SeriesMatchTheLibrary) {
-  // Log: the series leaves out less than 2e-18 relative; the rest is rounding, a few ulp.
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
   double worst_log = 0.0;
   for (double x = 1e-16; x <= 1.0; x *= 1.0137) {
     worst_log =
         std::max(worst_log, std::abs(Log(x) - std::log(x)) / std::abs(std::log(x) + 1e-300));
   }
-  EXPECT_LT(worst_log, 4e-16);
+  EXPECT_LT(worst_log, kLogUlps * kEps);
   EXPECT_EQ(Log(1.0), 0.0);
   double worst_trig = 0.0;
   for (double a = -std::numbers::pi / 4; a <= std::numbers::pi / 4; a += 1e-4) {
@@ -99,7 +115,7 @@ TEST(CounterNormal, SeriesMatchTheLibrary) {
     QuarterTurnCosSin(a, &c, &s);
     worst_trig = std::max({worst_trig, std::abs(c - std::cos(a)), std::abs(s - std::sin(a))});
   }
-  EXPECT_LT(worst_trig, 4e-16);
+  EXPECT_LT(worst_trig, kTrigUlps * kEps);
 }
 
 TEST(CounterNormal, DrawsAreStandardNormal) {
