@@ -205,6 +205,9 @@ TEST_F(ResidualJacobians, SquaredResidualsAreTheObjective) {
       measurements + squares(*internal::MakeTrajectoryResidual(&context_, kHorizon, 3), blocks);
   MheVariables simulated = z;
   internal::SimulateStates(window_, z.x[0], z.u, z.rho, &simulated.x);
+  // SimulateStates and MaxDefect evaluate the same Transition<double>: equal in one build, a few
+  // ulps apart where a compiler fuses a·b + c differently in the two; the states are below 128 m
+  // and 32 m/s here (ulp ≤ 1.4e-14), so 1e-12 is ≥ 70 ulps.
   EXPECT_LT(window_.MaxDefect(simulated), 1e-12);
   EXPECT_NEAR(single, window_.Objective(simulated), 1e-12 * window_.Objective(simulated));
 }
