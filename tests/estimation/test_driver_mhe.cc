@@ -337,7 +337,11 @@ TEST(DriverSqp, RecoversTheTruthOnNoiseFreeData) {
 
 // The Fig. 6.19 experiment with the augmented MHE: from 90 % of the true K_p and K_i it converges
 // to within 2 % of both (the issue's bound) and stays there for the rest of the 900 s log; every
-// window is solved. The settling time: 2 % is reached within 300 s on every seed tried.
+// window is solved. The settling time, 300 s, is the test's choice (the issue asks for
+// convergence and stability over the log): seed 1 is within 2 % from t = 68 s and within 0.5 %
+// from 161 s (issue 7's closing note), so 300 s is not at the edge of what the runs do. The
+// final error within 3 reported σ: for an honest σ a normal error leaves that band with
+// probability 0.27 % per gain and seed; seeds 1–3 fixed.
 TEST(DriverMhe, AugmentedConvergesOnTheFig619Data) {
   for (std::uint64_t seed : {1, 2, 3}) {
     const MeasurementLog log = Fig619Data(seed);

@@ -65,7 +65,9 @@ class SeparateEstimation : public ::testing::TestWithParam<Separate> {};
 
 // The bounds: updated arrival — final estimate within 3 reported σ of the truth, mean
 // error over the last third below 5 % (W: 0.5 m/s); thesis form (q_A = 0.5, one RTI step per
-// sample) — mean over the last third within 15 % (W: 15 % of its 5 m/s).
+// sample) — mean over the last third within 15 % (W: 15 % of its 5 m/s). The 3σ check is
+// statistical: for an honest σ a normal error leaves that band with probability 0.27 % per case
+// (six cases, seed 2024 fixed, so a pass is reproducible).
 TEST_P(SeparateEstimation, ConvergesToTheTruth) {
   const auto [kind, parameter] = GetParam();
   const MeasurementLog log = ConstructedLog(kind, 600.0, 2024);
