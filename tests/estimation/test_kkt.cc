@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -95,6 +96,9 @@ TEST_P(KktBackends, SameStep) {
             KktStatus::kOk);
   EXPECT_LT(RelativeDifference(sparse, dense), kStepAgreement);
   EXPECT_LT(RelativeDifference(riccati, dense), kStepAgreement);
+  std::printf("%s: step, sparse vs dense %.2e, riccati vs dense %.2e (bound %.0e)\n", c.name,
+              RelativeDifference(sparse, dense), RelativeDifference(riccati, dense),
+              kStepAgreement);
   // Dense and sparse also agree on the multipliers.
   for (std::size_t k = 0; k < dense.lambda.size(); ++k) {
     EXPECT_LT((sparse.lambda[k] - dense.lambda[k]).norm(),
@@ -148,6 +152,9 @@ TEST_P(KktBackends, SameCovariance) {
   EXPECT_LT((sparse - dense).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
   EXPECT_LT((riccati - dense).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
   EXPECT_LT((riccati - sparse).cwiseAbs().maxCoeff(), agreement * scale) << "κ₂ = " << condition;
+  std::printf("%s: covariance, κ₂ %.2e, bound %.2e; sparse %.2e, riccati %.2e off dense\n", c.name,
+              condition, agreement, (sparse - dense).cwiseAbs().maxCoeff() / scale,
+              (riccati - dense).cwiseAbs().maxCoeff() / scale);
   EXPECT_TRUE((dense.diagonal().array() > 0.0).all());
 }
 
