@@ -84,6 +84,7 @@ TEST(FastClosedLoop, ModesAreTheModelsClosedLoops) {
                : c.Ki * (vlim + v) + (c.Kp * (vlim + v) + std::abs(I) + c.pmax) * c.inverse_Kb) /
           v;
       EXPECT_NEAR(fast(1), reference(1), 1e-12 * scale_I);
+      // dt/ds = 1/v, one division of v ≥ 8 m/s: 1e-15 is ≥ 36 ulps of 1/v ≤ 1/8 s/m.
       EXPECT_NEAR(fast(2), reference(2), 1e-15);
       if (model == DriverModel::kModel1 && mode != LoopMode::kFree) {
         const LoopMode slide = p > 0 ? LoopMode::kSlideHigh : LoopMode::kSlideLow;
