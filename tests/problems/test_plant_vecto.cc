@@ -190,6 +190,8 @@ TEST(VectoValidation, LongHaulReferenceLoadingAgreesWithVectosTrace) {
   std::printf("%s\n", report);
   ::testing::Test::RecordProperty("vecto_comparison", report);
 
+  // Issue 5's acceptance figures, kept as its specification (measured when it closed: 0.40 km/h,
+  // −0.24 %, −0.21 %, +0.01 %, +0.06 %, 0.8 points): a comparison of two models, far from rounding.
   EXPECT_LE(mean_speed_difference, 2.0);
   EXPECT_LE(std::abs(time_difference), 0.02);
   EXPECT_LE(std::abs(positive_difference), 0.05);
