@@ -4,10 +4,10 @@
 // compute its draws side by side in SIMD lanes (no generator state to carry).
 //
 //   key(seed, k)   = Mix(Mix(seed + γ) + (k + 1)·γ')           one stream per sample k
-//   bits(key, c)   = Mix(key + (c + 1)·γ)                       SplitMix64's output number c
-//   pair j (draws 2j, 2j + 1) from c = 2j and 2j + 1, by Box–Muller:
-//     u₁ = 2 − m₁ ∈ (0, 1],  m₁ ∈ [1, 2) made of 52 bits of bits(key, 2j)
-//     q = the top 2 bits of bits(key, 2j + 1), f ∈ [0, 1) its next 51 bits, a = (f − ½)·π/2
+//   bits(key, j)   = Mix(key + (j + 1)·γ)                       SplitMix64's output number j
+//   pair j (draws 2j, 2j + 1) from the 64 bits of bits(key, j), by Box–Muller in single precision:
+//     u₁ = (h + ½)·2⁻³¹ ∈ [2⁻³², 1],  h the top 31 bits
+//     q = bits 30–31, f = (bits 0–23)·2⁻²⁴ ∈ [0, 1),  a = (f − ½)·π/2
 //     r = √(−2 ln u₁),  (z_{2j}, z_{2j+1}) = r·(cos φ, sin φ),  φ = q·π/2 + a  (uniform on a turn)
 //
 // Mix is SplitMix64's finalizer (Steele, Lea, Flood 2014), γ = 0x9E3779B97F4A7C15 its increment.
@@ -15,6 +15,15 @@
 // + − × ÷ √ only, so that a loop over lanes vectorizes and every lane computes the same IEEE bits
 // as the scalar call (tests/prediction/test_uncertainty.cc checks both against <cmath> and the
 // draws' distribution).
+//
+// Why single precision. A draw is a perturbation (σ·z with σ of Table 5.1), whose statistics,
+// not its last bits, are what the Monte Carlo estimates: the transform's relative error of a few
+// 1e-7 is far below any Monte Carlo's standard error (1/√N = 1e-2 at N = 10⁴). Single precision
+// puts 8 lanes in an AVX2 register instead of 4 and needs half the series terms, and one 64-bit
+// hash feeds a pair instead of two: the draws cost about a quarter of the double-precision form
+// they replace (docs/benchmarks.md). The price is stated: u₁ ≥ 2⁻³² bounds |z| by √(64 ln 2) =
+// 6.660, a tail of probability P(|z| > 6.66) = 2.7e-11, i.e. about 0.02 of the 6.5e8 draws of a
+// 10 000-sample, 65 km run would have fallen there.
 #pragma once
 
 #include <bit>
@@ -37,65 +46,46 @@ inline std::uint64_t StreamKey(std::uint64_t seed, std::uint64_t sample) {
   return Mix64(Mix64(seed + kGoldenGamma) + (sample + 1) * kStreamGamma);
 }
 
-// A non-negative integer below 2^52 as a double, exactly, by integer operations only (the
-// mantissa of 2^52 + x), which vectorize where a 64-bit integer conversion does not.
-inline double SmallIntegerToDouble(std::uint64_t x) {
-  return std::bit_cast<double>(x | 0x4330000000000000ull) - 4503599627370496.0;
-}
-
-// ln x for a positive normal double, to about 1 ulp: x = m·2^e with m ∈ [√½, √2], f = (m − 1)/(m +
-// 1), ln m = 2 atanh f = 2f (1 + f²/3 + f⁴/5 + … + f²⁰/21) (|f| ≤ 0.172: the first term left out is
-// below 2e-18 of the sum), ln x = e·ln 2 + ln m with ln 2 split in two (fdlibm's ln2_hi, ln2_lo)
-// for an exact e·ln2_hi.
-inline double Log(double x) {
+// ln x for a positive normal float, to a few ulp: x = m·2^e with m ∈ [√½, √2], f = (m − 1)/(m +
+// 1), ln m = 2 atanh f = 2f (1 + f²/3 + f⁴/5 + f⁶/7 + f⁸/9) (|f| ≤ 0.172: the first term left out,
+// f¹⁰/11, is below 3e-9 of the sum, a twentieth of an ulp), ln x = e·ln 2 + ln m with ln 2 split in
+// two (ln2_hi with 16 significant bits, so that e·ln2_hi is exact for |e| < 2⁸).
+inline float Log(float x) {
   // The reduction on the bits, with no floating-point select (GCC's if-conversion of one needs
   // AVX-512's masks; without them the loops over lanes stayed scalar on AVX2 machines): m ∈ [1, 2)
   // from the mantissa, and where m > √2 (its mantissa above √2's) m/2 through the exponent field
-  // and e + 1. Both are exact, so the values are those of the plain form.
-  const std::uint64_t bits = std::bit_cast<std::uint64_t>(x);
-  const std::uint64_t mantissa = bits & 0x000FFFFFFFFFFFFFull;
-  const std::uint64_t high = mantissa > 0x6A09E667F3BCDull ? 1 : 0;  // √2 = 0x3FF6A09E667F3BCD
-  const double exponent = SmallIntegerToDouble((bits >> 52) + high) - 1023.0;
-  const double m = std::bit_cast<double>(mantissa | (0x3FF0000000000000ull - (high << 52)));
-  const double f = (m - 1.0) / (m + 1.0);
-  const double f2 = f * f;
-  double series = 1.0 / 21.0;
-  series = series * f2 + 1.0 / 19.0;
-  series = series * f2 + 1.0 / 17.0;
-  series = series * f2 + 1.0 / 15.0;
-  series = series * f2 + 1.0 / 13.0;
-  series = series * f2 + 1.0 / 11.0;
-  series = series * f2 + 1.0 / 9.0;
-  series = series * f2 + 1.0 / 7.0;
-  series = series * f2 + 1.0 / 5.0;
-  series = series * f2 + 1.0 / 3.0;
-  const double log_m = 2.0 * f + 2.0 * f * f2 * series;
-  constexpr double kLn2High = 6.93147180369123816490e-01;  // fdlibm's: 21 trailing zero bits,
-  constexpr double kLn2Low = 1.90821492927058770002e-10;   // so exponent·kLn2High is exact
+  // and e + 1. Both are exact.
+  const std::uint32_t bits = std::bit_cast<std::uint32_t>(x);
+  const std::uint32_t mantissa = bits & 0x007FFFFFu;
+  const std::uint32_t high = mantissa > 0x3504F3u ? 1u : 0u;  // √2 = 0x3FB504F3
+  const float exponent = static_cast<float>(static_cast<std::int32_t>((bits >> 23) + high) - 127);
+  const float m = std::bit_cast<float>(mantissa | (0x3F800000u - (high << 23)));
+  const float f = (m - 1.0f) / (m + 1.0f);
+  const float f2 = f * f;
+  float series = 1.0f / 9.0f;
+  series = series * f2 + 1.0f / 7.0f;
+  series = series * f2 + 1.0f / 5.0f;
+  series = series * f2 + 1.0f / 3.0f;
+  const float log_m = 2.0f * f + 2.0f * f * f2 * series;
+  constexpr float kLn2High = 0.693145751953125f;    // 0x3F317200: 16 significant bits
+  constexpr float kLn2Low = 1.428606765330187e-6f;  // ln 2 − kLn2High
   return exponent * kLn2High + (exponent * kLn2Low + log_m);
 }
 
-// cos a and sin a for |a| ≤ π/4 by their Taylor series to a¹⁶ and a¹⁷ (the first terms left out
-// are below 2e-18).
-inline void QuarterTurnCosSin(double a, double* cos_a, double* sin_a) {
-  const double a2 = a * a;
-  double c = 1.0 / 20922789888000.0;  // 1/16!
-  c = c * a2 - 1.0 / 87178291200.0;   // 1/14!
-  c = c * a2 + 1.0 / 479001600.0;     // 1/12!
-  c = c * a2 - 1.0 / 3628800.0;       // 1/10!
-  c = c * a2 + 1.0 / 40320.0;         // 1/8!
-  c = c * a2 - 1.0 / 720.0;           // 1/6!
-  c = c * a2 + 1.0 / 24.0;            // 1/4!
-  c = c * a2 - 0.5;
-  double s = 1.0 / 355687428096000.0;  // 1/17!
-  s = s * a2 - 1.0 / 1307674368000.0;  // 1/15!
-  s = s * a2 + 1.0 / 6227020800.0;     // 1/13!
-  s = s * a2 - 1.0 / 39916800.0;       // 1/11!
-  s = s * a2 + 1.0 / 362880.0;         // 1/9!
-  s = s * a2 - 1.0 / 5040.0;           // 1/7!
-  s = s * a2 + 1.0 / 120.0;            // 1/5!
-  s = s * a2 - 1.0 / 6.0;
-  *cos_a = 1.0 + a2 * c;
+// cos a and sin a for |a| ≤ π/4 by their Taylor series to a¹⁰ and a⁹ (the first terms left out,
+// a¹²/12! and a¹¹/11!, are below 2e-9, a thirtieth of an ulp).
+inline void QuarterTurnCosSin(float a, float* cos_a, float* sin_a) {
+  const float a2 = a * a;
+  float c = -1.0f / 3628800.0f;  // −1/10!
+  c = c * a2 + 1.0f / 40320.0f;  // 1/8!
+  c = c * a2 - 1.0f / 720.0f;    // 1/6!
+  c = c * a2 + 1.0f / 24.0f;     // 1/4!
+  c = c * a2 - 0.5f;
+  float s = 1.0f / 362880.0f;   // 1/9!
+  s = s * a2 - 1.0f / 5040.0f;  // 1/7!
+  s = s * a2 + 1.0f / 120.0f;   // 1/5!
+  s = s * a2 - 1.0f / 6.0f;
+  *cos_a = 1.0f + a2 * c;
   *sin_a = a + a * a2 * s;
 }
 
@@ -104,39 +94,43 @@ inline void QuarterTurnCosSin(double a, double* cos_a, double* sin_a) {
 // throughput rather than by the latency of one long chain): the uniforms, then the transform.
 // NormalPair is the two in one; the values are the same either way.
 struct NormalPairUniforms {
-  double u1;        // ∈ (0, 1]
-  double fraction;  // ∈ [0, 1)
-  std::uint64_t quarter;
+  float u1;        // ∈ [2⁻³², 1]
+  float fraction;  // ∈ [0, 1)
+  std::uint32_t quarter;
 };
 
 inline NormalPairUniforms PairUniforms(std::uint64_t key, std::uint64_t pair) {
-  const std::uint64_t b1 = Mix64(key + (2 * pair + 1) * kGoldenGamma);
-  const std::uint64_t b2 = Mix64(key + (2 * pair + 2) * kGoldenGamma);
+  const std::uint64_t bits = Mix64(key + (pair + 1) * kGoldenGamma);
   NormalPairUniforms u;
-  u.u1 = 2.0 - std::bit_cast<double>((b1 >> 12) | 0x3FF0000000000000ull);
-  u.quarter = b2 >> 62;
-  u.fraction = SmallIntegerToDouble((b2 >> 11) & 0x0007FFFFFFFFFFFFull) * 0x1.0p-51;
+  // h + ½ rounds to 24 bits where h ≥ 2²³, i.e. only where u₁ ≥ 2⁻⁸, a relative 6e-8 of u₁.
+  u.u1 = (static_cast<float>(static_cast<std::int32_t>(bits >> 33)) + 0.5f) * 0x1.0p-31f;
+  const auto low = static_cast<std::uint32_t>(bits);
+  u.quarter = low >> 30;
+  u.fraction = static_cast<float>(static_cast<std::int32_t>(low & 0x00FFFFFFu)) * 0x1.0p-24f;
   return u;
 }
 
 // r = √(−2 ln u₁) of Box–Muller.
-inline double BoxMullerRadius(double u1) { return __builtin_sqrt(-2.0 * Log(u1)); }
+inline float BoxMullerRadius(float u1) { return __builtin_sqrtf(-2.0f * Log(u1)); }
 
 // r·(cos φ, sin φ) with φ = q·π/2 + (f − ½)·π/2.
-inline void BoxMullerRotate(double radius, double fraction, std::uint64_t quarter, double* first,
-                            double* second) {
-  double c, s;
-  QuarterTurnCosSin((fraction - 0.5) * 1.5707963267948966, &c, &s);
+inline void BoxMullerRotate(float radius, float fraction, std::uint32_t quarter, float* first,
+                            float* second) {
+  float c, s;
+  QuarterTurnCosSin((fraction - 0.5f) * 1.57079632679489662f, &c, &s);
   // Rotation by q quarter turns: (c, s), (−s, c), (−c, −s), (s, −c).
-  const double x = quarter == 0 ? c : quarter == 1 ? -s : quarter == 2 ? -c : s;
-  const double y = quarter == 0 ? s : quarter == 1 ? c : quarter == 2 ? -s : -c;
+  const float x = quarter == 0 ? c : quarter == 1 ? -s : quarter == 2 ? -c : s;
+  const float y = quarter == 0 ? s : quarter == 1 ? c : quarter == 2 ? -s : -c;
   *first = radius * x;
   *second = radius * y;
 }
 
 inline void NormalPair(std::uint64_t key, std::uint64_t pair, double* first, double* second) {
   const NormalPairUniforms u = PairUniforms(key, pair);
-  BoxMullerRotate(BoxMullerRadius(u.u1), u.fraction, u.quarter, first, second);
+  float z0, z1;
+  BoxMullerRotate(BoxMullerRadius(u.u1), u.fraction, u.quarter, &z0, &z1);
+  *first = z0;
+  *second = z1;
 }
 
 // Draw `index` of sample `sample` under `seed`: the scalar reference of the batched draws.

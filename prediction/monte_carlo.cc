@@ -85,9 +85,10 @@ struct Accumulator {
 struct alignas(64) BatchScratch {
   double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
   // The draws' intermediate values, pair by pair and lane by lane (the passes of the draws).
-  double u1[kBlockPairs][kLanes];  // then the radius
-  double fraction[kBlockPairs][kLanes];
-  std::uint64_t quarter[kBlockPairs][kLanes];
+  // Single precision, as counter_normal.h computes them: 8 lanes to an AVX2 register.
+  float u1[kBlockPairs][kLanes];  // then the radius
+  float fraction[kBlockPairs][kLanes];
+  std::uint32_t quarter[kBlockPairs][kLanes];
 };
 
 // Σ over the lanes in a fixed tree order (the same in every clone): halves added lane by lane
@@ -174,6 +175,86 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   }
 }
 
+// Row i and the step from s_i to s_{i+1}, for every lane, in one loop (one pass over the lanes'
+// state, which stays in registers from the row's sums to the step): the row's power, torque and
+// deviations from the nominal, their lane sums into the accumulator, then (5.2) and the driver's
+// integrator by an Euler step of ds with the slope θ_i + δ (δ from `noise`).
+template <models::DriverModel kModel, models::Saturation kSaturation>
+[[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
+                                             const double* noise, Lanes* lanes,
+                                             Accumulator* accumulator) {
+  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
+  const double v_limit = kernel.vlim[i];
+  const double v_nominal = kernel.v_nominal[i];
+  const double tau_nominal = kernel.tau_nominal[i];
+  const double c = kernel.cos_theta[i];
+  const double s = kernel.sin_theta[i];
+  // The smooth saturation's atan is a library call, which would keep the whole loop scalar: it
+  // gets a loop of its own (LanePowers).
+  double smooth_error[kLanes], smooth_power[kLanes], smooth_saturated[kLanes];
+  if constexpr (kSaturation == models::Saturation::kSmooth) {
+    LanePowers<kModel, kSaturation>(kernel, *lanes, v_limit, smooth_error, smooth_power,
+                                    smooth_saturated);
+  }
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    const double v = lanes->v[l];
+    const double error = v_limit - v;
+    const double power = kModel == models::DriverModel::kModel1
+                             ? kernel.Kp * error + kernel.Ki * lanes->I[l]
+                             : kernel.Kp * error + lanes->I[l];
+    double saturated_power;
+    if constexpr (kSaturation == models::Saturation::kHard) {
+      saturated_power = std::min(std::max(power, -kernel.pmax), kernel.pmax);
+    } else {
+      saturated_power = smooth_saturated[l];
+    }
+    const double iv = 1.0 / v;
+    // The row: τ from the power the truck had arriving here (AccumulateRow's sums).
+    const double tau = lanes->power_out[l] * kernel.r_wheel * iv;
+    const double weight = lanes->weight[l];
+    const double a = (v - v_nominal) * weight;
+    const double b = (tau - tau_nominal) * weight;
+    dv[l] = a;
+    dv2[l] = a * a;
+    dtau[l] = b;
+    dtau2[l] = b * b;
+    const bool at_limit = power >= kernel.pmax || power <= -kernel.pmax;
+    saturated[l] = at_limit ? weight : 0.0;
+    // The step.
+    const double d = noise[l];
+    const double d2 = d * d;
+    const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+    const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+    // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
+    const double grade =
+        lanes->rolling[l] * (c * cos_d - s * sin_d) + kernel.weight * (s * cos_d + c * sin_d);
+    const double relative_air = v - lanes->wind[l];
+    // (5.2) with p_sat.
+    const double dv_ds =
+        (saturated_power * iv - grade - lanes->air[l] * relative_air * relative_air) * iv *
+        kernel.inverse_mass;
+    double dI_ds;
+    if constexpr (kModel == models::DriverModel::kModel1) {
+      // (4.4)/v: integrate only while unsaturated.
+      const bool free = power < kernel.pmax && power > -kernel.pmax;
+      dI_ds = (free ? error : 0.0) * iv;
+    } else {
+      // (5.6): back-calculation.
+      dI_ds = (kernel.Ki * error + (saturated_power - power) * kernel.inverse_Kb) * iv;
+    }
+    const double v_next = v + kernel.ds * dv_ds;
+    lanes->v[l] = v_next;
+    lanes->I[l] = lanes->I[l] + kernel.ds * dI_ds;
+    lanes->power_out[l] = saturated_power;
+    lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
+  }
+  accumulator->dv[i] += LaneSum(dv);
+  accumulator->dv2[i] += LaneSum(dv2);
+  accumulator->dtau[i] += LaneSum(dtau);
+  accumulator->dtau2[i] += LaneSum(dtau2);
+  accumulator->saturated[i] += LaneSum(saturated);
+}
+
 // One batch: samples first..first + kLanes − 1 over the whole plan.
 template <models::DriverModel kModel, models::Saturation kSaturation>
 [[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
@@ -219,53 +300,22 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     }
     for (std::size_t b = 0; b < block_pairs; ++b) {
       for (std::size_t l = 0; l < kLanes; ++l) {
-        double z0, z1;
+        float z0, z1;
         BoxMullerRotate(scratch->u1[b][l], scratch->fraction[b][l], scratch->quarter[b][l], &z0,
                         &z1);
-        scratch->noise[2 * b][l] = sigma_theta * z0;
-        scratch->noise[2 * b + 1][l] = sigma_theta * z1;
+        scratch->noise[2 * b][l] = sigma_theta * static_cast<double>(z0);
+        scratch->noise[2 * b + 1][l] = sigma_theta * static_cast<double>(z1);
       }
     }
     for (std::size_t j = 0; j < block_steps; ++j) {
       const std::size_t i = block + j;
-      LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[i], error, power, saturated_power);
-      for (std::size_t l = 0; l < kLanes; ++l) {
-        inverse_v[l] = 1.0 / lanes.v[l];
-        // Line 1 of Function 1: row 0's power is p_sat of the first step.
-        if (i == 0) lanes.power_out[l] = saturated_power[l];
+      // Line 1 of Function 1: row 0's power is p_sat of the first step.
+      if (i == 0) {
+        LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[0], error, power,
+                                        saturated_power);
+        for (std::size_t l = 0; l < kLanes; ++l) lanes.power_out[l] = saturated_power[l];
       }
-      AccumulateRow(kernel, lanes, power, inverse_v, i, accumulator, tau);
-      const double c = kernel.cos_theta[i];
-      const double s = kernel.sin_theta[i];
-      const double* noise = scratch->noise[j];
-      for (std::size_t l = 0; l < kLanes; ++l) {
-        const double d = noise[l];
-        const double d2 = d * d;
-        const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-        const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-        // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
-        const double grade =
-            lanes.rolling[l] * (c * cos_d - s * sin_d) + kernel.weight * (s * cos_d + c * sin_d);
-        const double relative_air = lanes.v[l] - lanes.wind[l];
-        const double iv = inverse_v[l];
-        // (5.2) with p_sat.
-        const double dv_ds =
-            (saturated_power[l] * iv - grade - lanes.air[l] * relative_air * relative_air) * iv *
-            kernel.inverse_mass;
-        double dI_ds;
-        if constexpr (kModel == models::DriverModel::kModel1) {
-          // (4.4)/v: integrate only while unsaturated.
-          const bool free = power[l] < kernel.pmax && power[l] > -kernel.pmax;
-          dI_ds = (free ? error[l] : 0.0) * iv;
-        } else {
-          // (5.6): back-calculation.
-          dI_ds = (kernel.Ki * error[l] + (saturated_power[l] - power[l]) * kernel.inverse_Kb) * iv;
-        }
-        lanes.v[l] = lanes.v[l] + kernel.ds * dv_ds;
-        lanes.I[l] = lanes.I[l] + kernel.ds * dI_ds;
-        lanes.power_out[l] = saturated_power[l];
-        lanes.v_min[l] = std::min(lanes.v_min[l], lanes.v[l]);
-      }
+      StepLanes<kModel, kSaturation>(kernel, i, scratch->noise[j], &lanes, accumulator);
     }
   }
   // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.

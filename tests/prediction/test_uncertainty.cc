@@ -85,21 +85,36 @@ TEST(Uncertainty, BadInputIsAStatusWithAReason) {
 // ---- the draws -------------------------------------------------------------------------------
 
 TEST(CounterNormal, SeriesMatchTheLibrary) {
-  // Log: the series leaves out less than 2e-18 relative; the rest is rounding, a few ulp.
+  // The draws are single precision (counter_normal.h). Log: the series leaves out less than 3e-9
+  // relative; the rest is the rounding of its dozen float operations, each at most half an ulp
+  // (2⁻²⁴ relative), and the reduction's cancellation (ln x = −ln 2 + ln m, |ln m| ≤ ½ ln 2 where
+  // x ∈ [½, √½]) at most doubles it: kFloatBound = 16 float ulp (2⁻²³ each) relative, against the
+  // double-precision library on the float argument.
+  constexpr double kFloatUlp = 0x1.0p-23;
+  constexpr double kFloatBound = 16 * kFloatUlp;
   double worst_log = 0.0;
-  for (double x = 1e-16; x <= 1.0; x *= 1.0137) {
-    worst_log =
-        std::max(worst_log, std::abs(Log(x) - std::log(x)) / std::abs(std::log(x) + 1e-300));
+  for (float x = 0x1.0p-32f; x <= 1.0f; x *= 1.0137f) {
+    const double exact = std::log(static_cast<double>(x));
+    worst_log = std::max(worst_log, std::abs(Log(x) - exact) / std::abs(exact + 1e-300));
   }
-  EXPECT_LT(worst_log, 4e-16);
-  EXPECT_EQ(Log(1.0), 0.0);
+  EXPECT_LT(worst_log, kFloatBound);
+  EXPECT_EQ(Log(1.0f), 0.0f);
+  // cos and sin on [−π/4, π/4], values in [0, 1]: the series leaves out below 2e-9; eight
+  // roundings of at most half an ulp of 1 (2⁻²⁴): kTrigBound = 8 float ulp absolute.
+  constexpr double kTrigBound = 8 * kFloatUlp;
   double worst_trig = 0.0;
   for (double a = -std::numbers::pi / 4; a <= std::numbers::pi / 4; a += 1e-4) {
-    double c, s;
-    QuarterTurnCosSin(a, &c, &s);
-    worst_trig = std::max({worst_trig, std::abs(c - std::cos(a)), std::abs(s - std::sin(a))});
+    float c, s;
+    const float af = static_cast<float>(a);
+    QuarterTurnCosSin(af, &c, &s);
+    worst_trig = std::max({worst_trig, std::abs(c - std::cos(static_cast<double>(af))),
+                           std::abs(s - std::sin(static_cast<double>(af)))});
   }
-  EXPECT_LT(worst_trig, 4e-16);
+  EXPECT_LT(worst_trig, kTrigBound);
+  // The stated tail: the smallest u₁, 2⁻³², gives the largest radius √(64 ln 2) = 6.660.
+  EXPECT_NEAR(BoxMullerRadius(0x1.0p-32f), std::sqrt(64.0 * std::numbers::ln2),
+              kFloatBound * 6.66);
+  EXPECT_EQ(BoxMullerRadius(1.0f), 0.0f);
 }
 
 TEST(CounterNormal, DrawsAreStandardNormal) {
