@@ -18,6 +18,7 @@
 #include "apps/commands.h"
 #include "apps/size_limits.h"
 #include "estimation/baseline_estimators.h"
+#include "estimation/innovation_check.h"
 #include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
 #include "estimation/window_solver.h"
@@ -189,9 +190,21 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
 
 // The estimates CSV (t, each name, std_<name>, failed) and the JSON summary (estimates, std,
 // steps, failed steps, step times, plus `keys`) of an MHE or baseline run.
-void WriteEstimateOutputs(const Setup& setup, const MheResult& result, const std::string& out,
-                          const std::string& summary_path, const std::string& provenance,
-                          const nlohmann::json& keys) {
+//
+// And the check of the stated σ against the log's noise (estimation/innovation_check.h), with the
+// final estimates: its ratios in the summary (`innovation_rms_over_sigma`) and a warning on
+// stderr for a channel far from 1.
+void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResult& result,
+                          const std::string& out, const std::string& summary_path,
+                          const std::string& provenance, const nlohmann::json& keys) {
+  models::TruckParams estimated_truck = setup.truck.params;
+  if (!result.samples.empty()) {
+    for (std::size_t j = 0; j < setup.estimated.size(); ++j) {
+      const double value = result.samples.back().estimate(static_cast<int>(j));
+      if (std::isfinite(value)) ParameterField(estimated_truck, setup.estimated[j]) = value;
+    }
+  }
+  const InnovationCheck innovations = CheckInnovations(setup.log, estimated_truck, setup.sigma);
   if (!out.empty()) {
     MeasurementLog table;
     std::vector<double> t;
@@ -233,7 +246,12 @@ void WriteEstimateOutputs(const Setup& setup, const MheResult& result, const std
     };
     for (const auto& [key, value] : keys.items()) summary[key] = value;
     if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
+    summary["innovation_rms_over_sigma"] = {{"s", JsonNumber(innovations.s_ratio)},
+                                            {"v", JsonNumber(innovations.v_ratio)}};
     WriteJson(summary_path, summary);
+  }
+  for (const std::string& warning : InnovationWarnings(innovations, setup.sigma)) {
+    Progress(command, "warning: " + warning);
   }
 }
 
@@ -265,7 +283,7 @@ void RunMheCommand(const MheArguments& a) {
       RunMhe(setup.log, setup.truck.params, options, [](std::size_t done, std::size_t all) {
         Progress("mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
       });
-  WriteEstimateOutputs(setup, result, a.out, a.summary,
+  WriteEstimateOutputs("mhe", setup, result, a.out, a.summary,
                        "longhaul mhe --data " + a.data + " --estimate " + a.estimate +
                            " --solver " + a.solver + " --kkt " + a.kkt + " --horizon " +
                            std::to_string(a.horizon) + " --arrival " + a.arrival,
@@ -534,7 +552,7 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     config.batch.solver_options = ResolveBackends(a, a.kkt);
   }
   std::string why;
-  const bool valid = kalman ? config.kalman.IsValid(&why)
+  const bool valid = kalman                            ? config.kalman.IsValid(&why)
                      : method == EstimatorMethod::kRls ? config.rls.IsValid(&why)
                                                        : config.batch.IsValid(&why);
   if (!valid) throw OptionError("--method " + a.method + ": " + why);
@@ -542,8 +560,8 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
                            " samples of " + a.data + " (" + a.method + ")");
   const MheResult result = RunEstimator(config, setup.log, setup.truck.params);
   nlohmann::json keys = {{"method", a.method}, {"data", a.data}};
-  std::string provenance = "longhaul estimate --method " + a.method + " --data " + a.data +
-                           " --estimate " + a.estimate;
+  std::string provenance =
+      "longhaul estimate --method " + a.method + " --data " + a.data + " --estimate " + a.estimate;
   if (method == EstimatorMethod::kBatch) {
     keys["solver"] = solver;
     keys["kkt"] = a.kkt;
@@ -558,11 +576,11 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     keys["forgetting"] = NamedValues(setup.estimated, config.rls.forgetting);
   }
   if (kalman) keys["random_walk"] = NamedValues(setup.estimated, config.kalman.random_walk);
-  WriteEstimateOutputs(setup, result, a.out, a.summary, provenance, keys);
+  WriteEstimateOutputs("estimate", setup, result, a.out, a.summary, provenance, keys);
   if (result.failed_steps > 0) {
-    Progress("estimate", std::to_string(result.failed_steps) +
-                             " steps failed and kept the last good estimate; first: " +
-                             result.first_failure);
+    Progress("estimate",
+             std::to_string(result.failed_steps) +
+                 " steps failed and kept the last good estimate; first: " + result.first_failure);
   }
 }
 

@@ -7,6 +7,7 @@ add_library(longhaul_estimation
   ceres/window_residuals.cc
   driver_fit.cc
   driver_mhe.cc
+  innovation_check.cc
   ipopt/ipopt_window_solver.cc
   ipopt/window_nlp.cc
   kalman_filters.cc
