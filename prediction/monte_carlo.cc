@@ -124,6 +124,9 @@ struct alignas(64) Lanes {
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
   std::uint64_t key[kLanes];
+  // A row's terms of the sums, per lane (StepLanes): beside the state, so that one pointer and
+  // fixed offsets address everything the step's loop reads and writes.
+  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
 };
 
 // Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
@@ -183,12 +186,18 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
 [[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
                                              const double* noise, Lanes* lanes,
                                              Accumulator* accumulator) {
-  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
+  double* const dv = lanes->dv;
+  double* const dv2 = lanes->dv2;
+  double* const dtau = lanes->dtau;
+  double* const dtau2 = lanes->dtau2;
+  double* const saturated = lanes->saturated;
   const double v_limit = kernel.vlim[i];
   const double v_nominal = kernel.v_nominal[i];
   const double tau_nominal = kernel.tau_nominal[i];
   const double c = kernel.cos_theta[i];
   const double s = kernel.sin_theta[i];
+  const double weight_s = kernel.weight * s;
+  const double weight_c = kernel.weight * c;
   // The smooth saturation's atan is a library call, which would keep the whole loop scalar: it
   // gets a loop of its own (LanePowers).
   double smooth_error[kLanes], smooth_power[kLanes], smooth_saturated[kLanes];
@@ -225,9 +234,11 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     const double d2 = d * d;
     const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
     const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-    // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
-    const double grade =
-        lanes->rolling[l] * (c * cos_d - s * sin_d) + kernel.weight * (s * cos_d + c * sin_d);
+    // F_r + m g sin θ of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
+    // R cos(θ + δ) + G sin(θ + δ) = cos δ (R c + G s) + sin δ (G c − R s), with R = C_roll m g
+    // (the lane's), G = m g, c = cos θ_i, s = sin θ_i.
+    const double rolling = lanes->rolling[l];
+    const double grade = cos_d * (rolling * c + weight_s) + sin_d * (weight_c - rolling * s);
     const double relative_air = v - lanes->wind[l];
     // (5.2) with p_sat.
     const double dv_ds =
