@@ -1,6 +1,5 @@
 // `longhaul fit-driver`: the open-loop fit of driver model #1 (4.11) on a log with t, v, p, vref.
 #include <nlohmann/json.hpp>
-
 #include <string>
 
 #include "apps/commands.h"
@@ -36,7 +35,8 @@ void Run(const FitDriverArguments& a) {
     char* end = nullptr;
     options.huber_scale = std::strtod(a.huber.c_str(), &end);
     if (*end != '\0' || !(options.huber_scale > 0.0)) {
-      throw OptionError("--huber: '" + a.huber + "' is not a positive scale in W, 'auto' or 'none'");
+      throw OptionError("--huber: '" + a.huber +
+                        "' is not a positive scale in W, 'auto' or 'none'");
     }
   }
   if (a.speed_noise > 0.0) {
@@ -45,9 +45,12 @@ void Run(const FitDriverArguments& a) {
     }
     options.speed_noise = a.speed_noise;
   }
+  for (const std::string& warning : PowerLimitWarnings(data, a.pmax, a.margin)) {
+    Progress("fit-driver", "warning: " + warning);
+  }
   const DriverFitResult fit = FitDriver(data, options);
-  Progress("fit-driver", fit.summary.BriefReport() + "; Kp " + FormatNumber(fit.Kp, 6) +
-                             ", Ki " + FormatNumber(fit.Ki, 6) + ", I0 " + FormatNumber(fit.I0, 6));
+  Progress("fit-driver", fit.summary.BriefReport() + "; Kp " + FormatNumber(fit.Kp, 6) + ", Ki " +
+                             FormatNumber(fit.Ki, 6) + ", I0 " + FormatNumber(fit.I0, 6));
   if (!a.summary.empty()) {
     const nlohmann::json summary = {
         {"Kp", fit.Kp},
@@ -80,23 +83,29 @@ void AddFitDriverCommand(CLI::App& app) {
       "fit-driver",
       "Open-loop fit (4.11) of driver model #1: K_p, K_i and I_0 from the measured wheel power,\n"
       "with the Huber penalty (4.12), the saturated samples masked (4.8), (4.10).");
-  command->add_option("--data", a->data, "log with t, v, p, vref")->required()->check(CLI::ExistingFile);
-  command->add_option("--from", a->from, "first time of the fit range [s] (default: the whole log)");
+  command->add_option("--data", a->data, "log with t, v, p, vref")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--from", a->from,
+                      "first time of the fit range [s] (default: the whole log)");
   command->add_option("--to", a->to, "last time of the fit range [s]");
   command->add_option("--pmax", a->pmax, "power limit p_max [W]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  command->add_option("--margin", a->margin,
-                      "a sample is saturated where |p| ≥ pmax − margin [W] (3 × the power noise)")
+  command
+      ->add_option("--margin", a->margin,
+                   "a sample is saturated where |p| ≥ pmax − margin [W] (3 × the power noise)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  command->add_option("--huber", a->huber,
-                      "Huber scale a [W], 'auto' (1.345 × the robust residual spread) or 'none'")
+  command
+      ->add_option("--huber", a->huber,
+                   "Huber scale a [W], 'auto' (1.345 × the robust residual spread) or 'none'")
       ->capture_default_str();
   command->add_flag("--single-offset", a->single_offset,
                     "one I_0 for the whole range (the thesis form) instead of one per segment");
-  command->add_option("--speed-noise", a->speed_noise,
-                      "σ of the speed noise [m/s] to correct the least-squares fit for")
+  command
+      ->add_option("--speed-noise", a->speed_noise,
+                   "σ of the speed noise [m/s] to correct the least-squares fit for")
       ->check(CLI::NonNegativeNumber);
   command->add_option("--summary", a->summary, "JSON summary (keys Kp, Ki, I0, cost)");
   command->callback([a] { Run(*a); });

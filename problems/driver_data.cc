@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "models/closed_loop.h"
@@ -195,6 +196,46 @@ DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double m
                          "(check --from/--to and --pmax)");
   }
   return data;
+}
+
+std::vector<std::string> PowerLimitWarnings(const DriverFitData& data, double p_max,
+                                            double margin) {
+  std::vector<std::string> warnings;
+  const std::size_t n = data.power.size();
+  if (n == 0) return warnings;
+  std::size_t above = 0;
+  double largest = 0.0;
+  for (double p : data.power) {
+    if (std::abs(p) > p_max + margin) ++above;
+    largest = std::max(largest, std::abs(p));
+  }
+  const double share = static_cast<double>(above) / static_cast<double>(n);
+  char line[400];
+  if (share > kPowerCheckShare) {
+    std::snprintf(line, sizeof line,
+                  "%.1f %% of the samples have |p| above --pmax %.6g W by more than the margin "
+                  "(the largest is %.6g W): the truck's limit is higher than stated",
+                  100.0 * share, p_max, largest);
+    warnings.emplace_back(line);
+  }
+  if (largest < p_max - margin) {
+    std::vector<double> plateau;
+    for (double p : data.power) {
+      if (std::abs(p) >= largest - 2.0 * margin) plateau.push_back(std::abs(p));
+    }
+    const double plateau_share = static_cast<double>(plateau.size()) / static_cast<double>(n);
+    if (plateau_share > kPowerCheckShare) {
+      std::nth_element(plateau.begin(), plateau.begin() + plateau.size() / 2, plateau.end());
+      const double median = plateau[plateau.size() / 2];
+      std::snprintf(line, sizeof line,
+                    "%.1f %% of the samples sit within 2 x the margin of the log's largest |p| "
+                    "%.6g W, below --pmax %.6g W minus the margin: a power limit the fit does not "
+                    "mask? (--pmax %.0f fits that plateau)",
+                    100.0 * plateau_share, largest, p_max, median);
+      warnings.emplace_back(line);
+    }
+  }
+  return warnings;
 }
 
 const char* DriverWindowName(DriverWindowKind kind) {

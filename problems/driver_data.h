@@ -93,6 +93,18 @@ struct DriverFitData {
 DriverFitData PrepareDriverFit(const MeasurementLog& log, double p_max, double margin, double from,
                                double to);
 
+// Does --pmax fit the log's power? The fit masks |p| ≥ p_max − margin as saturated; a p_max the
+// data do not have either masks nothing at the real limit (the saturated samples then enter (4.11)
+// and bias K_p, K_i) or masks free samples. Two lines at most, none when the limit fits:
+// - more than kPowerCheckShare of the samples with |p| > p_max + margin: the limit is higher than
+//   stated (a real limit bounds |p| within the noise);
+// - the log's largest |p| below p_max − margin and more than kPowerCheckShare of the samples
+//   within 2·margin of it (a plateau, as a hard limit with noise of margin/3 leaves; a single peak
+//   of free driving does not): the limit is there, p_max misses it; the median of the plateau is
+//   the --pmax suggested.
+inline constexpr double kPowerCheckShare = 0.02;
+std::vector<std::string> PowerLimitWarnings(const DriverFitData& data, double p_max, double margin);
+
 // The four kinds of window of the thesis's open-loop study (Figs. 6.15–6.18), found in a log with
 // columns t, p and gear. In a window of `length` seconds, "saturated" is |p| ≥ p_max − margin,
 // a saturated run lasts ≥ 2 s, a long negative run ≥ 60 s, and a shift is a change of `gear`:

@@ -31,6 +31,30 @@ TEST(FitDriverCli, FitsConstructedDataAndWritesTheFixedKeys) {
   EXPECT_NEAR(j["Ki"].get<double>(), 2.6019e5, 0.03 * 2.6019e5);
 }
 
+TEST(FitDriverCli, WarnsWhenPmaxMissesTheLogsLimit) {
+  // The constructed driver saturates at 350 kW (Fig. 6.20's p_max), with 2 kW noise on p.
+  const fs::path folder = Scratch("fit_driver_pmax");
+  ASSERT_EQ(RunCli("construct --kind driver1 --duration 900 --out " + Q(folder / "d.csv")).code, 0);
+  const std::string fit = "fit-driver --data " + Q(folder / "d.csv");
+  // The right limit: no warning.
+  CliResult r = RunCli(fit);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  // Stated too high: the saturated samples are not masked; the plateau's median names the limit
+  // to within the noise on p, σ_p = 2 kW (the plateau also holds the last samples of the rises
+  // into the limit, which pull the median down by a fraction of σ_p).
+  r = RunCli(fit + " --pmax 400000");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string hint = "a power limit the fit does not mask? (--pmax ";
+  const std::size_t at = r.err.find(hint);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  EXPECT_NEAR(std::stod(r.err.substr(at + hint.size())), 3.5e5, 2000.0) << r.err;
+  // Stated too low: samples above it by more than the margin.
+  r = RunCli(fit + " --pmax 300000");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("the truck's limit is higher than stated"), std::string::npos) << r.err;
+}
+
 TEST(FitDriverCli, BadInputGetsOneErrorLine) {
   const fs::path folder = Scratch("fit_driver_bad");
   ASSERT_EQ(RunCli("construct --kind rich --duration 20 --out " + Q(folder / "rich.csv")).code, 0);
