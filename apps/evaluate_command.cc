@@ -44,6 +44,7 @@ struct DriveArguments {
   std::string reference;  // evaluate: compare with this log instead of --data
   double start_window = 0.0;
   int max_evaluations = 600;
+  std::vector<std::string> fit_keys;  // fit-predictor --fit
 };
 
 // A folder that does not exist is refused before any computation.
@@ -239,7 +240,15 @@ void RunFit(const DriveArguments& a) {
   }
   const DriveSetup setup = SetUpDrive(a, "fit-predictor", a.max_evaluations);
   const prediction::PredictorFit fit = prediction::FitPredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon, a.max_evaluations);
+      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon, a.max_evaluations,
+      a.fit_keys);
+  if (!fit.held.empty()) {
+    std::string held;
+    for (const std::string& key : fit.held) held += (held.empty() ? "" : ", ") + key;
+    Progress("fit-predictor", "held " + held +
+                                  ": the training drive holds no lower limit ahead to identify "
+                                  "them (prediction/drive_evaluation.h, PreviewDrops)");
+  }
   Progress("fit-predictor", std::to_string(fit.evaluations) + " evaluations, cost " +
                                 FormatNumber(fit.cost, 5) + "; " + Brief(fit.training));
   prediction::DriverFile file = fit.predictor.AsDriverFile();
@@ -247,6 +256,8 @@ void RunFit(const DriveArguments& a) {
   nlohmann::json training = EvaluationJson(fit.training);
   file.fit = nlohmann::ordered_json{{"cost", fit.cost},
                                     {"evaluations", fit.evaluations},
+                                    {"fitted", fit.keys},
+                                    {"held", fit.held},
                                     {"data", a.data},
                                     {"road", a.road},
                                     {"from_s", setup.starts.front()},
@@ -299,6 +310,12 @@ void AddFitPredictorCommand(CLI::App& app) {
   command->add_option("--summary", a->summary, "the driver file to write (JSON)")->required();
   command->add_option("--max-evaluations", a->max_evaluations, "cost evaluations at most")
       ->capture_default_str();
+  command
+      ->add_option("--fit", a->fit_keys,
+                   "the driver-file keys to fit, comma-separated (default #1, #2: Kp,Ki,pmax; "
+                   "#3: Kp,Ki,overspeed,coast_deceleration,brake_deceleration); the others are "
+                   "held at their given values")
+      ->delimiter(',');
   command->callback([a] { RunFit(*a); });
 }
 

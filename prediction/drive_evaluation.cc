@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "prediction/drive_comparison.h"
 #include "prediction/road_plan.h"
@@ -114,6 +115,20 @@ HorizonFigures Figures(const Sums& sums, double horizon, int starts) {
   }
   f.work_error_rms = std::sqrt(sum / static_cast<double>(sums.work_log.size()));
   return f;
+}
+
+// The plan of the start at s0 into `plan`; false if the start is skipped (its horizon holds a
+// stop, the plan is cut, or it runs past the log's end).
+bool PlanStart(const Road& road, const Predictor& predictor, const MeasuredDrive& drive, double s0,
+               double horizon, RoadPlan* plan) {
+  if (BuildRoadPlan(road, {s0, horizon, predictor.ds}, plan) != RoadPlanStatus::kOk ||
+      plan->cut != HorizonCut::kNone || s0 + horizon > drive.end() + 1e-9) {
+    return false;
+  }
+  for (double s = s0; s <= s0 + horizon; s += 10.0) {
+    if (drive.SpeedAt(s) < kStandingSpeed) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -230,14 +245,7 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
   const double r =
       predictor.driver == 3 ? predictor.loop3.truck.r_wheel : predictor.loop.truck.r_wheel;
   for (double s0 : starts) {
-    if (BuildRoadPlan(road, {s0, horizon, predictor.ds}, &plan) != RoadPlanStatus::kOk ||
-        plan.cut != HorizonCut::kNone || s0 + horizon > drive.end() + 1e-9) {
-      ++result.skipped_stop;
-      continue;
-    }
-    bool stops = false;
-    for (double s = s0; s <= s0 + horizon; s += 10.0) stops |= drive.SpeedAt(s) < kStandingSpeed;
-    if (stops) {
+    if (!PlanStart(road, predictor, drive, s0, horizon, &plan)) {
       ++result.skipped_stop;
       continue;
     }
@@ -262,27 +270,88 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
   return result;
 }
 
-PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,
-                          const std::vector<double>& starts, double horizon, int max_evaluations) {
-  // The parameters x and how they map to the driver.
-  const bool three = initial.driver == 3;
-  const std::size_t dims = three ? 5 : 3;
-  using Point = std::vector<double>;
-  const auto to_predictor = [&](const Point& x) {
-    Predictor p = initial;
-    if (three) {
-      models::Driver3Params& d = p.loop3.driver;
-      d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
-      d.Ki = std::exp(std::clamp(x[1], -5.0, 20.0));
-      d.overspeed = std::clamp(x[2], 0.0, 5.0);
-      d.coast_deceleration = std::clamp(x[3], 0.1, 2.0);
-      d.brake_deceleration = std::clamp(x[4], 0.2, 3.0);
-    } else {
-      models::DriverParams& d = p.loop.driver;
-      d.Kp = std::exp(std::clamp(x[0], -5.0, 20.0));
-      d.Ki = std::exp(std::clamp(x[1], -5.0, 20.0));
-      d.pmax = std::clamp(x[2], 0.3, 10.0) * 1e5;
+const std::vector<FitParameter>& FitParameterTable(int driver) {
+  static const std::vector<FitParameter> basic = {
+      {"Kp", true, 1e3, 1e9, 0.7}, {"Ki", true, 1e2, 1e9, 0.7}, {"pmax", false, 3e4, 1e6, 5e4}};
+  static const std::vector<FitParameter> three = {{"Kp", true, 1e3, 1e9, 0.7},
+                                                  {"Ki", true, 1e2, 1e9, 0.7},
+                                                  {"overspeed", false, 0.0, 5.0, 0.5},
+                                                  {"coast_deceleration", false, 0.1, 2.0, 0.15},
+                                                  {"brake_deceleration", false, 0.2, 3.0, 0.2},
+                                                  {"acceleration_limit", false, 0.05, 2.0, 0.1},
+                                                  {"preview_distance", false, 0.0, 5000.0, 500.0},
+                                                  {"brake_time_constant", false, 0.1, 20.0, 0.5}};
+  return driver == 3 ? three : basic;
+}
+
+std::vector<std::string> DefaultFitKeys(int driver) {
+  if (driver == 3) return {"Kp", "Ki", "overspeed", "coast_deceleration", "brake_deceleration"};
+  return {"Kp", "Ki", "pmax"};
+}
+
+int PreviewDrops(const Road& road, const Predictor& predictor, const MeasuredDrive& drive,
+                 const std::vector<double>& starts, double horizon) {
+  const models::Driver3Params& d = predictor.loop3.driver;
+  if (!(d.preview_distance > 0.0)) return 0;
+  const double a = std::min(d.coast_deceleration, d.brake_deceleration);
+  std::vector<double> seen;  // the drops' positions, each counted once
+  RoadPlan plan;
+  for (double s0 : starts) {
+    if (!PlanStart(road, predictor, drive, s0, horizon, &plan)) continue;
+    for (std::size_t j = 1; j < plan.s.size(); ++j) {
+      const double before = plan.vlim[j - 1], after = plan.vlim[j];
+      if (!(after > 0.0 && after < before)) continue;
+      if ((before * before - after * after) / (2.0 * a) < kBin) continue;
+      if (std::find(seen.begin(), seen.end(), plan.s[j]) == seen.end()) seen.push_back(plan.s[j]);
     }
+  }
+  return static_cast<int>(seen.size());
+}
+
+PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,
+                          const std::vector<double>& starts, double horizon, int max_evaluations,
+                          const std::vector<std::string>& keys) {
+  // The parameters x and how they map to the driver.
+  std::vector<FitParameter> fitted;
+  PredictorFit fit;
+  std::vector<std::string> chosen = keys;
+  if (keys.empty()) {
+    chosen = DefaultFitKeys(initial.driver);
+    if (initial.driver == 3 && PreviewDrops(road, initial, drive, starts, horizon) == 0) {
+      // Not identifiable from this drive: held as given.
+      for (const char* key : {"coast_deceleration", "brake_deceleration"}) {
+        chosen.erase(std::find(chosen.begin(), chosen.end(), key));
+        fit.held.push_back(key);
+      }
+    }
+  }
+  for (const std::string& key : chosen) {
+    const std::vector<FitParameter>& table = FitParameterTable(initial.driver);
+    const auto it = std::find_if(table.begin(), table.end(),
+                                 [&](const FitParameter& f) { return f.key == key; });
+    if (it == table.end()) {
+      std::string known;
+      for (const FitParameter& f : table) known += (known.empty() ? "" : ", ") + f.key;
+      throw OptionError("driver #" + std::to_string(initial.driver) + " cannot fit '" + key +
+                        "' (it fits " + known + ")");
+    }
+    fitted.push_back(*it);
+  }
+  const std::size_t dims = fitted.size();
+  using Point = std::vector<double>;
+  const DriverFile initial_file = initial.AsDriverFile();
+  const nlohmann::json initial_values = nlohmann::json::parse(FormatDriverFile(initial_file));
+  const auto to_predictor = [&](const Point& x) {
+    DriverFile file = initial_file;
+    for (std::size_t k = 0; k < dims; ++k) {
+      const FitParameter& f = fitted[k];
+      const double value = f.logarithmic
+                               ? std::exp(std::clamp(x[k], std::log(f.low), std::log(f.high)))
+                               : std::clamp(x[k], f.low, f.high);
+      SetDriverParameter(&file, f.key, value);
+    }
+    Predictor p = initial;
+    p.Apply(file);
     return p;
   };
   int evaluations = 0;
@@ -297,16 +366,13 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
                      (f.work_error_rms / 0.025) * (f.work_error_rms / 0.025);
     return j * (1.0 - failed) + 1e4 * failed;
   };
-  Point x0(dims);
-  if (three) {
-    const models::Driver3Params& d = initial.loop3.driver;
-    x0 = {std::log(d.Kp),       std::log(d.Ki),       d.overspeed,
-          d.coast_deceleration, d.brake_deceleration, std::max(d.acceleration_limit, 0.05)};
-  } else {
-    const models::DriverParams& d = initial.loop.driver;
-    x0 = {std::log(d.Kp), std::log(d.Ki), d.pmax / 1e5};
+  Point x0(dims), step(dims);
+  for (std::size_t k = 0; k < dims; ++k) {
+    const FitParameter& f = fitted[k];
+    const double value = initial_values.at(f.key).get<double>();
+    x0[k] = f.logarithmic ? std::log(std::max(value, f.low)) : value;
+    step[k] = f.step;
   }
-  const Point step = three ? Point{0.7, 0.7, 0.5, 0.15, 0.2} : Point{0.7, 0.7, 0.5};
   // Nelder–Mead (reflection 1, expansion 2, contraction ½, shrink ½).
   std::vector<Point> simplex(dims + 1, x0);
   for (std::size_t k = 1; k <= dims; ++k) simplex[k][k - 1] += step[k - 1];
@@ -360,10 +426,10 @@ PredictorFit FitPredictor(const Road& road, const Predictor& initial, const Meas
   }
   const std::size_t best =
       static_cast<std::size_t>(std::min_element(values.begin(), values.end()) - values.begin());
-  PredictorFit fit;
   fit.predictor = to_predictor(simplex[best]);
   fit.cost = values[best];
   fit.evaluations = evaluations;
+  for (const FitParameter& f : fitted) fit.keys.push_back(f.key);
   fit.training = EvaluatePredictor(road, fit.predictor, drive, starts, horizon);
   return fit;
 }

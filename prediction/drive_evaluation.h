@@ -109,24 +109,51 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
 // #3), into `out` (and, for #3, `trace` if not null). `integrator` runs closed loop #3; #1 and #2
 // ignore it. For a figure of one stretch.
 const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor& predictor,
-                                          const MeasuredDrive& drive,
-                                          Driver3Integrator* integrator, Prediction* out,
-                                          Driver3Trace* trace = nullptr);
+                                          const MeasuredDrive& drive, Driver3Integrator* integrator,
+                                          Prediction* out, Driver3Trace* trace = nullptr);
 
 struct PredictorFit {
-  Predictor predictor;  // with the fitted parameters
-  double cost = 0.0;    // at the optimum
+  Predictor predictor;            // with the fitted parameters
+  std::vector<std::string> keys;  // the parameters fitted (driver-file keys)
+  std::vector<std::string> held;  // default parameters held because the drive cannot identify them
+  double cost = 0.0;              // at the optimum
   int evaluations = 0;
   Evaluation training;  // the evaluation on the training starts
 };
 
-// Output-error fit by Nelder–Mead of the driver's parameters (#1, #2: log K_p, log K_i, p_max;
-// #3: log K_p, log K_i, overspeed, coast and brake decelerations; the acceleration limit is
-// the vehicle's declared one, as given) to
+// A parameter the fit can free: its driver-file key, fitted as log x (gains) or as x, clamped
+// to [low, high], with the initial simplex's step (in log x or x).
+struct FitParameter {
+  std::string key;
+  bool logarithmic = false;
+  double low = 0.0, high = 0.0, step = 0.0;
+};
+
+// The parameters driver `driver` can fit: #1, #2: Kp, Ki, pmax; #3: Kp, Ki, overspeed,
+// coast_deceleration, brake_deceleration, acceleration_limit, preview_distance,
+// brake_time_constant.
+const std::vector<FitParameter>& FitParameterTable(int driver);
+// The parameters fitted when none are named: #1, #2: Kp, Ki, pmax; #3: Kp, Ki, overspeed,
+// coast_deceleration, brake_deceleration.
+std::vector<std::string> DefaultFitKeys(int driver);
+
+// The lower limits ahead that the training starts' horizons (those that run) hold, each counted
+// once, that closed loop #3's preview must slow for over at least one 100 m bin of the torque
+// means: a drop v_b → v_a > 0 of the limit with (v_b² − v_a²)/(2 min(a_coast, a_brake)) ≥ 100 m.
+// 0 if the preview is off.
+int PreviewDrops(const Road& road, const Predictor& predictor, const MeasuredDrive& drive,
+                 const std::vector<double>& starts, double horizon);
+
+// Output-error fit by Nelder–Mead of the driver's parameters `keys` (an unknown key is an
+// OptionError), the others held as `initial` gives them, to
 //   J = (v_rmse / 0.25)² + (tau100_rmse / 550)² + (work_error_rms / 0.025)²
-// (each figure scaled by the target for it), from `initial`.
+// (each figure scaled by the target for it), from `initial`. With `keys` empty,
+// DefaultFitKeys, less what the drive cannot identify: #3's coasting and braking decelerations
+// are held (PredictorFit::held) when PreviewDrops is 0 — the cost then depends on them only
+// through the small drops and a fit moves them freely (VECTO's first half: 0.5 → 0.96 m/s² for
+// a 0.3 % lower cost, and 553 instead of 482 Nm on the second half).
 PredictorFit FitPredictor(const Road& road, const Predictor& initial, const MeasuredDrive& drive,
                           const std::vector<double>& starts, double horizon,
-                          int max_evaluations = 600);
+                          int max_evaluations = 600, const std::vector<std::string>& keys = {});
 
 }  // namespace longhaul::prediction
