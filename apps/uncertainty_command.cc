@@ -12,6 +12,7 @@
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
 #include "apps/size_limits.h"
+#include "prediction/monte_carlo3.h"
 #include "prediction/uncertainty.h"
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
@@ -56,6 +57,16 @@ void Run(const UncertaintyArguments& a) {
         "--method linear linearizes the smooth saturation (4.17), as Section 5.4.2; drop "
         "--saturation hard (or use --method mc)");
   }
+  if (linear && a.prediction.driver == 3) {
+    throw OptionError(
+        "--method linear does not apply to closed loop #3: its gear is discrete, so the "
+        "prediction is not differentiable at a shift; use --method mc");
+  }
+  if (a.prediction.driver == 3 && !a.saturation.empty()) {
+    throw OptionError(
+        "--saturation is an option of closed loops #1 and #2; #3 is bounded by its gear's "
+        "tractive limits (models/closed_loop3.h); drop --saturation");
+  }
   if (linear && a.prediction.driver != 2) {
     throw OptionError(
         "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
@@ -72,16 +83,16 @@ void Run(const UncertaintyArguments& a) {
                 "--samples " + std::to_string(a.samples), "use fewer samples");
   }
   const PredictionSetup setup = SetUpPrediction(a.prediction, "uncertainty");
-  if (setup.driver == 3) {
+  if (setup.driver == 3 && linear) {
     throw OptionError(
-        "the uncertainty of closed loop #3 is not implemented: its gear is discrete, so the "
-        "first-order propagation does not apply, and the Monte Carlo has no #3 kernel yet; use "
-        "--driver 1 or 2");
+        "--method linear does not apply to closed loop #3: its gear is discrete, so the "
+        "prediction is not differentiable at a shift; use --method mc");
   }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1
 
+  const bool three = setup.driver == 3;
   nlohmann::json summary = {{"method", a.method},
-                            {"saturation", saturation},
+                            {"saturation", three ? "gear limits" : saturation},
                             {"driver", setup.driver},
                             {"rows", setup.plan.s.size()},
                             {"s_end", setup.plan.end()}};
@@ -115,7 +126,9 @@ void Run(const UncertaintyArguments& a) {
     Progress("uncertainty", "Monte Carlo: " + std::to_string(a.samples) + " predictions of " +
                                 std::to_string(setup.plan.steps()) + " steps");
     prediction::MonteCarloResult r =
-        prediction::RunMonteCarlo(setup.plan, setup.loop, setup.start, deviations, options);
+        three ? prediction::RunMonteCarloDriver3(setup.plan, setup.loop3, setup.start,
+                                                 a.prediction.gear, deviations, options)
+              : prediction::RunMonteCarlo(setup.plan, setup.loop, setup.start, deviations, options);
     if (!r.ok()) Failed("Monte Carlo", r.status, r.message);
     Progress("uncertainty", "done in " + FormatNumber(r.seconds, 3) + " s on " +
                                 std::to_string(r.threads) + " threads");
@@ -138,10 +151,12 @@ void Run(const UncertaintyArguments& a) {
     log.AddColumn("v_std", bands.v_std);
     log.AddColumn("tau_mean", bands.tau_mean);
     log.AddColumn("tau_std", bands.tau_std);
-    if (!linear) log.AddColumn("saturated_fraction", saturated_fraction);
+    if (!linear) {
+      log.AddColumn(three ? "shifting_fraction" : "saturated_fraction", saturated_fraction);
+    }
     WriteLog(a.out, log,
              {"longhaul uncertainty " + PredictionCommandLine(a.prediction, setup) + " --method " +
-                  a.method + " --saturation " + saturation +
+                  a.method + (three ? "" : " --saturation " + saturation) +
                   (linear ? ""
                           : " --samples " + std::to_string(a.samples) + " --seed " +
                                 std::to_string(a.seed)),
@@ -150,8 +165,10 @@ void Run(const UncertaintyArguments& a) {
                   DescribeTruck(setup.truck.params),
               "road plan: " + setup.plan.Describe(),
               std::string("columns: s [m], v_mean, v_std [m/s], tau_mean, tau_std [Nm]") +
-                  (linear ? " (first order: mean = the nominal prediction)"
-                          : ", saturated_fraction (samples with |p| >= pmax at the row)")});
+                  (linear  ? " (first order: mean = the nominal prediction)"
+                   : three ? ", shifting_fraction (samples inside a shift's traction "
+                             "interruption at the row)"
+                           : ", saturated_fraction (samples with |p| >= pmax at the row)")});
   }
   if (!a.finals.empty()) {
     std::vector<double> sample(final_v.size());
@@ -175,8 +192,9 @@ void AddUncertaintyCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "uncertainty",
       "The spread of a prediction (Section 5.4) under the Table 5.1 perturbations: Monte Carlo\n"
-      "(--method mc: N predictions by Function 1, seeded) or first-order propagation (--method\n"
-      "linear: (5.10)-(5.18), closed loop #2 with the smooth saturation (4.17)).");
+      "(--method mc: N predictions by Function 1, seeded; closed loop #3 by its integrator) or\n"
+      "first-order propagation (--method linear: (5.10)-(5.18), closed loop #2 with the smooth\n"
+      "saturation (4.17)).");
   AddPredictionOptions(command, &a->prediction);
   command->add_option("--method", a->method, "mc: Monte Carlo; linear: first order")
       ->check(CLI::IsMember({"mc", "linear"}))

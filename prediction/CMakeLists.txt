@@ -4,6 +4,7 @@ add_library(longhaul_prediction
   fast_integrator.cc
   first_order.cc
   monte_carlo.cc
+  monte_carlo3.cc
   prediction.cc
   road_plan.cc
   thesis_integrator.cc
@@ -21,5 +22,6 @@ target_compile_options(longhaul_prediction PRIVATE ${LONGHAUL_WARNINGS})
 # -fno-math-errno lets the square root of the normal draws vectorize (its argument is never
 # negative), and changes no value.
 set_source_files_properties(monte_carlo.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
+set_source_files_properties(monte_carlo3.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # The same for the fast integrator's dense output (its AVX-512 clone contracted to FMA before).
 set_source_files_properties(fast_integrator.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

@@ -11,3 +11,6 @@ longhaul_add_test(test_uncertainty
 longhaul_add_test(test_driver3
   SOURCES ../support/allocation_counter.cc test_driver3.cc
   LIBS longhaul_prediction)
+longhaul_add_test(test_monte_carlo3
+  SOURCES ../support/allocation_counter.cc test_monte_carlo3.cc
+  LIBS longhaul_prediction)

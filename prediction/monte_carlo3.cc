@@ -1,0 +1,248 @@
+// The Monte Carlo of closed loop #3; see monte_carlo3.h.
+#include "prediction/monte_carlo3.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include "prediction/counter_normal.h"
+#include "prediction/number_text.h"
+
+namespace longhaul::prediction {
+namespace {
+
+using internal::NumberText;
+constexpr std::uint64_t kFirstSlopeDraw = 6;  // uncertainty.h
+
+// Row sums of one worker (see monte_carlo.cc).
+struct Sums {
+  std::vector<double> dv, dv2, dtau, dtau2, interrupted;
+  void Resize(std::size_t rows) {
+    for (std::vector<double>* c : {&dv, &dv2, &dtau, &dtau2, &interrupted}) c->assign(rows, 0.0);
+  }
+  void Zero() {
+    for (std::vector<double>* c : {&dv, &dv2, &dtau, &dtau2, &interrupted}) {
+      std::fill(c->begin(), c->end(), 0.0);
+    }
+  }
+  void Add(const Sums& o) {
+    for (std::size_t i = 0; i < dv.size(); ++i) {
+      dv[i] += o.dv[i];
+      dv2[i] += o.dv2[i];
+      dtau[i] += o.dtau[i];
+      dtau2[i] += o.dtau2[i];
+      interrupted[i] += o.interrupted[i];
+    }
+  }
+};
+
+// What one worker owns: set up before its first sample.
+struct Worker {
+  Sums sums;
+  RoadPlan plan;  // the nominal plan, its slopes overwritten per sample
+  Driver3Loop loop;
+  InitialState start;
+  Prediction out;
+  Driver3Trace trace;
+  Driver3Integrator integrator;
+};
+
+// The first five draws of sample k applied to `loop` and `initial` (in place).
+void ApplyDraws(const Driver3Loop& nominal, const InitialState& initial,
+                const UncertaintyDeviations& deviations, std::uint64_t seed, std::uint64_t sample,
+                Driver3Loop* loop, InitialState* start) {
+  const std::uint64_t key = StreamKey(seed, sample);
+  double z[6];
+  for (std::uint64_t pair = 0; pair < 3; ++pair) {
+    NormalPair(key, pair, &z[2 * pair], &z[2 * pair + 1]);
+  }
+  loop->truck = nominal.truck;
+  loop->truck.CdAf += deviations.CdAf * z[0];
+  loop->truck.C_roll += deviations.C_roll * z[1];
+  loop->truck.W += deviations.W * z[2];
+  *start = initial;
+  start->v += deviations.v * z[3];
+  start->I += nominal.driver.Ki * deviations.I * z[4];
+}
+
+// δθ of sample k onto `plan`'s slopes (as SamplePlan, in place).
+void ApplySlopes(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
+                 std::uint64_t seed, std::uint64_t sample, RoadPlan* plan) {
+  const std::uint64_t key = StreamKey(seed, sample);
+  for (std::size_t i = 0; i < plan->theta.size(); i += 2) {
+    double z0, z1;
+    NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
+    plan->theta[i] = nominal.theta[i];
+    plan->theta[i] += deviations.theta * z0;
+    if (i + 1 < plan->theta.size()) {
+      plan->theta[i + 1] = nominal.theta[i + 1];
+      plan->theta[i + 1] += deviations.theta * z1;
+    }
+  }
+}
+
+MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
+  result.status = status;
+  result.message = std::move(message);
+  return result;
+}
+
+UncertaintyStatus FromPrediction(PredictionStatus s) {
+  return s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
+         : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
+                                                 : UncertaintyStatus::kInvalidInput;
+}
+
+}  // namespace
+
+void SampleDriver3Loop(const Driver3Loop& loop, const InitialState& initial,
+                       const UncertaintyDeviations& deviations, std::uint64_t seed,
+                       std::uint64_t sample, Driver3Loop* sample_loop,
+                       InitialState* sample_initial) {
+  *sample_loop = loop;
+  ApplyDraws(loop, initial, deviations, seed, sample, sample_loop, sample_initial);
+}
+
+MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& loop,
+                                      const InitialState& initial, int start_gear,
+                                      const UncertaintyDeviations& deviations,
+                                      const MonteCarloOptions& options) {
+  const auto start_time = std::chrono::steady_clock::now();
+  MonteCarloResult result;
+  std::string why;
+  if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
+    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
+  }
+  if (plan.s.empty()) {
+    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+  }
+  Driver3Options integrator_options;
+  integrator_options.speed_floor = options.speed_floor;
+  integrator_options.gear = start_gear;
+  {
+    Driver3Integrator nominal(integrator_options);
+    nominal.Predict(plan, loop, initial, &result.nominal);
+  }
+  if (!result.nominal.summary.ok()) {
+    return Fail(std::move(result), FromPrediction(result.nominal.summary.status),
+                "the nominal prediction failed: " + result.nominal.summary.message);
+  }
+  const std::size_t rows = plan.steps() + 1;
+  const std::size_t samples = options.samples;
+  const std::size_t chunks = (samples + kMonteCarlo3ChunkSamples - 1) / kMonteCarlo3ChunkSamples;
+  int threads =
+      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(chunks, 1)));
+  result.threads = threads;
+  result.samples = samples;
+
+  // Everything the workers write is allocated here.
+  std::vector<double> final_v(samples), final_tau(samples);
+  std::vector<PredictionStatus> status(samples, PredictionStatus::kSuccess);
+  std::vector<double> stop_position(samples, 0.0);
+  Sums total;
+  total.Resize(rows);
+  std::vector<Worker> workers(static_cast<std::size_t>(threads));
+  for (Worker& w : workers) {
+    w.sums.Resize(rows);
+    w.plan = plan;
+    w.loop = loop;
+    w.integrator = Driver3Integrator(integrator_options);
+    // The first prediction grows the columns, the trace and the integrator's buffer.
+    w.integrator.Predict(w.plan, w.loop, initial, &w.out, &w.trace);
+  }
+  const double* v_nominal = result.nominal.v.data();
+  const double* tau_nominal = result.nominal.tau.data();
+
+  std::atomic<std::size_t> next_chunk{0};
+  std::size_t merged = 0;
+  std::mutex mutex;
+  std::condition_variable merged_changed;
+  auto work = [&](std::size_t index) {
+    Worker& w = workers[index];
+    for (;;) {
+      const std::size_t chunk = next_chunk.fetch_add(1);
+      if (chunk >= chunks) return;
+      w.sums.Zero();
+      const std::size_t end = std::min(samples, (chunk + 1) * kMonteCarlo3ChunkSamples);
+      for (std::size_t k = chunk * kMonteCarlo3ChunkSamples; k < end; ++k) {
+        ApplyDraws(loop, initial, deviations, options.seed, k, &w.loop, &w.start);
+        ApplySlopes(plan, deviations, options.seed, k, &w.plan);
+        const PredictionSummary& summary =
+            w.integrator.Predict(w.plan, w.loop, w.start, &w.out, &w.trace);
+        if (!summary.ok()) {
+          status[k] = summary.status;
+          stop_position[k] = summary.stop_position;
+          final_v[k] = final_tau[k] = 0.0;
+          continue;
+        }
+        for (std::size_t i = 0; i < rows; ++i) {
+          const double a = w.out.v[i] - v_nominal[i];
+          const double b = w.out.tau[i] - tau_nominal[i];
+          w.sums.dv[i] += a;
+          w.sums.dv2[i] += a * a;
+          w.sums.dtau[i] += b;
+          w.sums.dtau2[i] += b * b;
+          w.sums.interrupted[i] += w.trace.interrupted[i] > 0.0 ? 1.0 : 0.0;
+        }
+        final_v[k] = w.out.v[rows - 1];
+        final_tau[k] = w.out.tau[rows - 1];
+      }
+      std::unique_lock<std::mutex> lock(mutex);
+      merged_changed.wait(lock, [&] { return merged == chunk; });
+      total.Add(w.sums);
+      ++merged;
+      if (options.progress) {
+        const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
+        if (merged % tenth == 0 || merged == chunks) {
+          options.progress(std::min(samples, merged * kMonteCarlo3ChunkSamples), samples);
+        }
+      }
+      merged_changed.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, static_cast<std::size_t>(t));
+  work(0);
+  for (std::thread& t : pool) t.join();
+
+  for (std::size_t k = 0; k < samples; ++k) {
+    if (status[k] == PredictionStatus::kSuccess) continue;
+    return Fail(
+        std::move(result), FromPrediction(status[k]),
+        "sample " + NumberText(static_cast<double>(k)) +
+            " stopped at s = " + NumberText(stop_position[k]) + " m (" +
+            (status[k] == PredictionStatus::kSpeedBelowFloor
+                 ? "its speed fell below the floor " + NumberText(options.speed_floor) + " m/s"
+                 : std::string("its state became non-finite")) +
+            ")");
+  }
+  result.final_v = std::move(final_v);
+  result.final_tau = std::move(final_tau);
+  const double count = static_cast<double>(samples);
+  UncertaintyBands& bands = result.bands;
+  bands.s = plan.s;
+  bands.v_mean.resize(rows);
+  bands.v_std.resize(rows);
+  bands.tau_mean.resize(rows);
+  bands.tau_std.resize(rows);
+  result.saturated_fraction.resize(rows);
+  for (std::size_t i = 0; i < rows; ++i) {
+    bands.v_mean[i] = result.nominal.v[i] + total.dv[i] / count;
+    bands.tau_mean[i] = result.nominal.tau[i] + total.dtau[i] / count;
+    bands.v_std[i] =
+        std::sqrt(std::max(0.0, (total.dv2[i] - total.dv[i] * total.dv[i] / count) / (count - 1)));
+    bands.tau_std[i] = std::sqrt(
+        std::max(0.0, (total.dtau2[i] - total.dtau[i] * total.dtau[i] / count) / (count - 1)));
+    result.saturated_fraction[i] = total.interrupted[i] / count;
+  }
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return result;
+}
+
+}  // namespace longhaul::prediction
