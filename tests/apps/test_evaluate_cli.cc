@@ -205,16 +205,95 @@ TEST(FitPredictorCli, WritesADriverFileThatReadsBack) {
   EXPECT_DOUBLE_EQ(j["v_rmse"].get<double>(), d["fit"]["training"]["v_rmse"].get<double>());
 }
 
-// uncertainty has no closed loop #3 yet: a usage error that says so, nothing written.
-TEST(Driver3Cli, UncertaintyRefusesDriver3) {
+// uncertainty --driver 3 runs the Monte Carlo of closed loop #3 (prediction/monte_carlo3.h, whose
+// tests check the numbers); the first-order method refuses it (its gear is discrete), nothing
+// written.
+TEST(Driver3Cli, UncertaintyRunsTheMonteCarloAndRefusesFirstOrder) {
   const fs::path folder = Scratch("uncertainty3");
-  const CliResult r = RunCli("uncertainty --road " + Q(kRoad) +
-                             " --v0 20 --horizon 1000 "
-                             "--driver 3 --samples 10 --summary " +
-                             Q(folder / "u.json"));
+  const std::string base = "uncertainty --road " + Q(kRoad) + " --truck " + Q(kTruck) +
+                           " --v0 20 --p0 80000 --horizon 500 --driver 3 --samples 64 --summary ";
+  CliResult r = RunCli(base + Q(folder / "u.json") + " --out " + Q(folder / "u.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json u = nlohmann::json::parse(ReadWholeFile(folder / "u.json"));
+  EXPECT_EQ(u["driver"], 3);
+  EXPECT_EQ(u["samples"], 64);
+  EXPECT_GT(u["final_v"]["std"].get<double>(), 0.0);
+  EXPECT_EQ(testing::ReadTable(folder / "u.csv").rows(), 501u);
+  r = RunCli(base + Q(folder / "l.json") + " --method linear");
   EXPECT_EQ(r.code, 2);
-  testing::ExpectOneErrorLine(r, "closed loop #3 is not implemented");
-  EXPECT_FALSE(fs::exists(folder / "u.json"));
+  testing::ExpectOneErrorLine(r, "does not apply to closed loop #3");
+  EXPECT_FALSE(fs::exists(folder / "l.json"));
+}
+
+// A 14 km road with two climbs, two drops of the limit to 60 km/h and descents: the plant
+// (noise off) drives it, fit-predictor fits closed loop #3 on the first half from poor
+// parameters (K_p, K_i at 0.4× their defaults, δ = 0.5 m/s), and the fitted driver predicts the
+// second half within the figures the reference plant itself reaches on VECTO's trace (issue 12:
+// speed 0.20 m/s, 100 m torque means 438 Nm, positive work 1.2 %). The poor start misses them.
+TEST(FitPredictorCli, RecoversParametersThatPredictThePlantsDrive) {
+  const fs::path folder = Scratch("fit_plant");
+  Write(folder / "road.csv",
+        "s,vlim,alt\n0,22.5,0\n1500,22.5,0\n2500,22.5,35\n3200,16.7,35\n4000,22.5,35\n"
+        "5000,22.5,0\n6500,22.5,0\n7500,22.5,40\n8300,16.7,40\n9200,22.5,40\n10200,22.5,5\n"
+        "11500,22.5,5\n14000,22.5,0\n");
+  const std::string road = " --road " + Q(folder / "road.csv") + " --truck " + Q(kTruck);
+  CliResult r = RunCli("simulate" + road + " --noise none --initial-speed 22 --out " +
+                       Q(folder / "plant.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string drive =
+      " --data " + Q(folder / "plant.csv") + road + " --driver 3 --every 1000 --horizon 3000 ";
+  const std::string poor = " --Kp 3e5 --Ki 1e5 --overspeed 0.5 ";
+  r = RunCli("fit-predictor" + drive + poor + "--to-s 7000 --max-evaluations 80 --summary " +
+             Q(folder / "d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json d = nlohmann::json::parse(ReadWholeFile(folder / "d.json"));
+  // The drops of the limit make the preview's decelerations identifiable: all five fitted.
+  EXPECT_EQ(d["fit"]["fitted"].size(), 5u);
+  const std::string second = " --from-s 7000 --to-s 13990 --summary ";
+  r = RunCli("evaluate" + drive + "--driver-file " + Q(folder / "d.json") + second +
+             Q(folder / "e.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json e = nlohmann::json::parse(ReadWholeFile(folder / "e.json"));
+  EXPECT_EQ(e["starts"], 4);
+  EXPECT_LE(e["v_rmse"].get<double>(), 0.20);
+  EXPECT_LE(e["tau100_rmse"].get<double>(), 438.0);
+  EXPECT_LE(e["work_error_rms"].get<double>(), 0.012);
+  r = RunCli("evaluate" + drive + poor + second + Q(folder / "p.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json p = nlohmann::json::parse(ReadWholeFile(folder / "p.json"));
+  EXPECT_GT(p["work_error_rms"].get<double>(), 0.012) << "the poor start should miss the figures";
+}
+
+// fit-predictor's bad input: one error line, no driver file written.
+TEST(FitPredictorCli, BadInputGetsOneErrorLineAndWritesNothing) {
+  const fs::path folder = Scratch("fit_bad");
+  const fs::path out = folder / "d.json";
+  const auto fit = [&](const std::string& log, const std::string& road, const std::string& extra) {
+    return RunCli("fit-predictor --data " + Q(folder / log) + " --road " + Q(folder / road) +
+                  " --truck " + Q(kTruck) + " --every 1000 --horizon 1000 --max-evaluations 5 " +
+                  extra + " --summary " + Q(out));
+  };
+  WriteDrive(folder, false);
+  CliResult r = fit("log.csv", "road.csv", "--driver 3");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "column 'p' is missing");
+  WriteDrive(folder, true, 3000.0);
+  r = fit("log.csv", "road.csv", "--driver 3");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "the road covers 0 to 3000 m");
+  WriteDrive(folder, true);
+  Write(folder / "unknown.json", "{\"driver\": 3,\n  \"Kpp\": 1}\n");
+  r = fit("log.csv", "road.csv", "--driver-file " + Q(folder / "unknown.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "unknown.json:2:3: unknown key 'Kpp'");
+  Write(folder / "infinite.json", "{\"driver\": 3, \"Ki\": 1e999}\n");
+  r = fit("log.csv", "road.csv", "--driver-file " + Q(folder / "infinite.json"));
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "not finite");
+  r = fit("log.csv", "road.csv", "--driver 3 --fit Kp,pmax");
+  EXPECT_EQ(r.code, 2);
+  testing::ExpectOneErrorLine(r, "driver #3 cannot fit 'pmax'");
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace
