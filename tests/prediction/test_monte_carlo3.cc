@@ -4,6 +4,7 @@
 // large-sample run within the standard error, and the sample loop allocates nothing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -140,14 +141,19 @@ TEST(MonteCarloDriver3, TheSampleLoopAllocatesNothing) {
   EXPECT_EQ(allocations(64), allocations(640));
 }
 
+// On the flat from 21 m/s towards a 22 m/s limit the nominal's lowest speed is its start; a floor
+// 0.5 m/s under it passes the nominal, and the samples whose v0 is drawn ~1σ low (σ_v0 = 0.47
+// m/s; 14 % of them) start below it: the run reports the first such sample, as a status.
 TEST(MonteCarloDriver3, ASampleBelowTheFloorIsAReportedStatus) {
   const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan =
+      MakeRoadPlan(testing::MakeRoad({{0, 22, 0}, {2000, 22, 0}}), {0.0, 500.0, 1.0});
   MonteCarloOptions options;
   options.samples = 64;
-  options.speed_floor = 20.9;  // the climb slows every sample below it
-  const MonteCarloResult r =
-      RunMonteCarloDriver3(Stretch(), loop, {22.0, 8e4, 0.0}, 0, {}, options);
-  EXPECT_FALSE(r.ok());
+  options.speed_floor = kStart.v - 0.5;
+  const MonteCarloResult r = RunMonteCarloDriver3(plan, loop, kStart, 0, {}, options);
+  EXPECT_EQ(r.status, UncertaintyStatus::kSpeedBelowFloor);
+  EXPECT_NE(r.message.find("sample "), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("below the floor"), std::string::npos) << r.message;
 }
 
