@@ -194,6 +194,9 @@ TEST(FitPredictorCli, WritesADriverFileThatReadsBack) {
   const nlohmann::json d = nlohmann::json::parse(ReadWholeFile(folder / "d.json"));
   EXPECT_EQ(d["driver"], 3);
   EXPECT_TRUE(d.contains("fit") && d["fit"].contains("cost"));
+  // A flat road at one limit holds no lower limit ahead: the preview's decelerations are held.
+  EXPECT_EQ(d["fit"]["held"], nlohmann::json({"coast_deceleration", "brake_deceleration"}));
+  EXPECT_EQ(d["fit"]["fitted"], nlohmann::json({"Kp", "Ki", "overspeed"}));
   const CliResult e =
       RunCli("evaluate --data " + Q(folder / "log.csv") + " --road " + Q(folder / "road.csv") +
              " --truck " + Q(kTruck) + " --driver-file " + Q(folder / "d.json") +
