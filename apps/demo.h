@@ -19,6 +19,10 @@ struct DemoContext {
   TruckFile truck;            // the Table 6.1 truck
 };
 
+// Where the VECTO data are: compiled in (apps/CMakeLists.txt), overridable by the environment
+// variable LONGHAUL_VECTO_DIR. Sections that use them are skipped with a note where it is absent.
+std::filesystem::path DemoVectoFolder();
+
 struct DemoSection {
   std::string name;  // for progress lines
   std::function<std::string(const DemoContext&)> run;

@@ -40,10 +40,6 @@ constexpr double kHorizon = 3000.0;  // [m] each prediction
 constexpr double kStretch = 5000.0;  // [m] the figure's one prediction
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();  // not predicted
 
-fs::path VectoFolder() {
-  if (const char* folder = std::getenv("LONGHAUL_VECTO_DIR")) return folder;
-  return LONGHAUL_VECTO_DIR;
-}
 const fs::path kDataFolder = LONGHAUL_DATA_DIR;
 
 // A measured drive with its road and truck, where it is evaluated and where the figure is.
@@ -251,7 +247,7 @@ std::string DemoDriveEvaluation(const DemoContext& context) {
     d.what = "the reference plant (the demo's truck, default powertrain, default road, noise off)";
     drives.push_back(std::move(d));
   }
-  const fs::path vecto = VectoFolder();
+  const fs::path vecto = DemoVectoFolder();
   const fs::path cycle = vecto / "v3.0.1/MissionCycles/Long_Haul.vdri";
   const fs::path vmod =
       vecto / "v3.0.1/reference_results/40t_Long_Haul_Truck_Long_Haul_Reference Loading.vmod";

@@ -23,12 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Where the VECTO data and the project's truck sets are: compiled in (apps/CMakeLists.txt),
-// the VECTO folder overridable by the environment variable LONGHAUL_VECTO_DIR.
-fs::path VectoFolder() {
-  if (const char* folder = std::getenv("LONGHAUL_VECTO_DIR")) return folder;
-  return LONGHAUL_VECTO_DIR;
-}
+// Where the project's truck sets are: compiled in (apps/CMakeLists.txt).
 const fs::path kDataFolder = LONGHAUL_DATA_DIR;
 
 std::string Kwh(double joules) { return FormatNumber(joules / 3.6e6, 5); }
@@ -153,7 +148,7 @@ PlotFigure ComparisonFigure(double from_km, double to_km, const std::string& tit
 }
 
 std::string VectoComparisonSection(const DemoContext& context) {
-  const fs::path vecto = VectoFolder();
+  const fs::path vecto = DemoVectoFolder();
   const fs::path cycle = vecto / "v3.0.1/MissionCycles/Long_Haul.vdri";
   const fs::path results = vecto / "v3.0.1/reference_results";
   const fs::path truck_file = kDataFolder / "trucks/vecto-40t-reference.json";
@@ -274,6 +269,11 @@ std::string DemoPlant(const DemoContext& context) {
         "torque, the driveline and brake torques).\n\n"
      << VectoComparisonSection(context);
   return md.str();
+}
+
+std::filesystem::path DemoVectoFolder() {
+  if (const char* folder = std::getenv("LONGHAUL_VECTO_DIR")) return folder;
+  return LONGHAUL_VECTO_DIR;
 }
 
 }  // namespace longhaul::apps
