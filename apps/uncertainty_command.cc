@@ -57,21 +57,6 @@ void Run(const UncertaintyArguments& a) {
         "--method linear linearizes the smooth saturation (4.17), as Section 5.4.2; drop "
         "--saturation hard (or use --method mc)");
   }
-  if (linear && a.prediction.driver == 3) {
-    throw OptionError(
-        "--method linear does not apply to closed loop #3: its gear is discrete, so the "
-        "prediction is not differentiable at a shift; use --method mc");
-  }
-  if (a.prediction.driver == 3 && !a.saturation.empty()) {
-    throw OptionError(
-        "--saturation is an option of closed loops #1 and #2; #3 is bounded by its gear's "
-        "tractive limits (models/closed_loop3.h); drop --saturation");
-  }
-  if (linear && a.prediction.driver != 2) {
-    throw OptionError(
-        "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
-        "use --method mc)");
-  }
   if (linear && !a.finals.empty()) {
     throw OptionError("--finals writes the Monte Carlo's samples; --method linear has none");
   }
@@ -82,11 +67,22 @@ void Run(const UncertaintyArguments& a) {
     CheckMemory(static_cast<double>(a.samples) * kBytesPerSample,
                 "--samples " + std::to_string(a.samples), "use fewer samples");
   }
+  // The closed loop as resolved: --driver, or the driver file's `driver` where only that is given.
   const PredictionSetup setup = SetUpPrediction(a.prediction, "uncertainty");
   if (setup.driver == 3 && linear) {
     throw OptionError(
         "--method linear does not apply to closed loop #3: its gear is discrete, so the "
         "prediction is not differentiable at a shift; use --method mc");
+  }
+  if (setup.driver == 3 && !a.saturation.empty()) {
+    throw OptionError(
+        "--saturation is an option of closed loops #1 and #2; #3 is bounded by its gear's "
+        "tractive limits (models/closed_loop3.h); drop --saturation");
+  }
+  if (linear && setup.driver != 2) {
+    throw OptionError(
+        "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
+        "use --method mc)");
   }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1
 

@@ -114,6 +114,16 @@ TEST(UncertaintyCli, LinearSummaryIsTheLibrarys) {
   EXPECT_EQ(s["final_tau"]["std"].get<double>(), f.bands.tau_std.back());
   EXPECT_EQ(s["saturation"], "smooth");
   EXPECT_GE(s["time_s"].get<double>(), 0.0);
+  // The closed loop from a driver file alone (no --driver): the same propagation.
+  WriteFileAtomically(folder / "d2.json", [](std::ostream& out) {
+    out << R"({"driver": 2, "Kp": 758320, "Ki": 260190, "Kb": 1})"
+        << "\n";
+  });
+  const testing::CliResult from_file =
+      RunCli("uncertainty" + kCase + " --method linear --driver-file " + Q(folder / "d2.json") +
+             " --summary " + Q(folder / "f.json"));
+  ASSERT_EQ(from_file.code, 0) << from_file.err;
+  EXPECT_EQ(ReadJson(folder / "f.json")["final_v"]["std"].get<double>(), f.bands.v_std.back());
 }
 
 TEST(UncertaintyCli, BadUsageExitsTwo) {
