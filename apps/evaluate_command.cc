@@ -3,9 +3,9 @@
 // parameters, and VECTO's modal trace as a measurement log (problems/vecto_trace.h).
 #include <cstdint>
 #include <filesystem>
-#include <optional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -109,8 +109,18 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   DriveSetup setup;
   const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p"});
   setup.drive = prediction::MeasuredDrive::FromLog(log);
+  // A noisy log's starts: one sample's speed carries the noise into every prediction.
+  if (const double noise = prediction::WhiteNoiseDeviation(log.Column("v"));
+      a.start_window == 0.0 && noise > prediction::kNoisySpeed) {
+    Progress(command, "warning: the log's speed has white noise of about " +
+                          FormatNumber(noise, 2) +
+                          " m/s (from its second differences), and every prediction starts from "
+                          "one sample's v and p; --start-window 300 starts from their mean over "
+                          "the past 300 m");
+  }
   if (!a.reference.empty()) {
-    setup.reference = prediction::MeasuredDrive::FromLog(ReadLog(a.reference, {"t", "s", "v", "p"}));
+    setup.reference =
+        prediction::MeasuredDrive::FromLog(ReadLog(a.reference, {"t", "s", "v", "p"}));
   }
   setup.road = ReadRoad(a.road);
   const double from = a.from_s.value_or(setup.drive.start());
@@ -218,9 +228,9 @@ void RunEvaluate(const DriveArguments& a) {
   CheckOutput(a.summary, "--summary");
   CheckOutput(a.out, "--out");
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
-  const prediction::Evaluation e = prediction::EvaluatePredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
-      setup.reference ? &*setup.reference : nullptr);
+  const prediction::Evaluation e =
+      prediction::EvaluatePredictor(setup.road, setup.predictor, setup.drive, setup.starts,
+                                    a.horizon, setup.reference ? &*setup.reference : nullptr);
   Progress("evaluate", Brief(e));
   if (!a.summary.empty()) {
     nlohmann::json j = EvaluationJson(e);
@@ -239,9 +249,9 @@ void RunFit(const DriveArguments& a) {
     throw OptionError("--max-evaluations must be between 1 and 100000");
   }
   const DriveSetup setup = SetUpDrive(a, "fit-predictor", a.max_evaluations);
-  const prediction::PredictorFit fit = prediction::FitPredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon, a.max_evaluations,
-      a.fit_keys);
+  const prediction::PredictorFit fit =
+      prediction::FitPredictor(setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
+                               a.max_evaluations, a.fit_keys);
   if (!fit.held.empty()) {
     std::string held;
     for (const std::string& key : fit.held) held += (held.empty() ? "" : ", ") + key;

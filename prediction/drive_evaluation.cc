@@ -181,6 +181,16 @@ void Predictor::Apply(const DriverFile& file) {
   loop3.driver = file.three;
 }
 
+double WhiteNoiseDeviation(const std::vector<double>& x) {
+  if (x.size() < 3) return 0.0;
+  double sum = 0.0;
+  for (std::size_t k = 1; k + 1 < x.size(); ++k) {
+    const double second = x[k + 1] - 2.0 * x[k] + x[k - 1];
+    sum += second * second;
+  }
+  return std::sqrt(sum / (6.0 * static_cast<double>(x.size() - 2)));
+}
+
 std::vector<double> StartPositions(const MeasuredDrive& drive, double from, double to, double every,
                                    double horizon) {
   std::vector<double> starts;

@@ -94,6 +94,17 @@ struct Evaluation {
   int failed = 0;        // predictions stopped early
 };
 
+// The white-noise deviation of a sampled signal x from its second differences, √(mean(Δ²x)²/6):
+// the second difference of white noise of deviation σ has variance 6σ², while a smooth signal's is
+// about v̈Δt², small at a log's step except at the jumps of the acceleration (gear shifts).
+// Measured: the plant's noise-free 0.1 s log 0.0009 m/s, VECTO's 1 s trace 0.028 m/s, the same
+// trace with Table 6.3's speed noise 0.50 m/s. Zero for fewer than three samples.
+double WhiteNoiseDeviation(const std::vector<double>& x);
+
+// Above this speed noise [m/s] `evaluate` and `fit-predictor` warn that starts from one sample
+// (`--start-window 0`) carry it: a fifth of Table 6.3's σ_v, 3.6× VECTO's noise-free figure.
+inline constexpr double kNoisySpeed = 0.1;
+
 // The starts s_k = from + k·every with s_k + horizon ≤ to (from/to clamped to the log).
 std::vector<double> StartPositions(const MeasuredDrive& drive, double from, double to, double every,
                                    double horizon);

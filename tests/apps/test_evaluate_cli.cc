@@ -147,6 +147,33 @@ TEST(EvaluateCli, WritesTheSummaryKeysAndTheStarts) {
   EXPECT_EQ(e["yardsticks"]["v0"].get<double>(), 0.0);
 }
 
+TEST(EvaluateCli, WarnsThatANoisyLogsStartsCarryItsNoise) {
+  const fs::path folder = Scratch("noisy");
+  WriteDrive(folder, true);
+  const std::string evaluate = "evaluate --data " + Q(folder / "log.csv") + " --road " +
+                               Q(folder / "road.csv") + " --truck " + Q(kTruck) +
+                               " --driver 3 --every 500 --horizon 1000 --summary " +
+                               Q(folder / "e.json");
+  CliResult r = RunCli(evaluate);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  // The same drive with ±0.5 m/s alternating on v: second differences of ±2 m/s, a white-noise
+  // estimate of √(4/6) = 0.82 m/s.
+  std::string log = "t,s,v,p\n";
+  for (int k = 0; k <= 240; ++k) {
+    log += std::to_string(k) + "," + std::to_string(20.0 * k) + "," +
+           (k % 2 == 0 ? "20.5" : "19.5") + ",60000\n";
+  }
+  Write(folder / "log.csv", log);
+  r = RunCli(evaluate);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("white noise of about 0.82 m/s"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--start-window 300"), std::string::npos) << r.err;
+  r = RunCli(evaluate + " --start-window 300");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+}
+
 TEST(EvaluateCli, ALogWithoutPowerIsRefused) {
   const fs::path folder = Scratch("no_p");
   WriteDrive(folder, false);

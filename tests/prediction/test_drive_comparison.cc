@@ -7,12 +7,15 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <vector>
 
 #include "prediction/drive_comparison.h"
+#include "prediction/drive_evaluation.h"
 #include "problems/default_road.h"
 #include "problems/plant.h"
 #include "problems/powertrain_file.h"
+#include "problems/random.h"
 #include "problems/truck_file.h"
 
 namespace longhaul::prediction {
@@ -153,6 +156,28 @@ TEST(DriveComparison, SensitivityOfSection651) {
   EXPECT_NEAR(ki_low.v_rmse, nominal.v_rmse, 0.1 * nominal.v_rmse);
   // "increasing K_i one order of magnitude ... the torque is fluctuating more" (Fig. 6.24).
   EXPECT_GT(ki_high.torque, 1.2 * nominal.torque);
+}
+
+TEST(WhiteNoiseDeviation, FindsWhiteNoiseAndIgnoresASmoothSignal) {
+  // White noise of deviation 0.3: the estimate's square is a mean of n squared second
+  // differences, each of variance (E d⁴ − (E d²)²) = 2·(6σ²)² for Gaussian d, neighbours correlated
+  // (lags 1 and 2: −4/6 and 1/6 for d, so 16/36 and 1/36 for d²), so its relative deviation is
+  // √((2/n)(1 + 2(16 + 1)/36)) ≈ 2/√n, and the estimate's half that: 5 of them at n = 10⁵.
+  NormalGenerator normal(11);
+  constexpr int kSamples = 100000;
+  std::vector<double> noise(kSamples);
+  for (double& x : noise) x = 0.3 * normal();
+  EXPECT_NEAR(WhiteNoiseDeviation(noise), 0.3, 0.3 * 5.0 * 1.0 / std::sqrt(kSamples));
+  // A smooth signal, x = sin ωt at step Δt: Δ²x = −4 sin²(ωΔt/2)·x, so the estimate is
+  // 4 sin²(ωΔt/2)·RMS(x)/√6 exactly up to the ends (whole periods: RMS(x) = 1/√2).
+  const double omega = 0.5, dt = 0.1;
+  std::vector<double> smooth;
+  const int steps = static_cast<int>(std::round(200.0 * 2.0 * std::numbers::pi / omega / dt));
+  for (int k = 0; k <= steps; ++k) smooth.push_back(std::sin(omega * dt * k));
+  const double half = std::sin(omega * dt / 2.0);
+  const double expected = 4.0 * half * half / std::sqrt(2.0) / std::sqrt(6.0);
+  EXPECT_NEAR(WhiteNoiseDeviation(smooth), expected, 1e-3 * expected);
+  EXPECT_EQ(WhiteNoiseDeviation({1.0, 2.0}), 0.0);
 }
 
 }  // namespace
