@@ -417,6 +417,28 @@ void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations
   }
 }
 
+void BandsFromDeviationSums(const std::vector<double>& s, double count,
+                            const std::vector<double>& dv, const std::vector<double>& dv2,
+                            const std::vector<double>& dtau, const std::vector<double>& dtau2,
+                            const std::vector<double>& flagged, MonteCarloResult* result) {
+  const std::size_t rows = s.size();
+  UncertaintyBands& bands = result->bands;
+  bands.s = s;
+  bands.v_mean.resize(rows);
+  bands.v_std.resize(rows);
+  bands.tau_mean.resize(rows);
+  bands.tau_std.resize(rows);
+  result->saturated_fraction.resize(rows);
+  for (std::size_t i = 0; i < rows; ++i) {
+    bands.v_mean[i] = result->nominal.v[i] + dv[i] / count;
+    bands.tau_mean[i] = result->nominal.tau[i] + dtau[i] / count;
+    bands.v_std[i] = std::sqrt(std::max(0.0, (dv2[i] - dv[i] * dv[i] / count) / (count - 1)));
+    bands.tau_std[i] =
+        std::sqrt(std::max(0.0, (dtau2[i] - dtau[i] * dtau[i] / count) / (count - 1)));
+    result->saturated_fraction[i] = flagged[i] / count;
+  }
+}
+
 MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
                                const InitialState& initial, const UncertaintyDeviations& deviations,
                                const MonteCarloOptions& options) {
@@ -550,23 +572,8 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   final_tau.resize(options.samples);
   result.final_v = std::move(final_v);
   result.final_tau = std::move(final_tau);
-  const double count = static_cast<double>(options.samples);
-  UncertaintyBands& bands = result.bands;
-  bands.s = plan.s;
-  bands.v_mean.resize(rows);
-  bands.v_std.resize(rows);
-  bands.tau_mean.resize(rows);
-  bands.tau_std.resize(rows);
-  result.saturated_fraction.resize(rows);
-  for (std::size_t i = 0; i < rows; ++i) {
-    bands.v_mean[i] = result.nominal.v[i] + total.dv[i] / count;
-    bands.tau_mean[i] = result.nominal.tau[i] + total.dtau[i] / count;
-    bands.v_std[i] =
-        std::sqrt(std::max(0.0, (total.dv2[i] - total.dv[i] * total.dv[i] / count) / (count - 1)));
-    bands.tau_std[i] = std::sqrt(
-        std::max(0.0, (total.dtau2[i] - total.dtau[i] * total.dtau[i] / count) / (count - 1)));
-    result.saturated_fraction[i] = total.saturated[i] / count;
-  }
+  BandsFromDeviationSums(plan.s, static_cast<double>(options.samples), total.dv, total.dv2,
+                         total.dtau, total.dtau2, total.saturated, &result);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;

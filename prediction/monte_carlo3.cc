@@ -223,23 +223,8 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
   }
   result.final_v = std::move(final_v);
   result.final_tau = std::move(final_tau);
-  const double count = static_cast<double>(samples);
-  UncertaintyBands& bands = result.bands;
-  bands.s = plan.s;
-  bands.v_mean.resize(rows);
-  bands.v_std.resize(rows);
-  bands.tau_mean.resize(rows);
-  bands.tau_std.resize(rows);
-  result.saturated_fraction.resize(rows);
-  for (std::size_t i = 0; i < rows; ++i) {
-    bands.v_mean[i] = result.nominal.v[i] + total.dv[i] / count;
-    bands.tau_mean[i] = result.nominal.tau[i] + total.dtau[i] / count;
-    bands.v_std[i] =
-        std::sqrt(std::max(0.0, (total.dv2[i] - total.dv[i] * total.dv[i] / count) / (count - 1)));
-    bands.tau_std[i] = std::sqrt(
-        std::max(0.0, (total.dtau2[i] - total.dtau[i] * total.dtau[i] / count) / (count - 1)));
-    result.saturated_fraction[i] = total.interrupted[i] / count;
-  }
+  BandsFromDeviationSums(plan.s, static_cast<double>(samples), total.dv, total.dv2, total.dtau,
+                         total.dtau2, total.interrupted, &result);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;

@@ -127,6 +127,15 @@ struct MonteCarloResult {
   bool ok() const { return status == UncertaintyStatus::kSuccess; }
 };
 
+// The bands and the per-row share of result->nominal's plan `s` from the sums over `count`
+// samples of their deviations from the nominal, per row: Σ dv, Σ dv², Σ dτ, Σ dτ², and the count
+// of samples flagged (saturated for #1 and #2, in a shift for #3). One-pass variance, free of
+// cancellation because the sums are of deviations. For the Monte Carlo runners.
+void BandsFromDeviationSums(const std::vector<double>& s, double count,
+                            const std::vector<double>& dv, const std::vector<double>& dv2,
+                            const std::vector<double>& dtau, const std::vector<double>& dtau2,
+                            const std::vector<double>& flagged, MonteCarloResult* result);
+
 MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
                                const InitialState& initial,
                                const UncertaintyDeviations& deviations = {},
