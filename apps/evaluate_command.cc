@@ -3,9 +3,9 @@
 // parameters, and VECTO's modal trace as a measurement log (problems/vecto_trace.h).
 #include <cstdint>
 #include <filesystem>
-#include <optional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +44,7 @@ struct DriveArguments {
   std::string reference;  // evaluate: compare with this log instead of --data
   double start_window = 0.0;
   int max_evaluations = 600;
+  std::vector<std::string> fit_keys;  // fit-predictor --fit
 };
 
 // A folder that does not exist is refused before any computation.
@@ -108,8 +109,18 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   DriveSetup setup;
   const MeasurementLog log = ReadLog(a.data, {"t", "s", "v", "p"});
   setup.drive = prediction::MeasuredDrive::FromLog(log);
+  // A noisy log's starts: one sample's speed carries the noise into every prediction.
+  if (const double noise = prediction::WhiteNoiseDeviation(log.Column("v"));
+      a.start_window == 0.0 && noise > prediction::kNoisySpeed) {
+    Progress(command, "warning: the log's speed has white noise of about " +
+                          FormatNumber(noise, 2) +
+                          " m/s (from its second differences), and every prediction starts from "
+                          "one sample's v and p; --start-window 300 starts from their mean over "
+                          "the past 300 m");
+  }
   if (!a.reference.empty()) {
-    setup.reference = prediction::MeasuredDrive::FromLog(ReadLog(a.reference, {"t", "s", "v", "p"}));
+    setup.reference =
+        prediction::MeasuredDrive::FromLog(ReadLog(a.reference, {"t", "s", "v", "p"}));
   }
   setup.road = ReadRoad(a.road);
   const double from = a.from_s.value_or(setup.drive.start());
@@ -217,9 +228,9 @@ void RunEvaluate(const DriveArguments& a) {
   CheckOutput(a.summary, "--summary");
   CheckOutput(a.out, "--out");
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
-  const prediction::Evaluation e = prediction::EvaluatePredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
-      setup.reference ? &*setup.reference : nullptr);
+  const prediction::Evaluation e =
+      prediction::EvaluatePredictor(setup.road, setup.predictor, setup.drive, setup.starts,
+                                    a.horizon, setup.reference ? &*setup.reference : nullptr);
   Progress("evaluate", Brief(e));
   if (!a.summary.empty()) {
     nlohmann::json j = EvaluationJson(e);
@@ -238,8 +249,16 @@ void RunFit(const DriveArguments& a) {
     throw OptionError("--max-evaluations must be between 1 and 100000");
   }
   const DriveSetup setup = SetUpDrive(a, "fit-predictor", a.max_evaluations);
-  const prediction::PredictorFit fit = prediction::FitPredictor(
-      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon, a.max_evaluations);
+  const prediction::PredictorFit fit =
+      prediction::FitPredictor(setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
+                               a.max_evaluations, a.fit_keys);
+  if (!fit.held.empty()) {
+    std::string held;
+    for (const std::string& key : fit.held) held += (held.empty() ? "" : ", ") + key;
+    Progress("fit-predictor", "held " + held +
+                                  ": the training drive holds no lower limit ahead to identify "
+                                  "them (prediction/drive_evaluation.h, PreviewDrops)");
+  }
   Progress("fit-predictor", std::to_string(fit.evaluations) + " evaluations, cost " +
                                 FormatNumber(fit.cost, 5) + "; " + Brief(fit.training));
   prediction::DriverFile file = fit.predictor.AsDriverFile();
@@ -247,6 +266,8 @@ void RunFit(const DriveArguments& a) {
   nlohmann::json training = EvaluationJson(fit.training);
   file.fit = nlohmann::ordered_json{{"cost", fit.cost},
                                     {"evaluations", fit.evaluations},
+                                    {"fitted", fit.keys},
+                                    {"held", fit.held},
                                     {"data", a.data},
                                     {"road", a.road},
                                     {"from_s", setup.starts.front()},
@@ -299,6 +320,12 @@ void AddFitPredictorCommand(CLI::App& app) {
   command->add_option("--summary", a->summary, "the driver file to write (JSON)")->required();
   command->add_option("--max-evaluations", a->max_evaluations, "cost evaluations at most")
       ->capture_default_str();
+  command
+      ->add_option("--fit", a->fit_keys,
+                   "the driver-file keys to fit, comma-separated (default #1, #2: Kp,Ki,pmax; "
+                   "#3: Kp,Ki,overspeed,coast_deceleration,brake_deceleration); the others are "
+                   "held at their given values")
+      ->delimiter(',');
   command->callback([a] { RunFit(*a); });
 }
 

@@ -85,9 +85,10 @@ struct Accumulator {
 struct alignas(64) BatchScratch {
   double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
   // The draws' intermediate values, pair by pair and lane by lane (the passes of the draws).
-  double u1[kBlockPairs][kLanes];  // then the radius
-  double fraction[kBlockPairs][kLanes];
-  std::uint64_t quarter[kBlockPairs][kLanes];
+  // Single precision, as counter_normal.h computes them: 8 lanes to an AVX2 register.
+  float u1[kBlockPairs][kLanes];  // then the radius
+  float fraction[kBlockPairs][kLanes];
+  std::uint32_t quarter[kBlockPairs][kLanes];
 };
 
 // Σ over the lanes in a fixed tree order (the same in every clone): halves added lane by lane
@@ -123,6 +124,9 @@ struct alignas(64) Lanes {
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
   std::uint64_t key[kLanes];
+  // A row's terms of the sums, per lane (StepLanes): beside the state, so that one pointer and
+  // fixed offsets address everything the step's loop reads and writes.
+  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
 };
 
 // Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
@@ -174,6 +178,94 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   }
 }
 
+// Row i and the step from s_i to s_{i+1}, for every lane, in one loop (one pass over the lanes'
+// state, which stays in registers from the row's sums to the step): the row's power, torque and
+// deviations from the nominal, their lane sums into the accumulator, then (5.2) and the driver's
+// integrator by an Euler step of ds with the slope θ_i + δ (δ from `noise`).
+template <models::DriverModel kModel, models::Saturation kSaturation>
+[[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
+                                             const double* noise, Lanes* lanes,
+                                             Accumulator* accumulator) {
+  double* const dv = lanes->dv;
+  double* const dv2 = lanes->dv2;
+  double* const dtau = lanes->dtau;
+  double* const dtau2 = lanes->dtau2;
+  double* const saturated = lanes->saturated;
+  const double v_limit = kernel.vlim[i];
+  const double v_nominal = kernel.v_nominal[i];
+  const double tau_nominal = kernel.tau_nominal[i];
+  const double c = kernel.cos_theta[i];
+  const double s = kernel.sin_theta[i];
+  const double weight_s = kernel.weight * s;
+  const double weight_c = kernel.weight * c;
+  // The smooth saturation's atan is a library call, which would keep the whole loop scalar: it
+  // gets a loop of its own (LanePowers).
+  double smooth_error[kLanes], smooth_power[kLanes], smooth_saturated[kLanes];
+  if constexpr (kSaturation == models::Saturation::kSmooth) {
+    LanePowers<kModel, kSaturation>(kernel, *lanes, v_limit, smooth_error, smooth_power,
+                                    smooth_saturated);
+  }
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    const double v = lanes->v[l];
+    const double error = v_limit - v;
+    const double power = kModel == models::DriverModel::kModel1
+                             ? kernel.Kp * error + kernel.Ki * lanes->I[l]
+                             : kernel.Kp * error + lanes->I[l];
+    double saturated_power;
+    if constexpr (kSaturation == models::Saturation::kHard) {
+      saturated_power = std::min(std::max(power, -kernel.pmax), kernel.pmax);
+    } else {
+      saturated_power = smooth_saturated[l];
+    }
+    const double iv = 1.0 / v;
+    // The row: τ from the power the truck had arriving here (AccumulateRow's sums).
+    const double tau = lanes->power_out[l] * kernel.r_wheel * iv;
+    const double weight = lanes->weight[l];
+    const double a = (v - v_nominal) * weight;
+    const double b = (tau - tau_nominal) * weight;
+    dv[l] = a;
+    dv2[l] = a * a;
+    dtau[l] = b;
+    dtau2[l] = b * b;
+    const bool at_limit = power >= kernel.pmax || power <= -kernel.pmax;
+    saturated[l] = at_limit ? weight : 0.0;
+    // The step.
+    const double d = noise[l];
+    const double d2 = d * d;
+    const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+    const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+    // F_r + m g sin θ of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
+    // R cos(θ + δ) + G sin(θ + δ) = cos δ (R c + G s) + sin δ (G c − R s), with R = C_roll m g
+    // (the lane's), G = m g, c = cos θ_i, s = sin θ_i.
+    const double rolling = lanes->rolling[l];
+    const double grade = cos_d * (rolling * c + weight_s) + sin_d * (weight_c - rolling * s);
+    const double relative_air = v - lanes->wind[l];
+    // (5.2) with p_sat.
+    const double dv_ds =
+        (saturated_power * iv - grade - lanes->air[l] * relative_air * relative_air) * iv *
+        kernel.inverse_mass;
+    double dI_ds;
+    if constexpr (kModel == models::DriverModel::kModel1) {
+      // (4.4)/v: integrate only while unsaturated.
+      const bool free = power < kernel.pmax && power > -kernel.pmax;
+      dI_ds = (free ? error : 0.0) * iv;
+    } else {
+      // (5.6): back-calculation.
+      dI_ds = (kernel.Ki * error + (saturated_power - power) * kernel.inverse_Kb) * iv;
+    }
+    const double v_next = v + kernel.ds * dv_ds;
+    lanes->v[l] = v_next;
+    lanes->I[l] = lanes->I[l] + kernel.ds * dI_ds;
+    lanes->power_out[l] = saturated_power;
+    lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
+  }
+  accumulator->dv[i] += LaneSum(dv);
+  accumulator->dv2[i] += LaneSum(dv2);
+  accumulator->dtau[i] += LaneSum(dtau);
+  accumulator->dtau2[i] += LaneSum(dtau2);
+  accumulator->saturated[i] += LaneSum(saturated);
+}
+
 // One batch: samples first..first + kLanes − 1 over the whole plan.
 template <models::DriverModel kModel, models::Saturation kSaturation>
 [[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
@@ -219,53 +311,22 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     }
     for (std::size_t b = 0; b < block_pairs; ++b) {
       for (std::size_t l = 0; l < kLanes; ++l) {
-        double z0, z1;
+        float z0, z1;
         BoxMullerRotate(scratch->u1[b][l], scratch->fraction[b][l], scratch->quarter[b][l], &z0,
                         &z1);
-        scratch->noise[2 * b][l] = sigma_theta * z0;
-        scratch->noise[2 * b + 1][l] = sigma_theta * z1;
+        scratch->noise[2 * b][l] = sigma_theta * static_cast<double>(z0);
+        scratch->noise[2 * b + 1][l] = sigma_theta * static_cast<double>(z1);
       }
     }
     for (std::size_t j = 0; j < block_steps; ++j) {
       const std::size_t i = block + j;
-      LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[i], error, power, saturated_power);
-      for (std::size_t l = 0; l < kLanes; ++l) {
-        inverse_v[l] = 1.0 / lanes.v[l];
-        // Line 1 of Function 1: row 0's power is p_sat of the first step.
-        if (i == 0) lanes.power_out[l] = saturated_power[l];
+      // Line 1 of Function 1: row 0's power is p_sat of the first step.
+      if (i == 0) {
+        LanePowers<kModel, kSaturation>(kernel, lanes, kernel.vlim[0], error, power,
+                                        saturated_power);
+        for (std::size_t l = 0; l < kLanes; ++l) lanes.power_out[l] = saturated_power[l];
       }
-      AccumulateRow(kernel, lanes, power, inverse_v, i, accumulator, tau);
-      const double c = kernel.cos_theta[i];
-      const double s = kernel.sin_theta[i];
-      const double* noise = scratch->noise[j];
-      for (std::size_t l = 0; l < kLanes; ++l) {
-        const double d = noise[l];
-        const double d2 = d * d;
-        const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-        const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-        // cos(θ + δ), sin(θ + δ) by the angle sum; F_r + m g sin θ of (2.1).
-        const double grade =
-            lanes.rolling[l] * (c * cos_d - s * sin_d) + kernel.weight * (s * cos_d + c * sin_d);
-        const double relative_air = lanes.v[l] - lanes.wind[l];
-        const double iv = inverse_v[l];
-        // (5.2) with p_sat.
-        const double dv_ds =
-            (saturated_power[l] * iv - grade - lanes.air[l] * relative_air * relative_air) * iv *
-            kernel.inverse_mass;
-        double dI_ds;
-        if constexpr (kModel == models::DriverModel::kModel1) {
-          // (4.4)/v: integrate only while unsaturated.
-          const bool free = power[l] < kernel.pmax && power[l] > -kernel.pmax;
-          dI_ds = (free ? error[l] : 0.0) * iv;
-        } else {
-          // (5.6): back-calculation.
-          dI_ds = (kernel.Ki * error[l] + (saturated_power[l] - power[l]) * kernel.inverse_Kb) * iv;
-        }
-        lanes.v[l] = lanes.v[l] + kernel.ds * dv_ds;
-        lanes.I[l] = lanes.I[l] + kernel.ds * dI_ds;
-        lanes.power_out[l] = saturated_power[l];
-        lanes.v_min[l] = std::min(lanes.v_min[l], lanes.v[l]);
-      }
+      StepLanes<kModel, kSaturation>(kernel, i, scratch->noise[j], &lanes, accumulator);
     }
   }
   // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.
@@ -353,6 +414,28 @@ void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations
     NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
     plan->theta[i] += deviations.theta * z0;
     if (i + 1 < plan->theta.size()) plan->theta[i + 1] += deviations.theta * z1;
+  }
+}
+
+void BandsFromDeviationSums(const std::vector<double>& s, double count,
+                            const std::vector<double>& dv, const std::vector<double>& dv2,
+                            const std::vector<double>& dtau, const std::vector<double>& dtau2,
+                            const std::vector<double>& flagged, MonteCarloResult* result) {
+  const std::size_t rows = s.size();
+  UncertaintyBands& bands = result->bands;
+  bands.s = s;
+  bands.v_mean.resize(rows);
+  bands.v_std.resize(rows);
+  bands.tau_mean.resize(rows);
+  bands.tau_std.resize(rows);
+  result->saturated_fraction.resize(rows);
+  for (std::size_t i = 0; i < rows; ++i) {
+    bands.v_mean[i] = result->nominal.v[i] + dv[i] / count;
+    bands.tau_mean[i] = result->nominal.tau[i] + dtau[i] / count;
+    bands.v_std[i] = std::sqrt(std::max(0.0, (dv2[i] - dv[i] * dv[i] / count) / (count - 1)));
+    bands.tau_std[i] =
+        std::sqrt(std::max(0.0, (dtau2[i] - dtau[i] * dtau[i] / count) / (count - 1)));
+    result->saturated_fraction[i] = flagged[i] / count;
   }
 }
 
@@ -489,23 +572,8 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   final_tau.resize(options.samples);
   result.final_v = std::move(final_v);
   result.final_tau = std::move(final_tau);
-  const double count = static_cast<double>(options.samples);
-  UncertaintyBands& bands = result.bands;
-  bands.s = plan.s;
-  bands.v_mean.resize(rows);
-  bands.v_std.resize(rows);
-  bands.tau_mean.resize(rows);
-  bands.tau_std.resize(rows);
-  result.saturated_fraction.resize(rows);
-  for (std::size_t i = 0; i < rows; ++i) {
-    bands.v_mean[i] = result.nominal.v[i] + total.dv[i] / count;
-    bands.tau_mean[i] = result.nominal.tau[i] + total.dtau[i] / count;
-    bands.v_std[i] =
-        std::sqrt(std::max(0.0, (total.dv2[i] - total.dv[i] * total.dv[i] / count) / (count - 1)));
-    bands.tau_std[i] = std::sqrt(
-        std::max(0.0, (total.dtau2[i] - total.dtau[i] * total.dtau[i] / count) / (count - 1)));
-    result.saturated_fraction[i] = total.saturated[i] / count;
-  }
+  BandsFromDeviationSums(plan.s, static_cast<double>(options.samples), total.dv, total.dv2,
+                         total.dtau, total.dtau2, total.saturated, &result);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -85,37 +84,37 @@ TEST(Uncertainty, BadInputIsAStatusWithAReason) {
 
 // ---- the draws -------------------------------------------------------------------------------
 
-// Log and QuarterTurnCosSin against <cmath>, bounds from counting roundings (u = ε/2):
-//  - Log: m − 1 is exact (Sterbenz), m + 1 and the division round f by ≤ 2u; 2f + 2f·f²·S adds
-//    ≤ u (the product term is below f²/3 ≤ 1 % of 2f); e·ln2_lo + log_m and e·ln2_hi + (…) add
-//    ≤ u each, without cancellation since |log_m| ≤ ln√2 < ln2/2: ≤ 5u relative; the series
-//    leaves out < 2e-18; glibc's log is within 1 ulp (≤ 2u relative): 7u in all, so 4 ε = 8u.
-//    Measured on a grid of (0.5, 2) 1e-7 apart: 1.92 ε, with and without glibc's FMA paths and
-//    with -march=x86-64-v3. The former bound, 4e-16 = 1.8 ε, held only on this test's coarser
-//    grid of x.
-//  - cos, sin for |a| ≤ π/4: the last sum 1 + a²·c (or a + a·a²·s) rounds by ≤ ε/2 absolute, the
-//    terms before it carry ≤ 3u of a²|c| ≤ 0.31 (≤ 0.5 ε); <cmath>'s by ≤ 1 ulp ≤ ε/2: ≤ 1.5 ε
-//    absolute, so 2 ε. Measured: 0.5 ε.
-// A wrong reduction or a wrong low-order coefficient is off by orders of magnitude more.
-constexpr double kLogUlps = 4.0;
-constexpr double kTrigUlps = 2.0;
-
 TEST(CounterNormal, SeriesMatchTheLibrary) {
-  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  // The draws are single precision (counter_normal.h). Log: the series leaves out less than 3e-9
+  // relative; the rest is the rounding of its dozen float operations, each at most half an ulp
+  // (2⁻²⁴ relative), and the reduction's cancellation (ln x = −ln 2 + ln m, |ln m| ≤ ½ ln 2 where
+  // x ∈ [½, √½]) at most doubles it: kFloatBound = 16 float ulp (2⁻²³ each) relative, against the
+  // double-precision library on the float argument.
+  constexpr double kFloatUlp = 0x1.0p-23;
+  constexpr double kFloatBound = 16 * kFloatUlp;
   double worst_log = 0.0;
-  for (double x = 1e-16; x <= 1.0; x *= 1.0137) {
-    worst_log =
-        std::max(worst_log, std::abs(Log(x) - std::log(x)) / std::abs(std::log(x) + 1e-300));
+  for (float x = 0x1.0p-32f; x <= 1.0f; x *= 1.0137f) {
+    const double exact = std::log(static_cast<double>(x));
+    worst_log = std::max(worst_log, std::abs(Log(x) - exact) / std::abs(exact + 1e-300));
   }
-  EXPECT_LT(worst_log, kLogUlps * kEps);
-  EXPECT_EQ(Log(1.0), 0.0);
+  EXPECT_LT(worst_log, kFloatBound);
+  EXPECT_EQ(Log(1.0f), 0.0f);
+  // cos and sin on [−π/4, π/4], values in [0, 1]: the series leaves out below 2e-9; eight
+  // roundings of at most half an ulp of 1 (2⁻²⁴): kTrigBound = 8 float ulp absolute.
+  constexpr double kTrigBound = 8 * kFloatUlp;
   double worst_trig = 0.0;
   for (double a = -std::numbers::pi / 4; a <= std::numbers::pi / 4; a += 1e-4) {
-    double c, s;
-    QuarterTurnCosSin(a, &c, &s);
-    worst_trig = std::max({worst_trig, std::abs(c - std::cos(a)), std::abs(s - std::sin(a))});
+    float c, s;
+    const float af = static_cast<float>(a);
+    QuarterTurnCosSin(af, &c, &s);
+    worst_trig = std::max({worst_trig, std::abs(c - std::cos(static_cast<double>(af))),
+                           std::abs(s - std::sin(static_cast<double>(af)))});
   }
-  EXPECT_LT(worst_trig, kTrigUlps * kEps);
+  EXPECT_LT(worst_trig, kTrigBound);
+  // The stated tail: the smallest u₁, 2⁻³², gives the largest radius √(64 ln 2) = 6.660.
+  EXPECT_NEAR(BoxMullerRadius(0x1.0p-32f), std::sqrt(64.0 * std::numbers::ln2),
+              kFloatBound * 6.66);
+  EXPECT_EQ(BoxMullerRadius(1.0f), 0.0f);
 }
 
 TEST(CounterNormal, DrawsAreStandardNormal) {
