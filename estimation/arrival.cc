@@ -82,4 +82,27 @@ bool UpdatedArrival(const MheWindow& window, const MheVariables& z, ArrivalCost*
                               &next->information, &next->mean);
 }
 
+void AddParameterRandomWalk(const ParameterVector& variance, ArrivalCost* arrival) {
+  const int np = static_cast<int>(variance.size());
+  const int nx = static_cast<int>(arrival->information.rows());
+  int walking[kMaxEstimated];
+  int m = 0;
+  for (int j = 0; j < np; ++j) {
+    if (variance(j) > 0.0) walking[m++] = nx - np + j;
+  }
+  if (m == 0) return;
+  const AugmentedMatrix& pi = arrival->information;
+  // Π G and S = Q⁻¹ + Gᵀ Π G.
+  MapMatrix pi_g = MapMatrix::Zero(nx, m);
+  ParameterMatrix s = ParameterMatrix::Zero(m, m);
+  for (int c = 0; c < m; ++c) {
+    pi_g.col(c) = pi.col(walking[c]);
+    for (int r = 0; r < m; ++r) s(r, c) = pi(walking[r], walking[c]);
+    s(c, c) += 1.0 / variance(walking[c] - (nx - np));
+  }
+  const Eigen::LDLT<ParameterMatrix> s_factor(s);
+  AugmentedMatrix updated = pi - pi_g * s_factor.solve(pi_g.transpose());
+  arrival->information = 0.5 * (updated + updated.transpose());
+}
+
 }  // namespace longhaul

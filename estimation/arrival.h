@@ -16,6 +16,13 @@
 // equal to the full-information (batch) estimate. H is invertible when every q_A > 0 (or Π is
 // already positive definite); the update reports failure otherwise and the caller keeps the
 // previous arrival.
+//
+// Random walk of the parameters (optional, MheOptions::random_walk, default none): between the
+// sample that leaves the window and the next, ρ_{k+1} = ρ_k + e^ρ_k, e^ρ_k ~ N(0, Q),
+// Q = Δt·diag(σ_rw²), the model of the EKF's process noise on ρ (estimation/baseline_estimators.h).
+// Applied to the updated arrival in information form (Woodbury), so Π need not be invertible:
+//   Π⁺ = (Π⁻¹ + G Q Gᵀ)⁻¹ = Π − Π G (Q⁻¹ + Gᵀ Π G)⁻¹ Gᵀ Π,   ξ̄⁺ = ξ̄,
+// G selecting the parameters with σ_rw > 0. The window's own N transitions keep ρ constant.
 #pragma once
 
 #include "problems/mhe_window.h"
@@ -41,5 +48,9 @@ ArrivalCost ParameterMarginal(const ArrivalCost& arrival, const ParameterVector&
 // measurements) linearized at its solution `z`. Returns false (and leaves *next alone) if the
 // information is singular or not finite.
 bool UpdatedArrival(const MheWindow& window, const MheVariables& z, ArrivalCost* next);
+
+// Adds the random walk of covariance diag(`variance`) (one entry per estimated parameter, ≥ 0) to
+// the parameter part of `arrival` (the formula above); the mean is unchanged.
+void AddParameterRandomWalk(const ParameterVector& variance, ArrivalCost* arrival);
 
 }  // namespace longhaul

@@ -45,6 +45,14 @@ bool MheOptions::IsValid(std::string* why) const {
   if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
     return fail("one finite initial value per estimated parameter");
   }
+  if (random_walk.size() != 0 &&
+      (random_walk.size() != np || !random_walk.allFinite() || (random_walk.array() < 0.0).any())) {
+    return fail("one finite, non-negative random-walk deviation per estimated parameter");
+  }
+  if (random_walk.size() != 0 && (random_walk.array() > 0.0).any() &&
+      arrival != ArrivalMode::kUpdated) {
+    return fail("a random walk of the parameters needs the updated arrival");
+  }
   if (!window_solver_options.IsValid(why)) return false;
   return true;
 }
@@ -117,6 +125,11 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
   ParameterVector last_good = z.rho;
   ParameterMatrix covariance;
   ArrivalCost next_arrival;
+  // Q = Δt·σ_rw² per sample (estimation/arrival.h).
+  const ParameterVector walk_variance =
+      options.random_walk.size() == window.num_parameters()
+          ? ParameterVector(options.random_walk.cwiseAbs2() * log.dt())
+          : ParameterVector::Zero(window.num_parameters());
 
   MheResult result;
   const auto run_begin = std::chrono::steady_clock::now();
@@ -159,11 +172,14 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     if (options.arrival == ArrivalMode::kFixed) {
       window.SetArrival(ArrivalCost::OnParameters(last_good, weights));
     } else if (summary.usable() && UpdatedArrival(window, z, &next_arrival)) {
+      AddParameterRandomWalk(walk_variance, &next_arrival);
       window.SetArrival(next_arrival);
     } else {
       // Keep what is known of the parameters; the state part would be stale one sample later.
       ++result.failed_arrival;
-      window.SetArrival(ParameterMarginal(window.arrival(), last_good));
+      ArrivalCost marginal = ParameterMarginal(window.arrival(), last_good);
+      AddParameterRandomWalk(walk_variance, &marginal);
+      window.SetArrival(marginal);
     }
     sample.step_time_us = std::chrono::duration<double, std::micro>(
                               std::chrono::steady_clock::now() - begin)

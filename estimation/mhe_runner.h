@@ -39,6 +39,10 @@ struct MheOptions {
   ParameterVector arrival_weight;
   // ρ̄ of the first window per estimated parameter; empty: the truck file's values.
   ParameterVector initial;
+  // σ_rw per estimated parameter: the random walk of ρ per √s [unit/√s] applied to the updated
+  // arrival (estimation/arrival.h; the EKF's KalmanOptions::random_walk); empty: zero (constant
+  // parameters). Needs the updated arrival.
+  ParameterVector random_walk;
   // The noise deviations behind the stage weights (3.35).
   NoiseDeviations sigma;
   // The KKT back end.

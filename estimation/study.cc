@@ -132,7 +132,7 @@ StudyEstimator ParseEstimator(const SpecReader& r, const json& e, const StudySpe
   const std::string where = "estimator '" + out.name + "' (" + out.method + ")";
   std::vector<std::string> keys = {"name", "method", "arrival_weight"};
   if (out.method == "mhe") {
-    keys.insert(keys.end(), {"solver", "kkt", "horizon", "iterations", "arrival"});
+    keys.insert(keys.end(), {"solver", "kkt", "horizon", "iterations", "arrival", "random_walk"});
   } else if (out.method == "ekf" || out.method == "ukf") {
     keys.insert(keys.end(), {"random_walk", "alpha", "beta", "kappa"});
   } else if (out.method == "rls") {
@@ -173,6 +173,9 @@ StudyEstimator ParseEstimator(const SpecReader& r, const json& e, const StudySpe
       }
       if (e.contains("arrival"))
         c.mhe.arrival = ParseArrivalMode(r.String(e["arrival"], "arrival"));
+      if (e.contains("random_walk")) {
+        c.mhe.random_walk = r.PerParameter(e["random_walk"], "random_walk", spec.estimated, 0.0);
+      }
     } else if (out.method == "ekf" || out.method == "ukf") {
       if (e.contains("random_walk")) {
         c.kalman.random_walk = r.PerParameter(e["random_walk"], "random_walk", spec.estimated, 0.0);

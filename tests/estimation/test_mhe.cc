@@ -272,6 +272,47 @@ TEST(Arrival, ParameterMarginalIsTheGaussianMarginal) {
   EXPECT_EQ(marginal.mean.tail(3), rho);
 }
 
+// The random walk on the arrival (estimation/arrival.h) in information form equals its
+// covariance form (Π⁻¹ + G Q Gᵀ)⁻¹ where Π is invertible; 1e-10 relative: 5×5 inversions of a
+// matrix with eigenvalues ≥ 1.
+TEST(Arrival, RandomWalkAddsItsCovariance) {
+  AugmentedMatrix root = AugmentedMatrix::Random(5, 5);
+  ArrivalCost arrival;
+  arrival.information = root * root.transpose() + AugmentedMatrix::Identity(5, 5);
+  arrival.mean = AugmentedVector::Random(5);
+  const ArrivalCost before = arrival;
+  ParameterVector variance(3);
+  variance << 0.3, 0.0, 2.0;  // the second parameter constant
+  AddParameterRandomWalk(variance, &arrival);
+  AugmentedMatrix covariance = before.information.inverse();
+  covariance.bottomRightCorner(3, 3).diagonal() += variance;
+  const AugmentedMatrix expected = covariance.inverse();
+  EXPECT_LT((arrival.information - expected).cwiseAbs().maxCoeff(),
+            1e-10 * expected.cwiseAbs().maxCoeff());
+  EXPECT_EQ(arrival.mean, before.mean);
+  // No walk: unchanged, bit for bit.
+  ArrivalCost unchanged = before;
+  AddParameterRandomWalk(ParameterVector::Zero(3), &unchanged);
+  EXPECT_EQ(unchanged.information, before.information);
+}
+
+// Π singular (the first window's arrival: nothing on the states): the walking parameters'
+// information becomes 1/(1/q_A + Δt σ²), the others and the states are untouched; 1e-14
+// relative: a few roundings.
+TEST(Arrival, RandomWalkOnASingularArrival) {
+  ParameterVector prior(3), weight(3), variance(3);
+  prior << 0.0072, 7.155, 2.5;
+  weight << 0.5, 0.5, 0.25;
+  variance << 0.0, 0.01, 0.04;
+  ArrivalCost arrival = ArrivalCost::OnParameters(prior, weight);
+  AddParameterRandomWalk(variance, &arrival);
+  for (int j = 0; j < 3; ++j) {
+    const double expected = variance(j) > 0.0 ? 1.0 / (1.0 / weight(j) + variance(j)) : weight(j);
+    EXPECT_NEAR(arrival.information(2 + j, 2 + j), expected, 1e-14 * expected) << j;
+  }
+  EXPECT_EQ(arrival.information.topRows(2).cwiseAbs().maxCoeff(), 0.0);
+}
+
 TEST(MheRunner, BadInputIsRejectedWithAMessage) {
   const MeasurementLog log = ConstructedLog(ConstructedKind::kPoor, 5.0, 1);
   MheOptions options;
@@ -292,6 +333,14 @@ TEST(MheRunner, BadInputIsRejectedWithAMessage) {
   EXPECT_THROW(ParseParameterList(""), OptionError);
   EXPECT_THROW(ParseParameterList("W,W"), OptionError);
   EXPECT_EQ(ParseParameterList("W, C_roll").size(), 2u);
+  options.iterations = 1;
+  options.random_walk = ParameterVector::Constant(1, -1.0);
+  EXPECT_THROW(RunMhe(log, models::TruckParams{}, options), OptionError);
+  options.random_walk = ParameterVector::Constant(2, 0.1);  // one per estimated parameter
+  EXPECT_THROW(RunMhe(log, models::TruckParams{}, options), OptionError);
+  options.random_walk = ParameterVector::Constant(1, 0.1);
+  options.arrival = ArrivalMode::kFixed;  // the walk needs the updated arrival
+  EXPECT_THROW(RunMhe(log, models::TruckParams{}, options), OptionError);
   std::string why;
   EXPECT_TRUE(MheOptions{}.IsValid(&why)) << why;
 }
