@@ -5,8 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
+#include <functional>
+#include <utility>
 #include <vector>
 
 #include "estimation/baseline_estimators.h"
@@ -277,6 +280,98 @@ void ExpectConsistent(MheResult (*run)(const MeasurementLog&, const models::Truc
 
 TEST(BaselineEstimators, EkfIsConsistentOverSeeds) { ExpectConsistent(&RunEkf); }
 TEST(BaselineEstimators, UkfIsConsistentOverSeeds) { ExpectConsistent(&RunUkf); }
+
+// All three parameters from 150 % / 150 % / 50 % of the truth on 600 s of rich data (the study of
+// docs/results.md, here on the tuning seeds 101–104). The batch's smallest information eigenvalue
+// is the prior's q_A = 0.5 to within 1 %: along that direction u (mostly W, with CdAf: the curve
+// CdAf·(v̄ − W) = const on which the drag barely changes) the data carry nothing. The EKF with
+// constant parameters claims more than 5× the batch's information along u (15–22× on these
+// seeds): the information of each sample lies along ∇ρF, taken at the current, wrong (CdAf, W)
+// and never revised, so samples linearized at different points add up to spurious rank.
+// Started at the truth, it claims far less (the mechanism is the linearization point).
+ParameterVector ThreeParameterStart() {
+  const models::TruckParams truth;
+  ParameterVector start(3);
+  start << 1.5 * truth.C_roll, 1.5 * truth.CdAf, 0.5 * truth.W;
+  return start;
+}
+
+double InformationAlong(const ParameterMatrix& covariance, const Eigen::Vector3d& u) {
+  return u.dot(Eigen::Matrix3d(covariance).inverse() * u);
+}
+
+TEST(BaselineEstimators, ConstantParameterEkfOverclaimsTheUnobservedDirection) {
+  const models::TruckParams truth;
+  const std::vector<TruckParameter> all = {kC, kA, kW};
+  ParameterVector at_truth(3);
+  at_truth << truth.C_roll, truth.CdAf, truth.W;
+  for (int seed = 101; seed <= 104; ++seed) {
+    const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 600.0, seed);
+    BatchOptions batch_options;
+    batch_options.estimated = all;
+    batch_options.initial = ThreeParameterStart();
+    const MheResult batch = RunBatch(log, truth, batch_options);
+    ASSERT_EQ(batch.failed_steps, 0) << batch.first_failure;
+    const Eigen::Matrix3d information = Eigen::Matrix3d(batch.samples.back().covariance).inverse();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(information);
+    EXPECT_NEAR(eigen.eigenvalues()(0), 0.5, 0.01 * 0.5) << "seed " << seed;
+    const Eigen::Vector3d u = eigen.eigenvectors().col(0);
+    KalmanOptions options;
+    options.estimated = all;
+    options.initial = ThreeParameterStart();
+    const double from_start =
+        InformationAlong(RunEkf(log, truth, options).samples.back().covariance, u);
+    options.initial = at_truth;
+    const double from_truth =
+        InformationAlong(RunEkf(log, truth, options).samples.back().covariance, u);
+    EXPECT_GT(from_start, 5.0 * u.dot(information * u)) << "seed " << seed;
+    EXPECT_GT(from_start, 2.0 * from_truth) << "seed " << seed;
+  }
+}
+
+// With the documented random walk of the parameters (σ_rw = 1e-5, 0.03 m²/√s, 0.03 m/s/√s, chosen
+// on seeds 101–150, docs/results.md) the EKF, the UKF and the MHE (updated arrival) are
+// consistent on the same problem: every final error within 3σ, and the final NEES summed over S
+// seeds inside the two-sided 99 % band of χ²(3S). Seeds 105–112 (tuning range).
+TEST(BaselineEstimators, RandomWalkMakesTheThreeParameterFiltersConsistent) {
+  constexpr double kZ99 = 2.576;
+  const models::TruckParams truth;
+  const Eigen::Vector3d truth_rho(truth.C_roll, truth.CdAf, truth.W);
+  ParameterVector walk(3);
+  walk << 1e-5, 0.03, 0.03;
+  KalmanOptions kalman;
+  kalman.estimated = {kC, kA, kW};
+  kalman.initial = ThreeParameterStart();
+  kalman.random_walk = walk;
+  MheOptions mhe;
+  mhe.estimated = kalman.estimated;
+  mhe.initial = kalman.initial;
+  mhe.random_walk = walk;
+  const std::vector<std::pair<const char*, std::function<MheResult(const MeasurementLog&)>>> runs =
+      {{"ekf", [&](const MeasurementLog& log) { return RunEkf(log, truth, kalman); }},
+       {"ukf", [&](const MeasurementLog& log) { return RunUkf(log, truth, kalman); }},
+       {"mhe", [&](const MeasurementLog& log) { return RunMhe(log, truth, mhe); }}};
+  std::vector<double> nees_sum(runs.size(), 0.0);
+  constexpr int kFirstSeed = 105, kSeeds = 8;
+  for (int seed = kFirstSeed; seed < kFirstSeed + kSeeds; ++seed) {
+    const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 600.0, seed);
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const MheResult result = runs[r].second(log);
+      ASSERT_EQ(result.failed_steps, 0) << runs[r].first << ": " << result.first_failure;
+      const MheSample& last = result.samples.back();
+      const Eigen::Vector3d error = Eigen::Vector3d(last.estimate) - truth_rho;
+      for (int j = 0; j < 3; ++j) {
+        EXPECT_LE(std::abs(error(j)), 3.0 * last.deviation(j))
+            << runs[r].first << " seed " << seed << " parameter " << j;
+      }
+      nees_sum[r] += error.dot(Eigen::Matrix3d(last.covariance).ldlt().solve(error));
+    }
+  }
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    EXPECT_GT(nees_sum[r], ChiSquareQuantile(3.0 * kSeeds, -kZ99)) << runs[r].first;
+    EXPECT_LT(nees_sum[r], ChiSquareQuantile(3.0 * kSeeds, kZ99)) << runs[r].first;
+  }
+}
 
 // "Hot paths allocate nothing after construction": the EKF step is the filter's hot path.
 TEST(BaselineEstimators, EkfStepAllocatesNothing) {
