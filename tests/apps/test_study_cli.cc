@@ -137,6 +137,10 @@ TEST_F(StudyCli, BadSpecsGetOneLocatedErrorAndWriteNothing) {
   r = run(R"({"estimate": ["C_roll"], )" + data +
           R"(, "estimators": [{"name": "e", "method": "ekf", "window": 3}]})");
   ExpectOneErrorLine(r, "unknown key 'window' in estimator 'e' (ekf)");
+  r = run(R"({"estimate": ["C_roll"], )" + data +
+          R"(, "estimators": [{"name": "e", "method": "mhe", "arrival": "fixed",
+          "random_walk": {"C_roll": 1e-5}}]})");
+  ExpectOneErrorLine(r, "a random walk of the parameters needs the updated arrival");
   EXPECT_FALSE(fs::exists(out));
   // A missing output folder is found before any run.
   r = RunCli("study --spec " + Q(*folder_ / "spec.json") + " --out " + Q(*folder_ / "no" / "dir"));
