@@ -51,6 +51,8 @@ struct MheArguments : WindowArguments {
   std::string arrival = "updated";
   std::string kkt = "riccati";
   std::string out;
+  // NAME=VAL,...: σ_rw per √s (mhe: on the updated arrival; ekf, ukf: process noise on ρ).
+  std::string random_walk;
 };
 
 struct SolveWindowArguments : WindowArguments {
@@ -237,6 +239,9 @@ void WriteEstimateOutputs(const Setup& setup, const MheResult& result, const std
   }
 }
 
+ParameterVector PerParameter(const std::string& list, const std::vector<TruckParameter>& estimated,
+                             double fallback, const std::string& option);
+
 void RunMheCommand(const MheArguments& a) {
   if (a.kkt == "dense" && a.horizon > 0) {
     // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
@@ -258,6 +263,9 @@ void RunMheCommand(const MheArguments& a) {
   options.initial = setup.initial;
   options.sigma = setup.sigma;
   options.kkt = ParseKktBackend(a.kkt);
+  if (!a.random_walk.empty()) {
+    options.random_walk = PerParameter(a.random_walk, setup.estimated, 0.0, "--random-walk");
+  }
   Progress("mhe", "estimating " + a.estimate + " over " + std::to_string(setup.log.rows()) +
                       " samples of " + a.data + " (" + a.solver + ", " + a.kkt +
                       ", N = " + std::to_string(a.horizon) + ")");
@@ -265,16 +273,17 @@ void RunMheCommand(const MheArguments& a) {
       RunMhe(setup.log, setup.truck.params, options, [](std::size_t done, std::size_t all) {
         Progress("mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
       });
-  WriteEstimateOutputs(setup, result, a.out, a.summary,
-                       "longhaul mhe --data " + a.data + " --estimate " + a.estimate +
+  nlohmann::json keys = {{"solver", a.solver},   {"kkt", a.kkt},
+                         {"horizon", a.horizon}, {"iterations", a.iterations},
+                         {"arrival", a.arrival}, {"data", a.data}};
+  std::string provenance = "longhaul mhe --data " + a.data + " --estimate " + a.estimate +
                            " --solver " + a.solver + " --kkt " + a.kkt + " --horizon " +
-                           std::to_string(a.horizon) + " --arrival " + a.arrival,
-                       {{"solver", a.solver},
-                        {"kkt", a.kkt},
-                        {"horizon", a.horizon},
-                        {"iterations", a.iterations},
-                        {"arrival", a.arrival},
-                        {"data", a.data}});
+                           std::to_string(a.horizon) + " --arrival " + a.arrival;
+  if (!a.random_walk.empty()) {
+    keys["random_walk"] = NamedValues(setup.estimated, options.random_walk);
+    provenance += " --random-walk " + a.random_walk;
+  }
+  WriteEstimateOutputs(setup, result, a.out, a.summary, provenance, keys);
   if (result.failed_steps > 0) {
     Progress("mhe",
              std::to_string(result.failed_steps) +
@@ -445,7 +454,6 @@ void RunCompare(const CompareArguments& a) {
 // `longhaul estimate`: the mhe options plus the method and the baselines' own.
 struct EstimateArguments : MheArguments {
   std::string method = "mhe";
-  std::string random_walk;
   double ukf_alpha = 1.0;
   double ukf_beta = 2.0;
   double ukf_kappa = 0.0;
@@ -502,7 +510,7 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
   reject("--kkt", mhe || batch);
   reject("--process-noise", mhe || batch);
   reject("--ipopt-hessian", mhe || batch);
-  reject("--random-walk", kalman);
+  reject("--random-walk", kalman || mhe);
   reject("--ukf-alpha", method == EstimatorMethod::kUkf);
   reject("--ukf-beta", method == EstimatorMethod::kUkf);
   reject("--ukf-kappa", method == EstimatorMethod::kUkf);
@@ -595,6 +603,9 @@ void AddMheCommand(CLI::App& app) {
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->add_option("--random-walk", a->random_walk,
+                      "random-walk deviations of the parameters NAME=VAL,... per sqrt(s) on the "
+                      "updated arrival (default 0: constant)");
   command->callback([a] { RunMheCommand(*a); });
 }
 
@@ -671,8 +682,8 @@ void AddEstimateCommand(CLI::App& app) {
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
   command->add_option("--random-walk", a->random_walk,
-                      "ekf, ukf: random-walk deviations of the parameters NAME=VAL,... per "
-                      "sqrt(s) (default 0: constant)");
+                      "ekf, ukf, mhe: random-walk deviations of the parameters NAME=VAL,... per "
+                      "sqrt(s) (default 0: constant; mhe: on the updated arrival)");
   command->add_option("--ukf-alpha", a->ukf_alpha, "ukf: sigma-point spread alpha in (0, 1]")
       ->capture_default_str();
   command->add_option("--ukf-beta", a->ukf_beta, "ukf: beta (2: Gaussian)")->capture_default_str();

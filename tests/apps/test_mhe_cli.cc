@@ -61,6 +61,23 @@ TEST_F(MheCli, OutputIsReproducible) {
   EXPECT_EQ(ReadWholeFile(*folder_ / "a.csv"), ReadWholeFile(*folder_ / "b.csv"));
 }
 
+// --random-walk removes information from the updated arrival (Q = Δt σ_rw² per sample): with
+// σ_rw = 0.3 m/s/√s the 53 s of arrival updates add a variance of about 4.8 (m/s)² to W, more than
+// twice the prior's 2, so the reported σ_W must grow by well over 20 %; the summary records it.
+TEST_F(MheCli, RandomWalkWidensTheReportedDeviation) {
+  const std::string base = "mhe --data " + Q(*folder_ / "rich.csv") +
+                           " --estimate C_roll,W --init C_roll=0.006 --summary ";
+  ASSERT_EQ(RunCli(base + Q(*folder_ / "constant.json")).code, 0);
+  const CliResult r = RunCli(base + Q(*folder_ / "walk.json") + " --random-walk W=0.3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json constant = nlohmann::json::parse(ReadWholeFile(*folder_ / "constant.json"));
+  const nlohmann::json walk = nlohmann::json::parse(ReadWholeFile(*folder_ / "walk.json"));
+  EXPECT_FALSE(constant.contains("random_walk"));
+  EXPECT_EQ(walk["random_walk"]["W"].get<double>(), 0.3);
+  EXPECT_EQ(walk["random_walk"]["C_roll"].get<double>(), 0.0);
+  EXPECT_GT(walk["std"]["W"].get<double>(), 1.2 * constant["std"]["W"].get<double>());
+}
+
 TEST_F(MheCli, SolveWindowWritesTheFixedKeys) {
   const fs::path summary = *folder_ / "window.json";
   const CliResult r = RunCli("solve-window --data " + Q(*folder_ / "rich.csv") +
@@ -93,6 +110,12 @@ TEST_F(MheCli, BadInputGetsOneErrorLine) {
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "cholesky");
   r = RunCli("mhe" + data + " --arrival-weight C_roll=-1 --estimate C_roll");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "non-negative");
+  r = RunCli("mhe" + data + " --random-walk W=0.1 --arrival fixed");
+  EXPECT_EQ(r.code, 2);
+  ExpectOneErrorLine(r, "needs the updated arrival");
+  r = RunCli("mhe" + data + " --random-walk W=-0.1");
   EXPECT_EQ(r.code, 2);
   ExpectOneErrorLine(r, "non-negative");
   r = RunCli("mhe" + data + " --sigma v=0");
