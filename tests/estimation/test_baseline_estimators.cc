@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <utility>
 #include <vector>
@@ -303,8 +304,14 @@ double InformationAlong(const ParameterMatrix& covariance, const Eigen::Vector3d
 TEST(BaselineEstimators, ConstantParameterEkfOverclaimsTheUnobservedDirection) {
   const models::TruckParams truth;
   const std::vector<TruckParameter> all = {kC, kA, kW};
-  ParameterVector at_truth(3);
+  ParameterVector at_truth(3), walk(3);
   at_truth << truth.C_roll, truth.CdAf, truth.W;
+  walk << 1e-5, 0.03, 0.03;  // the documented random walk (next test)
+  const Eigen::Vector3d start_error = Eigen::Vector3d(ThreeParameterStart()) - at_truth;
+  // The numbers of docs/results.md ("Three parameters: why the filters over-claim").
+  std::printf(
+      "seed | batch min eigenvalue | u | u'P^-1u: EKF, EKF from truth, EKF random walk | "
+      "batch NEES along its eigenvectors 0 1 2 | start and final error along u\n");
   for (int seed = 101; seed <= 104; ++seed) {
     const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 600.0, seed);
     BatchOptions batch_options;
@@ -316,16 +323,34 @@ TEST(BaselineEstimators, ConstantParameterEkfOverclaimsTheUnobservedDirection) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(information);
     EXPECT_NEAR(eigen.eigenvalues()(0), 0.5, 0.01 * 0.5) << "seed " << seed;
     const Eigen::Vector3d u = eigen.eigenvectors().col(0);
+    // The data move the batch estimate along u by less than a tenth of the start's error there.
+    const Eigen::Vector3d batch_error = Eigen::Vector3d(batch.samples.back().estimate) - at_truth;
+    EXPECT_NEAR(batch_error.dot(u), start_error.dot(u), 0.1 * std::abs(start_error.dot(u)))
+        << "seed " << seed;
     KalmanOptions options;
     options.estimated = all;
     options.initial = ThreeParameterStart();
     const double from_start =
         InformationAlong(RunEkf(log, truth, options).samples.back().covariance, u);
+    options.random_walk = walk;
+    const double with_walk =
+        InformationAlong(RunEkf(log, truth, options).samples.back().covariance, u);
+    options.random_walk = ParameterVector();
     options.initial = at_truth;
     const double from_truth =
         InformationAlong(RunEkf(log, truth, options).samples.back().covariance, u);
-    EXPECT_GT(from_start, 5.0 * u.dot(information * u)) << "seed " << seed;
+    const double batch_along = u.dot(information * u);
+    EXPECT_GT(from_start, 5.0 * batch_along) << "seed " << seed;
     EXPECT_GT(from_start, 2.0 * from_truth) << "seed " << seed;
+    EXPECT_LT(with_walk, 1.5 * batch_along) << "seed " << seed;
+    double split[3];
+    for (int i = 0; i < 3; ++i) {
+      const double c = eigen.eigenvectors().col(i).dot(batch_error);
+      split[i] = eigen.eigenvalues()(i) * c * c;
+    }
+    std::printf("%d | %.4f | (%.1e, %.2f, %.2f) | %.2f %.2f %.2f | %.3f %.3f %.3f | %.2f %.2f\n",
+                seed, eigen.eigenvalues()(0), u(0), u(1), u(2), from_start, from_truth, with_walk,
+                split[0], split[1], split[2], start_error.dot(u), batch_error.dot(u));
   }
 }
 
@@ -374,6 +399,21 @@ TEST(BaselineEstimators, RandomWalkMakesTheThreeParameterFiltersConsistent) {
 }
 
 // "Hot paths allocate nothing after construction": the EKF step is the filter's hot path.
+// The MHE's random walk on the arrival (estimation/arrival.h) runs once per sample in RunMhe's
+// loop: it allocates nothing either.
+TEST(BaselineEstimators, ArrivalRandomWalkAllocatesNothing) {
+  ArrivalCost arrival;
+  AugmentedMatrix root = AugmentedMatrix::Random(5, 5);
+  arrival.information = root * root.transpose() + AugmentedMatrix::Identity(5, 5);
+  arrival.mean = AugmentedVector::Zero(5);
+  ParameterVector variance(3);
+  variance << 1e-11, 9e-5, 9e-5;
+  const std::size_t before = testing::AllocationCount();
+  for (int k = 0; k < 10; ++k) AddParameterRandomWalk(variance, &arrival);
+  EXPECT_EQ(testing::AllocationCount(), before);
+  EXPECT_TRUE(arrival.information.allFinite());
+}
+
 TEST(BaselineEstimators, EkfStepAllocatesNothing) {
   const MeasurementLog log = testing::ConstructedLog(ConstructedKind::kRich, 10.0, 1);
   KalmanOptions options;
