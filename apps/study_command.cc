@@ -2,6 +2,7 @@
 // (estimation/study.h); writes DIR/runs.csv, DIR/summary.json and DIR/report.md with figures.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "apps/commands.h"
@@ -28,7 +30,7 @@ namespace fs = std::filesystem;
 struct StudyArguments {
   std::string spec;
   std::string out;
-  int threads = 1;
+  int threads = 0;  // 0: one per core
   bool no_figures = false;
 };
 
@@ -275,6 +277,11 @@ void RunStudyCommand(const StudyArguments& a) {
     throw InputError(a.out, 0, 0, "--out: " + parent.string() + " is not writable");
   }
   const bool root = StudyMpiIsRoot();
+  // --threads 0 (the default): one per core, as `uncertainty`; the runs.csv is the same for any
+  // count (the runs are independent and written in their order).
+  const int threads = a.threads > 0
+                          ? a.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const fs::path scratch =
       fs::temp_directory_path() / ("longhaul-study-" + std::to_string(::getpid()));
   fs::create_directories(scratch);
@@ -283,7 +290,7 @@ void RunStudyCommand(const StudyArguments& a) {
                           " data sets x " + std::to_string(spec.estimators.size()) +
                           " estimators) on " +
                           (StudyMpiSize() > 1 ? std::to_string(StudyMpiSize()) + " MPI ranks"
-                                              : std::to_string(a.threads) + " thread(s)"));
+                                              : std::to_string(threads) + " thread(s)"));
   }
   const auto begin = std::chrono::steady_clock::now();
   auto progress = [](std::size_t done, std::size_t all, const RunScore& s) {
@@ -295,7 +302,7 @@ void RunStudyCommand(const StudyArguments& a) {
   if (StudyMpiSize() > 1) {
     scores = RunStudyMpi(spec, scratch, progress);
   } else {
-    scores = RunStudy(spec, a.threads, scratch, progress);
+    scores = RunStudy(spec, threads, scratch, progress);
   }
   fs::remove_all(scratch, error);
   if (!root) return;
@@ -307,7 +314,7 @@ void RunStudyCommand(const StudyArguments& a) {
   std::vector<EstimatorDigest> digests;
   nlohmann::json summary = {{"spec", a.spec},
                             {"runs", scores.size()},
-                            {"threads", a.threads},
+                            {"threads", threads},
                             {"mpi_ranks", StudyMpiSize()},
                             {"wall_time_s", wall_s},
                             {"estimate", nlohmann::json::array()},
@@ -316,7 +323,7 @@ void RunStudyCommand(const StudyArguments& a) {
   WriteFileAtomically(dir / "summary.json",
                       [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   const std::string report = WriteReport(spec, digests, dir, !a.no_figures, wall_s,
-                                         StudyMpiSize() > 1 ? StudyMpiSize() : a.threads);
+                                         StudyMpiSize() > 1 ? StudyMpiSize() : threads);
   WriteFileAtomically(dir / "report.md", [&](std::ostream& out) { out << report; });
   int failed = 0;
   for (const RunScore& s : scores) failed += s.status == "ok" ? 0 : 1;
@@ -338,8 +345,10 @@ void AddStudyCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   command->add_option("--out", a->out, "the folder to write")->required();
-  command->add_option("--threads", a->threads, "worker threads (ignored under mpirun -n K > 1)")
-      ->check(CLI::Range(1, 256))
+  command
+      ->add_option("--threads", a->threads,
+                   "worker threads, 0: one per core (ignored under mpirun -n K > 1)")
+      ->check(CLI::Range(0, 256))
       ->capture_default_str();
   command->add_flag("--no-figures", a->no_figures, "skip the gnuplot figures");
   command->callback([a] { RunStudyCommand(*a); });
