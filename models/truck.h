@@ -95,6 +95,49 @@ TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x
   return xdot;
 }
 
+// v̇ of (2.4) with its partial derivatives, for solvers that need the Jacobian of the model at
+// the cost of one evaluation (the MHE's linearization, issue 14). With F_v = m g (C_roll cos θ +
+// sin θ) + ½ CdAf ρ_a (v − W)² and M = m + J_wheel / r_wheel²:
+//   ∂v̇/∂v = −CdAf ρ_a (v − W) / M          ∂v̇/∂τ = 1 / (r_wheel M)
+//   ∂v̇/∂θ = m g (C_roll sin θ − cos θ) / M ∂v̇/∂C_roll = −m g cos θ / M
+//   ∂v̇/∂CdAf = −½ ρ_a (v − W)² / M         ∂v̇/∂W = CdAf ρ_a (v − W) / M
+// The value is TruckAcceleration's, the same operations in the same order. The derivatives are
+// checked against automatic differentiation of TruckAcceleration (tests/models/test_truck.cc).
+template <typename T>
+struct TruckAccelerationPartials {
+  T value;     // v̇ [m/s²]
+  T d_v;       // [1/s]
+  T d_tau;     // [1/(kg m)]
+  T d_theta;   // [m/s²]
+  T d_C_roll;  // [m/s²]
+  T d_CdAf;    // [1/(m s²)]
+  T d_W;       // [1/s]
+};
+
+template <typename T>
+TruckAccelerationPartials<T> TruckAccelerationWithPartials(const BasicTruckParams<T>& p, const T& v,
+                                                           const T& tau, const T& theta) {
+  using std::cos;
+  using std::sin;
+  const T cos_theta = cos(theta);
+  const T sin_theta = sin(theta);
+  const T relative_air_speed = v - p.W;
+  const T resistance = p.C_roll * p.m * p.g * cos_theta +
+                       T(0.5) * p.CdAf * p.rho_a * relative_air_speed * relative_air_speed +
+                       p.m * p.g * sin_theta;
+  const T inverse_mass = T(1.0) / EquivalentMass(p);
+  const T air = p.CdAf * p.rho_a * relative_air_speed * inverse_mass;
+  TruckAccelerationPartials<T> out;
+  out.value = (tau / p.r_wheel - resistance) / EquivalentMass(p);
+  out.d_v = -air;
+  out.d_tau = inverse_mass / p.r_wheel;
+  out.d_theta = p.m * p.g * (p.C_roll * sin_theta - cos_theta) * inverse_mass;
+  out.d_C_roll = -p.m * p.g * cos_theta * inverse_mass;
+  out.d_CdAf = T(-0.5) * p.rho_a * relative_air_speed * relative_air_speed * inverse_mass;
+  out.d_W = air;
+  return out;
+}
+
 // v̇ of (4.2) for wheel power [W]; undefined at v = 0 (callers keep v above a floor).
 template <typename T>
 T TruckAccelerationFromPower(const BasicTruckParams<T>& p, const T& v, const T& power,

@@ -1,22 +1,11 @@
 #include "problems/mhe_window.h"
 
-#include <ceres/jet.h>
-
 #include <cmath>
 #include <string>
 
 #include "problems/errors.h"
 
 namespace longhaul {
-namespace {
-
-// Automatic differentiation of F with respect to (s, v, τ, θ, ρ_1..ρ_Np): 4 + Np derivatives,
-// rounded up to an even count so that Eigen vectorizes the Jet's derivative part in pairs (a Jet
-// of 7 is not: measured, a stage's F with a Jet of 8 costs 20-25 % less than with 7, issue 14).
-template <int Np>
-using Jet = ceres::Jet<double, (4 + Np + 1) / 2 * 2>;
-
-}  // namespace
 
 ArrivalCost ArrivalCost::OnParameters(const ParameterVector& prior,
                                       const ParameterVector& weights) {
@@ -126,27 +115,37 @@ double MheWindow::MaxDefect(const MheVariables& z) const {
 
 template <int Np>
 void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
-  using J = Jet<Np>;
   qp->horizon = horizon_;
   qp->num_parameters = Np;
   qp->state_weight = state_weight();
   qp->input_weight = input_weight();
-  J rho[Np];
-  for (int j = 0; j < Np; ++j) rho[j] = J(z.rho(j), 4 + j);
-  const models::BasicTruckParams<J> truck = TruckWith<J>(rho);
+  const models::TruckParams truck = TruckWith<double>(z.rho.data());
+  TruckParameter estimated[Np];
+  for (int j = 0; j < Np; ++j) estimated[j] = estimated_[j];
   for (int k = 0; k < horizon_; ++k) {
-    const models::TruckState<J> x(J(z.x[k](0), 0), J(z.x[k](1), 1));
-    const models::TruckState<J> next = Transition<J>(truck, x, J(z.u[k](0), 2), J(z.u[k](1), 3));
+    const double v = z.x[k](1);
+    const models::TruckAccelerationPartials<double> a =
+        models::TruckAccelerationWithPartials(truck, v, z.u[k](0), z.u[k](1));
     StageLinearization& stage = qp->dynamics[k];
+    // F = x + Δt·(v, v̇) (EulerStep of TruckDynamics, as Transition): A = I + Δt ∂(v, v̇)/∂x, …
+    stage.A(0, 0) = 1.0;
+    stage.A(0, 1) = dt_;
+    stage.A(1, 0) = 0.0;
+    stage.A(1, 1) = 1.0 + dt_ * a.d_v;
+    stage.B(0, 0) = 0.0;
+    stage.B(0, 1) = 0.0;
+    stage.B(1, 0) = dt_ * a.d_tau;
+    stage.B(1, 1) = dt_ * a.d_theta;
     stage.E.resize(2, Np);
-    for (int i = 0; i < 2; ++i) {
-      stage.A(i, 0) = next(i).v(0);
-      stage.A(i, 1) = next(i).v(1);
-      stage.B(i, 0) = next(i).v(2);
-      stage.B(i, 1) = next(i).v(3);
-      for (int j = 0; j < Np; ++j) stage.E(i, j) = next(i).v(4 + j);
-      stage.defect(i) = next(i).a - z.x[k + 1](i);
+    for (int j = 0; j < Np; ++j) {
+      double d_rho = a.d_W;
+      if (estimated[j] == TruckParameter::kRollingResistance) d_rho = a.d_C_roll;
+      if (estimated[j] == TruckParameter::kDragArea) d_rho = a.d_CdAf;
+      stage.E(0, j) = 0.0;
+      stage.E(1, j) = dt_ * d_rho;
     }
+    stage.defect(0) = (z.x[k](0) + dt_ * v) - z.x[k + 1](0);
+    stage.defect(1) = (v + dt_ * a.value) - z.x[k + 1](1);
     qp->input_gradient[k] = qp->input_weight.cwiseProduct(z.u[k] - measured_inputs_[k]);
   }
   for (int k = 0; k <= horizon_; ++k) {

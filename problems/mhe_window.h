@@ -18,8 +18,10 @@
 //   "updated" arrival cost, estimation/arrival.h).
 //
 // Linearize() gives the quadratic subproblem (3.6) of ½J: the Gauss-Newton Hessian (exact here,
-// J being quadratic in z), the gradient, and the linearized dynamics with Jacobians from automatic
-// differentiation (ceres::Jet) of the templated model.
+// J being quadratic in z), the gradient, and the linearized dynamics with the Jacobians of F from
+// the model's own partial derivatives (models::TruckAccelerationWithPartials, one evaluation per
+// stage; issue 14 replaced automatic differentiation with ceres::Jet, which the tests keep as the
+// reference).
 #pragma once
 
 #include <Eigen/Core>
@@ -161,8 +163,7 @@ class MheWindow {
   std::vector<Eigen::Vector2d> measured_inputs_;
   ArrivalCost arrival_;
 
-  // Linearize() with n_ρ = Np known at compile time: the Jet carries 4 + Np derivatives (and
-  // one unused when that is odd, see mhe_window.cc).
+  // Linearize() with n_ρ = Np known at compile time.
   template <int Np>
   void LinearizeFixed(const MheVariables& z, WindowQp* qp) const;
 };

@@ -3,8 +3,8 @@
 //  - The Riccati recursion as it was before issue 14 (run-time sized blocks, the products with the
 //    full Â and B̂, Eigen's LLT of Q_uu) is kept here as the reference: the new one, which takes
 //    the products block by block, must give the same step.
-//  - Linearize() with a Jet of 4 + n_ρ derivatives must give the Jacobians of the 7-derivative
-//    Jet it replaced (the model's own Transition with every derivative slot).
+//  - Linearize() (closed-form partials of the model) must give the Jacobians of the 7-derivative
+//    Jet (the model's own Transition with every derivative slot).
 //  - A 600 s RTI run with the Riccati back end must give the estimates of the same run with the
 //    sparse back end (UMFPACK on the whole KKT matrix, untouched by issue 14).
 #include <ceres/jet.h>
@@ -178,9 +178,11 @@ TEST_P(FixedSize, RiccatiStepIsTheReferenceStep) {
   EXPECT_LT(BlockDifference(fixed, reference), kReferenceAgreement);
 }
 
-// The small Jet carries the same derivatives as the 7-slot Jet: each derivative component is the
-// same sequence of operations, so they agree to a few rounding errors of the entry (4 eps of the
-// largest entry of each row of [A B E], an affordance for a compiler's different contraction).
+// Linearize() (the model's closed-form partials since issue 14, before them a small Jet) gives the
+// Jacobians of automatic differentiation of the model's own Transition with every derivative
+// slot. Each entry is a product or quotient of at most ten rounded operations on either side,
+// without cancellation (1 + Δt ∂v̇/∂v is formed alike by both), so they agree to 16 eps of the
+// largest entry of each row of [A B E]; a wrong factor or sign is off by far more.
 TEST_P(FixedSize, LinearizationIsTheFullJetLinearization) {
   const Case& c = GetParam();
   const MheWindow window = WindowFor(c);
@@ -202,7 +204,7 @@ TEST_P(FixedSize, LinearizationIsTheFullJetLinearization) {
           Eigen::RowVectorXd::Zero(kMaxEstimated - np);
       reference = next(i).v.transpose();
       const double scale = reference.cwiseAbs().maxCoeff();
-      EXPECT_LE((row - reference).cwiseAbs().maxCoeff(), 4 * kEps * scale) << k << " " << i;
+      EXPECT_LE((row - reference).cwiseAbs().maxCoeff(), 16 * kEps * scale) << k << " " << i;
       EXPECT_LE(std::abs(stage.defect(i) - (next(i).a - z.x[k + 1](i))),
                 4 * kEps * std::abs(next(i).a))
           << k << " " << i;

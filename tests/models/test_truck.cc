@@ -200,6 +200,38 @@ TEST(TruckParameterDerivative, MatchesTheClosedForms) {
   }
 }
 
+// TruckAccelerationWithPartials (the MHE's linearization, issue 14) against automatic
+// differentiation of TruckAcceleration in every argument it differentiates: the same bound as
+// above (some twenty rounded operations on either side, no cancellation beyond a factor of 10);
+// the value is the same operations as TruckAcceleration, so it agrees to the rounding of the
+// force balance, 4 eps of its largest term over the mass.
+TEST(TruckAccelerationPartials, MatchAutomaticDifferentiation) {
+  using Jet = ceres::Jet<double, 6>;
+  const TruckParams p = Table61();
+  for (const OperatingPoint& point : kTorquePoints) {
+    BasicTruckParams<Jet> jet_params = p.Cast<Jet>();
+    jet_params.C_roll.v[3] = 1.0;
+    jet_params.CdAf.v[4] = 1.0;
+    jet_params.W.v[5] = 1.0;
+    const Jet reference =
+        TruckAcceleration(jet_params, Jet(point.v, 0), Jet(point.tau, 1), Jet(point.theta, 2));
+    const models::TruckAccelerationPartials<double> partials =
+        models::TruckAccelerationWithPartials(p, point.v, point.tau, point.theta);
+    const double relative = point.v - p.W;
+    const double force_scale = std::abs(point.tau) / p.r_wheel + p.C_roll * p.m * p.g +
+                               0.5 * p.CdAf * p.rho_a * relative * relative +
+                               p.m * p.g * std::abs(std::sin(point.theta));
+    EXPECT_NEAR(partials.value, reference.a, 4 * kEps * force_scale / EquivalentMass(p));
+    const double derivatives[6] = {partials.d_v,      partials.d_tau,  partials.d_theta,
+                                   partials.d_C_roll, partials.d_CdAf, partials.d_W};
+    for (int i = 0; i < 6; ++i) {
+      EXPECT_NEAR(derivatives[i], reference.v[i],
+                  kClosedFormRelativeTolerance * std::abs(reference.v[i]))
+          << "derivative " << i << " at v = " << point.v;
+    }
+  }
+}
+
 // A few ulps of each force term: sums and products of ≤ 10 operations, and the error of the
 // analytic cruise speed, δv ≈ eps·v, times ∂F/∂v = ρ CdAf (v − W).
 constexpr double kForceRoundoffUlps = 64.0;
