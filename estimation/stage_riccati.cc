@@ -2,8 +2,20 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <cstddef>
 
 namespace longhaul {
+namespace {
+
+void ResizeStep(const StageQp& qp, StageStep* step) {
+  if (static_cast<int>(step->dxi.size()) != qp.horizon + 1 ||
+      (qp.horizon > 0 && step->du[0].size() != qp.input_size) ||
+      step->dxi[0].size() != qp.state_size) {
+    step->Resize(qp);
+  }
+}
+
+}  // namespace
 
 KktStatus StageRiccatiSolver::Backward(const StageQp& qp) {
   const int nx = qp.state_size;
@@ -50,12 +62,8 @@ KktStatus StageRiccatiSolver::Backward(const StageQp& qp) {
   return KktStatus::kOk;
 }
 
-KktStatus StageRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {
-  if (static_cast<int>(step->dxi.size()) != qp.horizon + 1 ||
-      (qp.horizon > 0 && step->du[0].size() != qp.input_size) ||
-      step->dxi[0].size() != qp.state_size) {
-    step->Resize(qp);
-  }
+KktStatus StageRiccatiSolver::SolveDynamic(const StageQp& qp, StageStep* step) {
+  ResizeStep(qp, step);
   const KktStatus status = Backward(qp);
   if (status != KktStatus::kOk) return status;
   const Eigen::LLT<StageStateMatrix> llt(information_);
@@ -74,6 +82,98 @@ KktStatus StageRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {
   step->dxi[qp.horizon] = dxi;
   if (!dxi.allFinite()) return KktStatus::kNonFinite;
   return KktStatus::kOk;
+}
+
+template <int Nx>
+KktStatus StageRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
+  constexpr int Nu = 2;
+  constexpr int Nw = Nx + Nu;
+  using State = Eigen::Matrix<double, Nx, 1>;
+  using StateMatrix = Eigen::Matrix<double, Nx, Nx>;
+  using Input = Eigen::Matrix<double, Nu, 1>;
+  using InputMatrix = Eigen::Matrix<double, Nu, Nu>;
+  using Gain = Eigen::Matrix<double, Nu, Nx>;
+  using Hessian = Eigen::Matrix<double, Nw, Nw>;
+  using Gradient = Eigen::Matrix<double, Nw, 1>;
+  using InputJacobian = Eigen::Matrix<double, Nx, Nu>;
+  const int horizon = qp.horizon;
+  constexpr std::size_t kStageGain = Nu * Nx + Nu;
+  if (gains_.size() != static_cast<std::size_t>(horizon) * kStageGain) {
+    gains_.assign(static_cast<std::size_t>(horizon) * kStageGain, 0.0);
+  }
+  StateMatrix P = Eigen::Map<const StateMatrix>(qp.terminal_hessian.data());
+  State p = Eigen::Map<const State>(qp.terminal_gradient.data());
+  for (int k = horizon - 1; k >= 0; --k) {
+    const Eigen::Map<const Hessian> H(qp.hessian[k].data());
+    const Eigen::Map<const Gradient> g(qp.gradient[k].data());
+    const Eigen::Map<const StateMatrix> A(qp.A[k].data());
+    const Eigen::Map<const InputJacobian> B(qp.B[k].data());
+    const Eigen::Map<const State> c(qp.c[k].data());
+    State r = p;
+    r.noalias() += P * c;
+    StateMatrix PA;
+    PA.noalias() = P * A;
+    InputJacobian PB;
+    PB.noalias() = P * B;
+    StateMatrix Qxx = H.template topLeftCorner<Nx, Nx>();
+    Qxx.noalias() += A.transpose() * PA;
+    State qx = g.template head<Nx>();
+    qx.noalias() += A.transpose() * r;
+    InputMatrix Quu = H.template bottomRightCorner<Nu, Nu>();
+    Quu.noalias() += B.transpose() * PB;
+    Gain Qux = H.template bottomLeftCorner<Nu, Nx>();
+    Qux.noalias() += B.transpose() * PA;
+    Input qu = g.template tail<Nu>();
+    qu.noalias() += B.transpose() * r;
+    const Eigen::LLT<InputMatrix> llt(Quu);
+    if (llt.info() != Eigen::Success) return KktStatus::kSingular;
+    Eigen::Map<Gain> K(gains_.data() + k * kStageGain);
+    Eigen::Map<Input> feedforward(gains_.data() + k * kStageGain + Nu * Nx);
+    K = -llt.solve(Qux);
+    feedforward = -llt.solve(qu);
+    Qxx.noalias() += Qux.transpose() * K;
+    qx.noalias() += Qux.transpose() * feedforward;
+    P = 0.5 * (Qxx + Qxx.transpose());
+    p = qx;
+    if (!P.allFinite() || !p.allFinite()) return KktStatus::kNonFinite;
+  }
+  information_ = P;
+  linear_ = p;
+  const Eigen::LLT<StateMatrix> llt(P);
+  if (llt.info() != Eigen::Success) return KktStatus::kSingular;
+  State dxi = -llt.solve(p);
+  if (!dxi.allFinite()) return KktStatus::kNonFinite;
+  for (int k = 0; k < horizon; ++k) {
+    step->dxi[k] = dxi;
+    const Eigen::Map<const Gain> K(gains_.data() + k * kStageGain);
+    const Eigen::Map<const Input> feedforward(gains_.data() + k * kStageGain + Nu * Nx);
+    const Input du = K * dxi + feedforward;
+    step->du[k] = du;
+    const Eigen::Map<const StateMatrix> A(qp.A[k].data());
+    const Eigen::Map<const InputJacobian> B(qp.B[k].data());
+    const Eigen::Map<const State> c(qp.c[k].data());
+    dxi = A * dxi + B * du + c;
+  }
+  step->dxi[horizon] = dxi;
+  if (!dxi.allFinite()) return KktStatus::kNonFinite;
+  return KktStatus::kOk;
+}
+
+KktStatus StageRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {
+  ResizeStep(qp, step);
+  if (qp.input_size == 2 && qp.horizon > 0) {
+    switch (qp.state_size) {
+      case 4:
+        return SolveFixed<4>(qp, step);
+      case 5:
+        return SolveFixed<5>(qp, step);
+      case 6:
+        return SolveFixed<6>(qp, step);
+      default:
+        break;
+    }
+  }
+  return SolveDynamic(qp, step);
 }
 
 KktStatus SolveStageQpDense(const StageQp& qp, StageStep* step) {

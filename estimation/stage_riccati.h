@@ -11,7 +11,13 @@
 // covariance of ξ_0, whose parameter block is the null-space covariance (3.33) of the estimate.
 // This is the same recursion as the truck window's Riccati back end (kkt_riccati.cc), written for
 // dense stage blocks; O(N), nothing allocated after construction.
+// Two inputs and 4 to 6 states (the driver window: (s, v, I) and 1 to 3 gains) take a path whose
+// blocks have their sizes at compile time (issue 14: the dynamic-size blocks cost 6x the
+// instructions); other sizes the same recursion with run-time sized blocks. Both are the same
+// algebra in the same order, so they agree to rounding (tests/estimation/test_driver_mhe.cc).
 #pragma once
+
+#include <vector>
 
 #include "estimation/kkt.h"
 #include "problems/stage_qp.h"
@@ -26,16 +32,22 @@ class StageRiccatiSolver {
   // positive definite, kNonFinite on a NaN or an infinity.
   KktStatus Solve(const StageQp& qp, StageStep* step);
 
+  // The recursion with run-time sized blocks (any sizes; the reference of the fixed-size path).
+  KktStatus SolveDynamic(const StageQp& qp, StageStep* step);
+
   // After a successful Solve: P_0, the information on ξ_0.
   const StageStateMatrix& initial_information() const { return information_; }
 
  private:
   KktStatus Backward(const StageQp& qp);
+  template <int Nx>
+  KktStatus SolveFixed(const StageQp& qp, StageStep* step);
 
   std::vector<StageMatrix> feedback_;  // K_k (input rows × state columns, in a StageMatrix)
   std::vector<StageInputVector> feedforward_;
   StageStateMatrix information_;
   StageStateVector linear_;
+  std::vector<double> gains_;  // the fixed-size path's K_k, k_k, stage by stage
 };
 
 // The reference: the KKT matrix of the whole QP, variables (ξ_0, u_0, …, u_{N−1}, ξ_N) and one

@@ -204,7 +204,7 @@ StageQp DriverMheWindow::MakeQp() const {
   return qp;
 }
 
-void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
+void DriverMheWindow::LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const {
   const int np = num_parameters();
   const int nx = state_size();
   const int nw = nx + kInputs;
@@ -241,6 +241,11 @@ void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const 
     }
     for (int j = 0; j < np; ++j) A(kStates + j, kStates + j) = 1.0;
   }
+  LinearizeEnds(z, qp);
+}
+
+void DriverMheWindow::LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const {
+  const int nx = state_size();
   // The arrival cost on ξ_0.
   StageStateVector xi(nx);
   xi << z.x[0], z.rho;
@@ -255,6 +260,62 @@ void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const 
   for (int i = 0; i < terminal; ++i) {
     qp->terminal_hessian(i, i) = inverse_sigma[i] * inverse_sigma[i];
     qp->terminal_gradient(i) = inverse_sigma[i] * r[i];
+  }
+}
+
+template <int Np>
+void DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const {
+  constexpr int kNx = kStates + Np;
+  constexpr int kNw = kNx + kInputs;
+  using FixedJet = ceres::Jet<double, (kNw + 1) / 2 * 2>;
+  FixedJet rho[Np];
+  for (int j = 0; j < Np; ++j) rho[j] = FixedJet(z.rho(j), kStates + j);
+  const models::BasicDriverParams<FixedJet> driver = Driver(rho);
+  const models::BasicTruckParams<FixedJet> truck = truck_.Cast<FixedJet>();
+  Eigen::Matrix<double, kStageResiduals, kNw> jacobian;
+  Eigen::Matrix<double, kStageResiduals, 1> residual;
+  for (int k = 0; k < horizon_; ++k) {
+    Eigen::Matrix<FixedJet, 3, 1> x;
+    for (int i = 0; i < kStates; ++i) x(i) = FixedJet(z.x[k](i), i);
+    const FixedJet v_ref(z.u[k](0), kNx), theta(z.u[k](1), kNx + 1);
+    FixedJet r[kStageResiduals];
+    StageResiduals<FixedJet>(k, driver, x, v_ref, theta, r);
+    for (int i = 0; i < kStageResiduals; ++i) {
+      residual(i) = r[i].a;
+      jacobian.row(i) = r[i].v.template head<kNw>().transpose();
+    }
+    Eigen::Map<Eigen::Matrix<double, kNw, kNw>> H(qp->hessian[k].data());
+    Eigen::Map<Eigen::Matrix<double, kNw, 1>> g(qp->gradient[k].data());
+    H.noalias() = jacobian.transpose() * jacobian;
+    g.noalias() = jacobian.transpose() * residual;
+    const Eigen::Matrix<FixedJet, 3, 1> next = Transition<FixedJet>(truck, driver, x, v_ref, theta);
+    Eigen::Map<Eigen::Matrix<double, kNx, kNx>> A(qp->A[k].data());
+    Eigen::Map<Eigen::Matrix<double, kNx, kInputs>> B(qp->B[k].data());
+    Eigen::Map<Eigen::Matrix<double, kNx, 1>> c(qp->c[k].data());
+    for (int i = 0; i < kStates; ++i) {
+      A.row(i) = next(i).v.template head<kNx>().transpose();
+      B.row(i) = next(i).v.template segment<kInputs>(kNx).transpose();
+      c(i) = next(i).a - z.x[k + 1](i);
+    }
+    A.template bottomRows<Np>().setZero();
+    A.template bottomRightCorner<Np, Np>().setIdentity();
+    B.template bottomRows<Np>().setZero();
+    c.template tail<Np>().setZero();
+  }
+  LinearizeEnds(z, qp);
+}
+
+void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
+  if (qp->state_size != state_size() || qp->input_size != kInputs || qp->horizon != horizon_) {
+    return LinearizeGeneric(z, qp);
+  }
+  switch (num_parameters()) {
+    case 1:
+      return LinearizeFixed<1>(z, qp);
+    case 2:
+      return LinearizeFixed<2>(z, qp);
+    default:
+      return LinearizeFixed<3>(z, qp);
   }
 }
 

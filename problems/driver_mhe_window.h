@@ -28,7 +28,8 @@
 // Linearize() fills the stage QP (stage_qp.h): the Gauss-Newton Hessian J_kᵀJ_k of the stage
 // residuals (dense: the power residual couples v, I, v_ref and K_p), the gradient, and the
 // dynamics, all from automatic differentiation (ceres::Jet) of the templated closed loop in
-// models/closed_loop.h.
+// models/closed_loop.h. LinearizeGeneric() is the run-time sized form (a Jet of 8 derivatives),
+// kept as the reference of Linearize()'s fixed-size one (issue 14).
 #pragma once
 
 #include <cstddef>
@@ -158,8 +159,15 @@ class DriverMheWindow {
   template <typename T>
   Eigen::Matrix<T, 3, 1> Transition(const Eigen::Matrix<T, 3, 1>& x, const T& v_ref, const T& theta,
                                     const T* rho) const {
-    const models::BasicDriverParams<T> driver = Driver(rho);
-    const models::BasicTruckParams<T> truck = truck_.Cast<T>();
+    return Transition(truck_.Cast<T>(), Driver(rho), x, v_ref, theta);
+  }
+  // The same with the truck in T and the driver of Driver(ρ) given: the casts done once for many
+  // stages (Linearize).
+  template <typename T>
+  Eigen::Matrix<T, 3, 1> Transition(const models::BasicTruckParams<T>& truck,
+                                    const models::BasicDriverParams<T>& driver,
+                                    const Eigen::Matrix<T, 3, 1>& x, const T& v_ref,
+                                    const T& theta) const {
     const models::TimeLoopState<T> state(x(0), x(1), x(2) * T(kPowerScale));
     const models::TimeLoopState<T> next = models::EulerStep(
         [&](double, const models::TimeLoopState<T>& y) {
@@ -174,10 +182,15 @@ class DriverMheWindow {
   template <typename T>
   void StageResiduals(int k, const Eigen::Matrix<T, 3, 1>& x, const T& v_ref, const T& theta,
                       const T* rho, T* r) const {
+    StageResiduals(k, Driver(rho), x, v_ref, theta, r);
+  }
+  // The same with the driver of Driver(ρ) given.
+  template <typename T>
+  void StageResiduals(int k, const models::BasicDriverParams<T>& driver,
+                      const Eigen::Matrix<T, 3, 1>& x, const T& v_ref, const T& theta, T* r) const {
     r[0] = (x(0) - T(measured_s_[k])) / T(sigma_.s);
     r[1] = (x(1) - T(measured_v_[k])) / T(sigma_.v);
     if (method_ == DriverMheMethod::kAugmented) {
-      const models::BasicDriverParams<T> driver = Driver(rho);
       const T power = models::Driver2Power(driver, T(v_ref - x(1)), T(x(2) * T(kPowerScale)));
       const T delivered = models::SaturatePower(driver, power, models::Saturation::kSmooth);
       r[2] = (delivered - T(measured_p_[k])) / T(sigma_.p);
@@ -196,6 +209,7 @@ class DriverMheWindow {
   double MaxDefect(const DriverMheVariables& z) const;
   // The Gauss-Newton subproblem of ½J at z into *qp (sized by MakeQp); allocates nothing.
   void Linearize(const DriverMheVariables& z, StageQp* qp) const;
+  void LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const;
   StageQp MakeQp() const;
 
   // z from x_0 = (s^m_0, v^m_0, I_0) and ρ, the measured inputs, and the states simulated by F
@@ -235,6 +249,14 @@ class DriverMheWindow {
   std::vector<double> measured_s_, measured_v_, measured_p_, measured_I_, measured_vref_,
       measured_theta_;
   DriverArrival arrival_;
+
+  // Linearize() with n_ρ = Np known at compile time: a Jet of 5 + Np derivatives (rounded up to
+  // an even count, as the truck window's was), fixed-size stage blocks, the truck and the driver
+  // cast once per window.
+  template <int Np>
+  void LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const;
+  // The rest of Linearize(): the arrival cost on stage 0 and the terminal residuals.
+  void LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const;
 };
 
 }  // namespace longhaul

@@ -4,8 +4,10 @@
 // and the Fig. 6.19 experiment: the augmented MHE converges, the thesis method does not.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "estimation/driver_mhe.h"
@@ -99,6 +101,39 @@ TEST(StageRiccati, MatchesTheDenseKktSolve) {
         }
       }
       EXPECT_LE(worst, 1e-9 * scale) << "state " << state_size << " horizon " << horizon;
+    }
+  }
+}
+
+// The fixed-size path (two inputs, 4 to 6 states, issue 14) is the run-time sized recursion with
+// the same operations in the same order; only the order of the sums inside a block product may
+// differ. Each product rounds to ≤ n_w eps of its terms' size, and the recursion carries such
+// errors through N stages amplified at most by the condition κ of the information P_0, so the two
+// steps agree to 16 n_w N eps κ of the step's size (κ computed from the QP).
+TEST(StageRiccati, FixedSizePathIsTheRunTimeSizedPath) {
+  std::mt19937_64 rng(11);
+  for (int state_size : {4, 5, 6}) {
+    for (int horizon : {1, 7, 50}) {
+      const StageQp qp = RandomQp(horizon, state_size, 2, rng);
+      StageStep fixed, dynamic;
+      StageRiccatiSolver solver;
+      ASSERT_EQ(solver.Solve(qp, &fixed), KktStatus::kOk);
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(
+          Eigen::MatrixXd(solver.initial_information()));
+      const double condition = eigen.eigenvalues().maxCoeff() / eigen.eigenvalues().minCoeff();
+      ASSERT_EQ(StageRiccatiSolver().SolveDynamic(qp, &dynamic), KktStatus::kOk);
+      double scale = 0.0, worst = 0.0;
+      for (int k = 0; k <= horizon; ++k) {
+        scale = std::max(scale, dynamic.dxi[k].lpNorm<Eigen::Infinity>());
+        worst = std::max(worst, (fixed.dxi[k] - dynamic.dxi[k]).lpNorm<Eigen::Infinity>());
+        if (k < horizon) {
+          scale = std::max(scale, dynamic.du[k].lpNorm<Eigen::Infinity>());
+          worst = std::max(worst, (fixed.du[k] - dynamic.du[k]).lpNorm<Eigen::Infinity>());
+        }
+      }
+      const double eps = std::numeric_limits<double>::epsilon();
+      EXPECT_LE(worst, 16.0 * (state_size + 2) * horizon * eps * condition * scale)
+          << "state " << state_size << " horizon " << horizon << " condition " << condition;
     }
   }
 }
@@ -210,6 +245,78 @@ TEST(DriverData, SecondDriverObeysTheClosedLoop) {
   }
   EXPECT_GT(saturated, p.size() / 100) << "the driver saturates";
   EXPECT_GT(braking, p.size() / 20) << "and brakes";
+}
+
+// Linearize()'s fixed-size path (issue 14: a Jet of 5 + n_ρ derivatives rounded up to even, the
+// truck and driver cast once per window) against LinearizeGeneric() (a Jet of 8, everything per
+// stage). Jet arithmetic computes each derivative component from the same components with the
+// same operations, so A, B, c and the residual Jacobian agree to a few roundings (4 eps of each
+// row's largest entry, an allowance for a compiler's different contraction); H = JᵀJ and g = Jᵀr
+// are sums of 5 products whose order may differ: 8 eps √(H_ii H_jj) and 8 eps √(H_ii rᵀr) bound
+// their rounding.
+TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  data.ExtendThesisIntegrator(data.rows(), kDriver);
+  const double eps = std::numeric_limits<double>::epsilon();
+  const std::vector<std::vector<DriverParameter>> sets = {
+      {DriverParameter::kKi},
+      kGains,
+      {DriverParameter::kKp, DriverParameter::kKi, DriverParameter::kKb}};
+  for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
+    for (const auto& estimated : sets) {
+      const int np = static_cast<int>(estimated.size());
+      const int nx = 3 + np;
+      DriverMheWindow window(models::TruckParams{}, kDriver, estimated, method, 30, data.dt,
+                             DataSigma());
+      window.SetMeasurements(data, 2000);
+      DriverArrival arrival;
+      arrival.mean = StageStateVector::Constant(nx, 0.5);
+      arrival.information = StageStateMatrix::Identity(nx, nx);
+      window.SetArrival(arrival);
+      ParameterVector rho = ParameterVector::Constant(np, 1.1);
+      DriverMheVariables z = window.Rollout({data.s[2000] + 1.0, data.v[2000] - 0.2, 3.0}, rho);
+      for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k](1) += 0.02 * std::sin(0.4 * k);
+      StageQp fixed = window.MakeQp(), generic = window.MakeQp();
+      window.Linearize(z, &fixed);
+      window.LinearizeGeneric(z, &generic);
+      for (int k = 0; k < window.horizon(); ++k) {
+        const std::string where = std::string(DriverMheMethodName(method)) + " n_rho " +
+                                  std::to_string(np) + " stage " + std::to_string(k);
+        for (int i = 0; i < nx; ++i) {
+          const double scale =
+              std::max({generic.A[k].row(i).cwiseAbs().maxCoeff(),
+                        generic.B[k].row(i).cwiseAbs().maxCoeff(), std::abs(generic.c[k](i))});
+          EXPECT_LE((fixed.A[k].row(i) - generic.A[k].row(i)).cwiseAbs().maxCoeff(),
+                    4 * eps * scale)
+              << where;
+          EXPECT_LE((fixed.B[k].row(i) - generic.B[k].row(i)).cwiseAbs().maxCoeff(),
+                    4 * eps * scale)
+              << where;
+          EXPECT_LE(std::abs(fixed.c[k](i) - generic.c[k](i)), 4 * eps * scale) << where;
+        }
+        const StageMatrix& H = generic.hessian[k];
+        // ‖r_k‖ for g's bound; stage 0 carries Π as well (entries O(1): the "+ 1" terms).
+        double r[DriverMheWindow::kStageResiduals];
+        window.StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
+        double residual_norm = 0.0;
+        for (double value : r) residual_norm += value * value;
+        residual_norm = std::sqrt(residual_norm);
+        for (int i = 0; i < nx + 2; ++i) {
+          for (int j = 0; j < nx + 2; ++j) {
+            EXPECT_LE(std::abs(fixed.hessian[k](i, j) - H(i, j)),
+                      8 * eps * (std::sqrt(H(i, i) * H(j, j)) + 1.0))
+                << where;
+          }
+          EXPECT_LE(std::abs(fixed.gradient[k](i) - generic.gradient[k](i)),
+                    8 * eps * (std::sqrt(H(i, i)) * (residual_norm + 1.0) + 1.0))
+              << where;
+        }
+      }
+      EXPECT_EQ(fixed.terminal_hessian, generic.terminal_hessian);
+      EXPECT_EQ(fixed.terminal_gradient, generic.terminal_gradient);
+    }
+  }
 }
 
 // The window's gradient and dynamics Jacobians against central differences: relative 1e-5. The
