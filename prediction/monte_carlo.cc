@@ -57,30 +57,7 @@ struct Kernel {
   const double* tau_nominal = nullptr;
 };
 
-// Row sums of one worker: Σ over its samples of (v − v_nom), (v − v_nom)², the same for τ, and
-// the count of saturated samples, per grid point.
-struct Accumulator {
-  std::vector<double> dv, dv2, dtau, dtau2, saturated;
-  void Resize(std::size_t rows) {
-    for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
-      column->assign(rows, 0.0);
-    }
-  }
-  void Zero() {
-    for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &saturated}) {
-      std::fill(column->begin(), column->end(), 0.0);
-    }
-  }
-  void Add(const Accumulator& other) {
-    for (std::size_t i = 0; i < dv.size(); ++i) {
-      dv[i] += other.dv[i];
-      dv2[i] += other.dv2[i];
-      dtau[i] += other.dtau[i];
-      dtau2[i] += other.dtau2[i];
-      saturated[i] += other.saturated[i];
-    }
-  }
-};
+using Accumulator = MonteCarloRowSums;
 
 struct alignas(64) BatchScratch {
   double noise[kNoiseBlock][kLanes];  // σ_θ·z for the block's steps
@@ -154,7 +131,7 @@ struct alignas(64) Lanes {
   accumulator->dv2[row] += LaneSum(dv2);
   accumulator->dtau[row] += LaneSum(dtau);
   accumulator->dtau2[row] += LaneSum(dtau2);
-  accumulator->saturated[row] += LaneSum(saturated);
+  accumulator->flagged[row] += LaneSum(saturated);
 }
 
 // p of (5.5)/(5.8) and p_sat for every lane.
@@ -263,7 +240,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   accumulator->dv2[i] += LaneSum(dv2);
   accumulator->dtau[i] += LaneSum(dtau);
   accumulator->dtau2[i] += LaneSum(dtau2);
-  accumulator->saturated[i] += LaneSum(saturated);
+  accumulator->flagged[i] += LaneSum(saturated);
 }
 
 // One batch: samples first..first + kLanes − 1 over the whole plan.
@@ -417,10 +394,30 @@ void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations
   }
 }
 
+void MonteCarloRowSums::Resize(std::size_t rows) {
+  for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &flagged}) {
+    column->assign(rows, 0.0);
+  }
+}
+
+void MonteCarloRowSums::Zero() {
+  for (std::vector<double>* column : {&dv, &dv2, &dtau, &dtau2, &flagged}) {
+    std::fill(column->begin(), column->end(), 0.0);
+  }
+}
+
+void MonteCarloRowSums::Add(const MonteCarloRowSums& other) {
+  for (std::size_t i = 0; i < dv.size(); ++i) {
+    dv[i] += other.dv[i];
+    dv2[i] += other.dv2[i];
+    dtau[i] += other.dtau[i];
+    dtau2[i] += other.dtau2[i];
+    flagged[i] += other.flagged[i];
+  }
+}
+
 void BandsFromDeviationSums(const std::vector<double>& s, double count,
-                            const std::vector<double>& dv, const std::vector<double>& dv2,
-                            const std::vector<double>& dtau, const std::vector<double>& dtau2,
-                            const std::vector<double>& flagged, MonteCarloResult* result) {
+                            const MonteCarloRowSums& sums, MonteCarloResult* result) {
   const std::size_t rows = s.size();
   UncertaintyBands& bands = result->bands;
   bands.s = s;
@@ -430,12 +427,13 @@ void BandsFromDeviationSums(const std::vector<double>& s, double count,
   bands.tau_std.resize(rows);
   result->saturated_fraction.resize(rows);
   for (std::size_t i = 0; i < rows; ++i) {
-    bands.v_mean[i] = result->nominal.v[i] + dv[i] / count;
-    bands.tau_mean[i] = result->nominal.tau[i] + dtau[i] / count;
-    bands.v_std[i] = std::sqrt(std::max(0.0, (dv2[i] - dv[i] * dv[i] / count) / (count - 1)));
+    const double dv = sums.dv[i], dtau = sums.dtau[i];
+    bands.v_mean[i] = result->nominal.v[i] + dv / count;
+    bands.tau_mean[i] = result->nominal.tau[i] + dtau / count;
+    bands.v_std[i] = std::sqrt(std::max(0.0, (sums.dv2[i] - dv * dv / count) / (count - 1)));
     bands.tau_std[i] =
-        std::sqrt(std::max(0.0, (dtau2[i] - dtau[i] * dtau[i] / count) / (count - 1)));
-    result->saturated_fraction[i] = flagged[i] / count;
+        std::sqrt(std::max(0.0, (sums.dtau2[i] - dtau * dtau / count) / (count - 1)));
+    result->saturated_fraction[i] = sums.flagged[i] / count;
   }
 }
 
@@ -572,8 +570,7 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   final_tau.resize(options.samples);
   result.final_v = std::move(final_v);
   result.final_tau = std::move(final_tau);
-  BandsFromDeviationSums(plan.s, static_cast<double>(options.samples), total.dv, total.dv2,
-                         total.dtau, total.dtau2, total.saturated, &result);
+  BandsFromDeviationSums(plan.s, static_cast<double>(options.samples), total, &result);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;

@@ -18,27 +18,7 @@ namespace {
 using internal::NumberText;
 constexpr std::uint64_t kFirstSlopeDraw = 6;  // uncertainty.h
 
-// Row sums of one worker (see monte_carlo.cc).
-struct Sums {
-  std::vector<double> dv, dv2, dtau, dtau2, interrupted;
-  void Resize(std::size_t rows) {
-    for (std::vector<double>* c : {&dv, &dv2, &dtau, &dtau2, &interrupted}) c->assign(rows, 0.0);
-  }
-  void Zero() {
-    for (std::vector<double>* c : {&dv, &dv2, &dtau, &dtau2, &interrupted}) {
-      std::fill(c->begin(), c->end(), 0.0);
-    }
-  }
-  void Add(const Sums& o) {
-    for (std::size_t i = 0; i < dv.size(); ++i) {
-      dv[i] += o.dv[i];
-      dv2[i] += o.dv2[i];
-      dtau[i] += o.dtau[i];
-      dtau2[i] += o.dtau2[i];
-      interrupted[i] += o.interrupted[i];
-    }
-  }
-};
+using Sums = MonteCarloRowSums;
 
 // What one worker owns: set up before its first sample.
 struct Worker {
@@ -187,7 +167,7 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
           w.sums.dv2[i] += a * a;
           w.sums.dtau[i] += b;
           w.sums.dtau2[i] += b * b;
-          w.sums.interrupted[i] += w.trace.interrupted[i] > 0.0 ? 1.0 : 0.0;
+          w.sums.flagged[i] += w.trace.interrupted[i] > 0.0 ? 1.0 : 0.0;
         }
         final_v[k] = w.out.v[rows - 1];
         final_tau[k] = w.out.tau[rows - 1];
@@ -223,8 +203,7 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
   }
   result.final_v = std::move(final_v);
   result.final_tau = std::move(final_tau);
-  BandsFromDeviationSums(plan.s, static_cast<double>(samples), total.dv, total.dv2, total.dtau,
-                         total.dtau2, total.interrupted, &result);
+  BandsFromDeviationSums(plan.s, static_cast<double>(samples), total, &result);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;

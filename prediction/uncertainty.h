@@ -127,14 +127,21 @@ struct MonteCarloResult {
   bool ok() const { return status == UncertaintyStatus::kSuccess; }
 };
 
-// The bands and the per-row share of result->nominal's plan `s` from the sums over `count`
-// samples of their deviations from the nominal, per row: Σ dv, Σ dv², Σ dτ, Σ dτ², and the count
-// of samples flagged (saturated for #1 and #2, in a shift for #3). One-pass variance, free of
-// cancellation because the sums are of deviations. For the Monte Carlo runners.
+// The row sums of one Monte Carlo worker (and of the whole run): Σ over its samples of
+// (v − v_nom), (v − v_nom)², the same for τ, and the count of samples flagged (saturated for #1
+// and #2, in a shift for #3), per grid point. Sums of deviations keep the one-pass variance free
+// of cancellation. For the Monte Carlo runners.
+struct MonteCarloRowSums {
+  std::vector<double> dv, dv2, dtau, dtau2, flagged;
+  void Resize(std::size_t rows);
+  void Zero();
+  void Add(const MonteCarloRowSums& other);  // row by row, in a fixed order
+};
+
+// The bands and the per-row flagged share of result->nominal's plan `s` from the sums over
+// `count` samples.
 void BandsFromDeviationSums(const std::vector<double>& s, double count,
-                            const std::vector<double>& dv, const std::vector<double>& dv2,
-                            const std::vector<double>& dtau, const std::vector<double>& dtau2,
-                            const std::vector<double>& flagged, MonteCarloResult* result);
+                            const MonteCarloRowSums& sums, MonteCarloResult* result);
 
 MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
                                const InitialState& initial,
