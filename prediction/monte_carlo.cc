@@ -365,33 +365,48 @@ bool MonteCarloOptions::IsValid(std::string* why) const {
   return true;
 }
 
-void SampleClosedLoop(const ClosedLoop& loop, const InitialState& initial,
-                      const UncertaintyDeviations& deviations, std::uint64_t seed,
-                      std::uint64_t sample, ClosedLoop* sample_loop, InitialState* sample_initial) {
+void SampleParameters(const models::TruckParams& truck, const InitialState& initial,
+                      const UncertaintyDeviations& deviations, double integrator_deviation,
+                      std::uint64_t seed, std::uint64_t sample, models::TruckParams* sample_truck,
+                      InitialState* sample_initial) {
   const std::uint64_t key = StreamKey(seed, sample);
   double z[6];
   for (std::uint64_t pair = 0; pair < 3; ++pair) {
     NormalPair(key, pair, &z[2 * pair], &z[2 * pair + 1]);
   }
-  *sample_loop = loop;
+  *sample_truck = truck;
   *sample_initial = initial;
-  sample_loop->truck.CdAf += deviations.CdAf * z[0];
-  sample_loop->truck.C_roll += deviations.C_roll * z[1];
-  sample_loop->truck.W += deviations.W * z[2];
+  sample_truck->CdAf += deviations.CdAf * z[0];
+  sample_truck->C_roll += deviations.C_roll * z[1];
+  sample_truck->W += deviations.W * z[2];
   sample_initial->v += deviations.v * z[3];
-  sample_initial->I += deviations.IntegratorDeviation(loop) * z[4];
+  sample_initial->I += integrator_deviation * z[4];
+}
+
+void SampleSlopes(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
+                  std::uint64_t seed, std::uint64_t sample, RoadPlan* plan) {
+  const std::uint64_t key = StreamKey(seed, sample);
+  for (std::size_t i = 0; i < plan->theta.size(); i += 2) {
+    double z0, z1;
+    NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
+    plan->theta[i] = nominal.theta[i] + deviations.theta * z0;
+    if (i + 1 < plan->theta.size())
+      plan->theta[i + 1] = nominal.theta[i + 1] + deviations.theta * z1;
+  }
+}
+
+void SampleClosedLoop(const ClosedLoop& loop, const InitialState& initial,
+                      const UncertaintyDeviations& deviations, std::uint64_t seed,
+                      std::uint64_t sample, ClosedLoop* sample_loop, InitialState* sample_initial) {
+  *sample_loop = loop;
+  SampleParameters(loop.truck, initial, deviations, deviations.IntegratorDeviation(loop), seed,
+                   sample, &sample_loop->truck, sample_initial);
 }
 
 void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
                 std::uint64_t seed, std::uint64_t sample, RoadPlan* plan) {
   *plan = nominal;
-  const std::uint64_t key = StreamKey(seed, sample);
-  for (std::size_t i = 0; i < plan->theta.size(); i += 2) {
-    double z0, z1;
-    NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
-    plan->theta[i] += deviations.theta * z0;
-    if (i + 1 < plan->theta.size()) plan->theta[i + 1] += deviations.theta * z1;
-  }
+  SampleSlopes(nominal, deviations, seed, sample, plan);
 }
 
 void MonteCarloRowSums::Resize(std::size_t rows) {

@@ -16,7 +16,6 @@ namespace longhaul::prediction {
 namespace {
 
 using internal::NumberText;
-constexpr std::uint64_t kFirstSlopeDraw = 6;  // uncertainty.h
 
 using Sums = MonteCarloRowSums;
 
@@ -31,38 +30,13 @@ struct Worker {
   Driver3Integrator integrator;
 };
 
-// The first five draws of sample k applied to `loop` and `initial` (in place).
+// The first five draws of sample k applied to `nominal`'s truck and `initial` (uncertainty.h);
+// the start integrator's deviation K_i·σ_I, as for driver #2.
 void ApplyDraws(const Driver3Loop& nominal, const InitialState& initial,
                 const UncertaintyDeviations& deviations, std::uint64_t seed, std::uint64_t sample,
                 Driver3Loop* loop, InitialState* start) {
-  const std::uint64_t key = StreamKey(seed, sample);
-  double z[6];
-  for (std::uint64_t pair = 0; pair < 3; ++pair) {
-    NormalPair(key, pair, &z[2 * pair], &z[2 * pair + 1]);
-  }
-  loop->truck = nominal.truck;
-  loop->truck.CdAf += deviations.CdAf * z[0];
-  loop->truck.C_roll += deviations.C_roll * z[1];
-  loop->truck.W += deviations.W * z[2];
-  *start = initial;
-  start->v += deviations.v * z[3];
-  start->I += nominal.driver.Ki * deviations.I * z[4];
-}
-
-// δθ of sample k onto `plan`'s slopes (as SamplePlan, in place).
-void ApplySlopes(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
-                 std::uint64_t seed, std::uint64_t sample, RoadPlan* plan) {
-  const std::uint64_t key = StreamKey(seed, sample);
-  for (std::size_t i = 0; i < plan->theta.size(); i += 2) {
-    double z0, z1;
-    NormalPair(key, (kFirstSlopeDraw + i) / 2, &z0, &z1);
-    plan->theta[i] = nominal.theta[i];
-    plan->theta[i] += deviations.theta * z0;
-    if (i + 1 < plan->theta.size()) {
-      plan->theta[i + 1] = nominal.theta[i + 1];
-      plan->theta[i + 1] += deviations.theta * z1;
-    }
-  }
+  SampleParameters(nominal.truck, initial, deviations, nominal.driver.Ki * deviations.I, seed,
+                   sample, &loop->truck, start);
 }
 
 MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
@@ -151,7 +125,7 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
       const std::size_t end = std::min(samples, (chunk + 1) * kMonteCarlo3ChunkSamples);
       for (std::size_t k = chunk * kMonteCarlo3ChunkSamples; k < end; ++k) {
         ApplyDraws(loop, initial, deviations, options.seed, k, &w.loop, &w.start);
-        ApplySlopes(plan, deviations, options.seed, k, &w.plan);
+        SampleSlopes(plan, deviations, options.seed, k, &w.plan);
         const PredictionSummary& summary =
             w.integrator.Predict(w.plan, w.loop, w.start, &w.out, &w.trace);
         if (!summary.ok()) {

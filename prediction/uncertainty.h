@@ -157,6 +157,18 @@ void SampleClosedLoop(const ClosedLoop& loop, const InitialState& initial,
 void SamplePlan(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
                 std::uint64_t seed, std::uint64_t sample, RoadPlan* plan);
 
+// The pieces of those two, for a Monte Carlo of another closed loop (monte_carlo3.h): draws 0..4
+// of sample k applied to `truck` and `initial` (CdAf, C_roll, W, v0, and I0 with
+// `integrator_deviation`, in the driver's unit), written to *sample_truck, *sample_initial; and
+// the slopes θ_i + δθ_i written over plan->theta (the rest of *plan left as it is: a plan that is
+// already a copy of `nominal` needs nothing else).
+void SampleParameters(const models::TruckParams& truck, const InitialState& initial,
+                      const UncertaintyDeviations& deviations, double integrator_deviation,
+                      std::uint64_t seed, std::uint64_t sample, models::TruckParams* sample_truck,
+                      InitialState* sample_initial);
+void SampleSlopes(const RoadPlan& nominal, const UncertaintyDeviations& deviations,
+                  std::uint64_t seed, std::uint64_t sample, RoadPlan* plan);
+
 struct FirstOrderOptions {
   double speed_floor = kDefaultSpeedFloor;  // [m/s]
   bool IsValid(std::string* why) const;
