@@ -29,6 +29,25 @@ ParameterVector Resolved(const ParameterVector& given, int np, double fallback) 
   return given.size() == np ? given : ParameterVector::Constant(np, fallback);
 }
 
+// The parameters' random walk over one step, diag(σ_rw,j² Δt) in the parameter block (zero for
+// constant parameters), for the EKF and the UKF alike.
+AugmentedMatrix ParameterProcessNoise(const KalmanOptions& options, int np, double dt) {
+  AugmentedMatrix noise = AugmentedMatrix::Zero(2 + np, 2 + np);
+  const ParameterVector walk = Resolved(options.random_walk, np, 0.0);
+  for (int j = 0; j < np; ++j) noise(2 + j, 2 + j) = walk(j) * walk(j) * dt;
+  return noise;
+}
+
+// P_0: σ_s², σ_v² on the state (started at the first measurement), 1/q_A on the parameters.
+AugmentedMatrix InitialCovariance(const KalmanOptions& options, int np) {
+  AugmentedMatrix covariance = AugmentedMatrix::Zero(2 + np, 2 + np);
+  covariance(0, 0) = options.sigma.s * options.sigma.s;
+  covariance(1, 1) = options.sigma.v * options.sigma.v;
+  const ParameterVector weights = Resolved(options.prior_weight, np, kDefaultPriorWeight);
+  for (int j = 0; j < np; ++j) covariance(2 + j, 2 + j) = 1.0 / weights(j);
+  return covariance;
+}
+
 ParameterVector InitialValues(const std::vector<TruckParameter>& estimated,
                               const ParameterVector& given, const models::TruckParams& truck) {
   const int np = static_cast<int>(estimated.size());
@@ -167,20 +186,14 @@ class UnscentedKalmanFilter {
     mean_weight_0_ = lambda / (size_ + lambda);
     covariance_weight_0_ = mean_weight_0_ + 1.0 - options.alpha * options.alpha + options.beta;
     weight_ = 1.0 / (2.0 * (size_ + lambda));
-    process_parameter_ = AugmentedMatrix::Zero(n, n);
-    const ParameterVector walk = Resolved(options.random_walk, np, 0.0);
-    for (int j = 0; j < np; ++j) process_parameter_(2 + j, 2 + j) = walk(j) * walk(j) * dt;
+    process_parameter_ = ParameterProcessNoise(options, np, dt);
   }
 
   void Reset(const Eigen::Vector2d& y0) {
     const int np = window_.num_parameters();
     state_.resize(2 + np);
     state_ << y0, initial_;
-    covariance_ = AugmentedMatrix::Zero(2 + np, 2 + np);
-    covariance_(0, 0) = options_.sigma.s * options_.sigma.s;
-    covariance_(1, 1) = options_.sigma.v * options_.sigma.v;
-    const ParameterVector weights = Resolved(options_.prior_weight, np, kDefaultPriorWeight);
-    for (int j = 0; j < np; ++j) covariance_(2 + j, 2 + j) = 1.0 / weights(j);
+    covariance_ = InitialCovariance(options_, np);
   }
   void Restart(const Eigen::Vector2d& y) {
     const int np = window_.num_parameters();
@@ -288,9 +301,7 @@ ExtendedKalmanFilter::ExtendedKalmanFilter(const models::TruckParams& truck, dou
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
   const int np = window_.num_parameters();
-  process_parameter_ = AugmentedMatrix::Zero(2 + np, 2 + np);
-  const ParameterVector walk = Resolved(options.random_walk, np, 0.0);
-  for (int j = 0; j < np; ++j) process_parameter_(2 + j, 2 + j) = walk(j) * walk(j) * dt;
+  process_parameter_ = ParameterProcessNoise(options, np, dt);
   Reset(Eigen::Vector2d::Zero());
 }
 
@@ -298,11 +309,7 @@ void ExtendedKalmanFilter::Reset(const Eigen::Vector2d& first_measurement) {
   const int np = window_.num_parameters();
   state_.resize(2 + np);
   state_ << first_measurement, initial_;
-  covariance_ = AugmentedMatrix::Zero(2 + np, 2 + np);
-  covariance_(0, 0) = options_.sigma.s * options_.sigma.s;
-  covariance_(1, 1) = options_.sigma.v * options_.sigma.v;
-  const ParameterVector weights = Resolved(options_.prior_weight, np, kDefaultPriorWeight);
-  for (int j = 0; j < np; ++j) covariance_(2 + j, 2 + j) = 1.0 / weights(j);
+  covariance_ = InitialCovariance(options_, np);
 }
 
 void ExtendedKalmanFilter::SetParameters(const ParameterVector& rho,
