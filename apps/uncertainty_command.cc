@@ -2,11 +2,13 @@
 // first-order propagation (5.4.2), from the same options as `longhaul predict`. Writes a JSON
 // summary (final speed and torque: mean, σ and, for the Monte Carlo, the normality statistics)
 // and optionally the bands along the horizon.
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "apps/commands.h"
@@ -83,6 +85,18 @@ void Run(const UncertaintyArguments& a) {
     throw OptionError(
         "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
         "use --method mc)");
+  }
+  if (!linear) {
+    // Each worker thread holds its own sums per plan step (and, for #3, a plan and a prediction):
+    // with many threads on a long plan these, not the samples, are what fills the memory.
+    const double hardware = std::max(1u, std::thread::hardware_concurrency());
+    const double workers = std::min(a.threads > 0 ? static_cast<double>(a.threads) : hardware,
+                                    static_cast<double>(a.samples));
+    const double steps = static_cast<double>(setup.plan.steps());
+    CheckMemory(workers * steps * kBytesPerThreadStep,
+                "--threads " + std::to_string(a.threads) + " (" + FormatNumber(workers, 3) +
+                    " workers) over " + FormatNumber(steps, 3) + " plan steps",
+                "use fewer threads or a larger --ds");
   }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1
 

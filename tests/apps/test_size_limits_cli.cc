@@ -1,7 +1,8 @@
 // Sizes a user sets, checked against the memory they imply before anything is allocated
 // (apps/size_limits.h, issue 15): each case asks for far more than any machine holds (1e10 to 1e15
-// steps, rows or samples: terabytes or more), must exit 2 with one `longhaul: error:` line naming
-// the option and write no file -- quickly, so that nothing was allocated or computed first.
+// steps, rows, samples or thread-steps: terabytes or more), must exit 2 with one `longhaul: error:`
+// line naming the option and write no file -- quickly, so that nothing was allocated or computed
+// first.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -75,6 +76,19 @@ TEST(SizeLimitsCli, SamplesBeyondMemoryAreRefused) {
            Q(folder / "u.json"),
        "--samples 1000000000000000"},
       folder / "u.csv");
+}
+
+TEST(SizeLimitsCli, MonteCarloThreadsBeyondMemoryAreRefused) {
+  const fs::path folder = testing::Scratch("size_threads");
+  // 1e7 samples fit (0.7 GB), but 1e6 worker threads, each with its sums over the 60 000 plan
+  // steps, would need 1e13 bytes.
+  ExpectRefused({"uncertainty --road '" + kRoad +
+                     "' --s0 0 --v0 23 --p0 80000 --horizon 60000 --ds 1 --samples 10000000 "
+                     "--threads 1000000 --summary " +
+                     Q(folder / "u.json"),
+                 "--threads 1000000"},
+                folder / "u.csv");
+  EXPECT_FALSE(fs::exists(folder / "u.json"));
 }
 
 TEST(SizeLimitsCli, DurationBeyondMemoryIsRefused) {
