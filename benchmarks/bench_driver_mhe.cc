@@ -51,9 +51,12 @@ void BM_DriverRtiStep(benchmark::State& state, bool dense) {
   DriverSqpSolver solver;
   StageQp qp = fixture.window.MakeQp();
   StageStep step;
-  StageRiccatiSolver riccati;
+  DriverMheVariables z = fixture.warm;
+  SolverSummary summary;
+  // The timed loop is the step alone: the iterations continue from each other (the work of a step
+  // does not depend on the values), as BM_RtiStep's do; copying the warm start into z on every
+  // iteration, as this loop did before, allocated two vectors per step and timed them.
   for (auto _ : state) {
-    DriverMheVariables z = fixture.warm;
     if (dense) {
       fixture.window.Linearize(z, &qp);
       if (SolveStageQpDense(qp, &step) != KktStatus::kOk) {
@@ -61,11 +64,15 @@ void BM_DriverRtiStep(benchmark::State& state, bool dense) {
         break;
       }
       for (int k = 0; k <= horizon; ++k) z.x[k] += step.dxi[k].head<3>();
+      for (int k = 0; k < horizon; ++k) z.u[k] += step.du[k];
+      z.rho += step.dxi[0].tail(z.rho.size());
     } else {
-      benchmark::DoNotOptimize(solver.Iterate(fixture.window, &z, 1));
+      summary = solver.Iterate(fixture.window, &z, 1);
     }
     benchmark::DoNotOptimize(z.rho.data());
   }
+  if (!dense && !summary.usable()) state.SkipWithError(summary.BriefReport().c_str());
+  state.counters["N"] = horizon;
 }
 BENCHMARK_CAPTURE(BM_DriverRtiStep, dense, true)->Arg(50)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_DriverRtiStep, riccati, false)
