@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "models/driver.h"
+#include "models/saturation.h"
 #include "models/truck.h"
 
 namespace longhaul::models {
@@ -54,19 +55,108 @@ DriverOutput<T> EvaluateDriver(const BasicDriverParams<T>& d, DriverModel model,
   return out;
 }
 
+// (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I); also the driver's output
+// at x into `drive` (the power a residual needs, without evaluating the driver twice).
+template <typename T>
+TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
+                                        const BasicDriverParams<T>& driver, DriverModel model,
+                                        Saturation saturation, const TimeLoopState<T>& x,
+                                        const T& v_ref, const T& theta, DriverOutput<T>* drive) {
+  const T& v = x(1);
+  *drive = EvaluateDriver(driver, model, saturation, T(v_ref - v), x(2));
+  TimeLoopState<T> xdot;
+  xdot(0) = v;
+  xdot(1) = TruckAccelerationFromPower(truck, v, drive->saturated_power, theta);
+  xdot(2) = drive->integrator_rate;
+  return xdot;
+}
+
 // (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I).
 template <typename T>
 TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
                                         const BasicDriverParams<T>& driver, DriverModel model,
                                         Saturation saturation, const TimeLoopState<T>& x,
                                         const T& v_ref, const T& theta) {
+  DriverOutput<T> drive;
+  return ClosedLoopTimeDynamics(truck, driver, model, saturation, x, v_ref, theta, &drive);
+}
+
+// (4.18) for driver #2 with the smooth saturation (4.17), and its partial derivatives, for solvers
+// that need the Jacobian of the closed loop at the cost of one evaluation (the driver MHE's
+// linearization, issue 14). With e = v_ref − v, p = K_p e + I, p_sat = sat_a(p), σ' = dp_sat/dp
+// (saturation.h), M = m + J_wheel/r_wheel², v̇ = (p_sat/v − F_v)/M of (4.2) and
+// İ = K_i e + (p_sat − p)/K_b of (4.15), ι = ∂İ/∂p = (σ' − 1)/K_b:
+//   ṡ:  ∂/∂v = 1
+//   v̇:  ∂/∂v = (−σ'K_p/v − p_sat/v² − CdAf ρ_a (v − W))/M,   ∂/∂I = σ'/(vM),
+//       ∂/∂v_ref = σ'K_p/(vM),   ∂/∂θ = m g (C_roll sin θ − cos θ)/M,   ∂/∂K_p = σ'e/(vM)
+//   İ:  ∂/∂v = −K_i − K_p ι,   ∂/∂I = ι,   ∂/∂v_ref = K_i + K_p ι,
+//       ∂/∂K_p = e ι,   ∂/∂K_i = e,   ∂/∂K_b = −(p_sat − p)/K_b²
+//   p_sat: ∂/∂v = −σ'K_p,   ∂/∂I = σ',   ∂/∂v_ref = σ'K_p,   ∂/∂K_p = σ'e
+// (every other partial zero). The values are ClosedLoopTimeDynamics' with DriverModel::kModel2
+// and Saturation::kSmooth, the same operations in the same order; the partials are checked
+// against automatic differentiation of it (tests/models/test_closed_loop.cc).
+template <typename T>
+struct ClosedLoopTimePartials {
+  TimeLoopState<T> rate;            // (ṡ, v̇, İ)
+  DriverOutput<T> drive;            // p, p_sat, İ
+  Eigen::Matrix<T, 3, 3> d_state;   // ∂(ṡ, v̇, İ)/∂(s, v, I)
+  Eigen::Matrix<T, 3, 2> d_input;   // ∂(ṡ, v̇, İ)/∂(v_ref, θ)
+  Eigen::Matrix<T, 3, 3> d_driver;  // ∂(ṡ, v̇, İ)/∂(K_p, K_i, K_b)
+  // ∂p_sat/∂(v, I, v_ref, K_p) (p_sat does not depend on s, θ, K_i or K_b).
+  Eigen::Matrix<T, 4, 1> d_saturated_power;
+};
+
+template <typename T>
+ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(const BasicTruckParams<T>& truck,
+                                                             const BasicDriverParams<T>& driver,
+                                                             const TimeLoopState<T>& x,
+                                                             const T& v_ref, const T& theta) {
+  using std::cos;
+  using std::sin;
   const T& v = x(1);
-  const DriverOutput<T> out = EvaluateDriver(driver, model, saturation, T(v_ref - v), x(2));
-  TimeLoopState<T> xdot;
-  xdot(0) = v;
-  xdot(1) = TruckAccelerationFromPower(truck, v, out.saturated_power, theta);
-  xdot(2) = out.integrator_rate;
-  return xdot;
+  const T error = v_ref - v;
+  ClosedLoopTimePartials<T> out;
+  // The driver, (4.15)–(4.16) with (4.17): EvaluateDriver's operations.
+  out.drive.power = Driver2Power(driver, error, x(2));
+  const SaturationWithSlope<T> saturation =
+      SmoothSaturationWithSlope(out.drive.power, driver.pmax, driver.smoothness);
+  out.drive.saturated_power = saturation.value;
+  const T excess = out.drive.saturated_power - out.drive.power;
+  out.drive.integrator_rate = driver.Ki * error + excess / driver.Kb;
+  // The truck, (4.2): TruckAccelerationFromPower's and ResistanceForce's operations.
+  const T cos_theta = cos(theta);
+  const T sin_theta = sin(theta);
+  const T relative_air_speed = v - truck.W;
+  const T resistance = truck.C_roll * truck.m * truck.g * cos_theta +
+                       T(0.5) * truck.CdAf * truck.rho_a * relative_air_speed * relative_air_speed +
+                       truck.m * truck.g * sin_theta;
+  const T mass = EquivalentMass(truck);
+  const T power_per_speed = out.drive.saturated_power / v;
+  out.rate(0) = v;
+  out.rate(1) = (power_per_speed - resistance) / mass;
+  out.rate(2) = out.drive.integrator_rate;
+
+  const T slope = saturation.slope;
+  const T inverse_mass = T(1.0) / mass;
+  const T inverse_speed = T(1.0) / v;
+  const T inverse_gain = T(1.0) / driver.Kb;
+  const T power_to_acceleration = slope * inverse_speed * inverse_mass;  // ∂v̇/∂p
+  const T windup = (slope - T(1.0)) * inverse_gain;                      // ι = ∂İ/∂p
+  out.d_saturated_power << -slope * driver.Kp, slope, slope * driver.Kp, slope * error;
+  out.d_state << T(0.0), T(1.0), T(0.0),  //
+      T(0.0),
+      (-slope * driver.Kp - power_per_speed) * inverse_speed * inverse_mass -
+          truck.CdAf * truck.rho_a * relative_air_speed * inverse_mass,
+      power_to_acceleration,  //
+      T(0.0), -driver.Ki - driver.Kp * windup, windup;
+  out.d_input << T(0.0), T(0.0),  //
+      power_to_acceleration * driver.Kp,
+      truck.m * truck.g * (truck.C_roll * sin_theta - cos_theta) * inverse_mass,  //
+      driver.Ki + driver.Kp * windup, T(0.0);
+  out.d_driver << T(0.0), T(0.0), T(0.0),             //
+      power_to_acceleration * error, T(0.0), T(0.0),  //
+      error * windup, error, -excess * inverse_gain * inverse_gain;
+  return out;
 }
 
 // (5.3) for driver #1 and (5.6) for driver #2: d/ds of (v, I, t); also the driver's output at y

@@ -38,6 +38,34 @@ T SmoothSaturation(const T& power, const T& p_max, const T& a) {
   return upper * atan(a * upper) * inv_pi - lower * atan(a * lower) * inv_pi;
 }
 
+// (4.17) with its slope, for linearizations that need both (the driver MHE, issue 14):
+//   dsat_a/dp = [atan(a(p + p_max)) − atan(a(p − p_max))
+//                + a(p + p_max)/(1 + a²(p + p_max)²) − a(p − p_max)/(1 + a²(p − p_max)²)] / π.
+// The value is SmoothSaturation's, the same operations in the same order.
+template <typename T>
+struct SaturationWithSlope {
+  T value;  // sat_a(p) [W]
+  T slope;  // dsat_a/dp [-], in (0, 1]
+};
+
+template <typename T>
+SaturationWithSlope<T> SmoothSaturationWithSlope(const T& power, const T& p_max, const T& a) {
+  using std::atan;
+  const T inv_pi(1.0 / std::numbers::pi);
+  const T upper = power + p_max;
+  const T lower = power - p_max;
+  const T scaled_upper = a * upper;
+  const T scaled_lower = a * lower;
+  const T atan_upper = atan(scaled_upper);
+  const T atan_lower = atan(scaled_lower);
+  SaturationWithSlope<T> out;
+  out.value = upper * atan_upper * inv_pi - lower * atan_lower * inv_pi;
+  out.slope = (atan_upper - atan_lower + scaled_upper / (T(1.0) + scaled_upper * scaled_upper) -
+               scaled_lower / (T(1.0) + scaled_lower * scaled_lower)) *
+              inv_pi;
+  return out;
+}
+
 // The inverse of (4.17) on doubles: the p with sat_a(p) = y, for |y| < p_max (sat_a maps the
 // real line onto (−p_max, p_max), increasing). Newton's method from p = y; y at or beyond the
 // limits is first moved 1/(π a)·1e-3 inside them. Used to start a smooth-saturated loop from a

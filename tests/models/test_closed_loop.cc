@@ -1,6 +1,7 @@
 // The closed loops of models/closed_loop.h: Jacobians of (4.18) and (5.3)/(5.6) through the
 // shared checker, the space form equals the time form divided by v, and integrating in time
 // and in space gives the same speed at the same positions, ever closer as the steps shrink.
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -168,6 +169,85 @@ TEST(ClosedLoopJacobian, SpaceDynamicsDriver2Smooth) {
     const JacobianCheckResult result =
         CheckJacobian(SpaceLoopFunctor{DriverModel::kModel2, Saturation::kSmooth}, y, options);
     EXPECT_TRUE(result.ok) << "p = " << power << ": " << result.report;
+  }
+}
+
+// ClosedLoopTimeDynamicsWithPartials (the driver MHE's linearization, issue 14) against automatic
+// differentiation of ClosedLoopTimeDynamics (#2, smooth) in every argument it differentiates, at
+// the three operating points above (unsaturated, saturated above and below p_max). Each closed-form
+// entry and its Jet counterpart are ≤ 10 rounded operations on the same terms, in another order:
+// they agree to 64 eps of the entry's term scale (the sum of its terms' magnitudes, written out
+// below where an entry sums terms of either sign; the entry itself where it is a product). The
+// value is the same operations as ClosedLoopTimeDynamics: 4 eps of its terms.
+constexpr double kPartialUlps = 64.0;
+
+TEST(ClosedLoopPartials, MatchAutomaticDifferentiation) {
+  using Jet = ceres::Jet<double, 8>;  // (s, v, I, v_ref, θ, K_p, K_i, K_b)
+  const TruckParams truck;
+  const DriverParams driver;
+  const double mass = models::EquivalentMass(truck);
+  for (const double power : {1e5, 4.5e5, -4e5}) {
+    const double integral =
+        IntegratorForPower(DriverModel::kModel2, power, kSpeedReference - kSpeed);
+    const TimeLoopState<double> x(1200.0, kSpeed, integral);
+    const models::ClosedLoopTimePartials<double> closed =
+        models::ClosedLoopTimeDynamicsWithPartials(truck, driver, x, kSpeedReference, kSlope);
+
+    BasicDriverParams<Jet> jet_driver = driver.Cast<Jet>();
+    jet_driver.Kp.v[5] = 1.0;
+    jet_driver.Ki.v[6] = 1.0;
+    jet_driver.Kb.v[7] = 1.0;
+    const TimeLoopState<Jet> jet_x(Jet(x(0), 0), Jet(x(1), 1), Jet(x(2), 2));
+    models::DriverOutput<Jet> jet_drive;
+    const TimeLoopState<Jet> reference = ClosedLoopTimeDynamics(
+        truck.Cast<Jet>(), jet_driver, DriverModel::kModel2, Saturation::kSmooth, jet_x,
+        Jet(kSpeedReference, 3), Jet(kSlope, 4), &jet_drive);
+
+    // The term scales of the entries that sum terms of either sign.
+    const double error = kSpeedReference - kSpeed;
+    const double slope = closed.d_saturated_power(1);
+    const double p_sat = std::abs(closed.drive.saturated_power);
+    const double windup_scale = (slope + 1.0) / driver.Kb;
+    Eigen::Matrix<double, 3, 8> scale;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 8; ++j) scale(i, j) = std::abs(reference(i).v[j]);
+    }
+    scale(1, 1) = (slope * driver.Kp / kSpeed + p_sat / (kSpeed * kSpeed) +
+                   truck.CdAf * truck.rho_a * std::abs(kSpeed - truck.W)) /
+                  mass;
+    scale(1, 4) =
+        truck.m * truck.g * (truck.C_roll * std::abs(std::sin(kSlope)) + std::cos(kSlope)) / mass;
+    scale(2, 1) = scale(2, 3) = driver.Ki + driver.Kp * windup_scale;
+    scale(2, 2) = windup_scale;
+    scale(2, 5) = std::abs(error) * windup_scale;
+    scale(2, 7) = (p_sat + std::abs(closed.drive.power)) / (driver.Kb * driver.Kb);
+
+    Eigen::Matrix<double, 3, 8> partials;
+    partials << closed.d_state, closed.d_input, closed.d_driver;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 8; ++j) {
+        EXPECT_NEAR(partials(i, j), reference(i).v[j], kPartialUlps * kEps * scale(i, j))
+            << "row " << i << " column " << j << " at p = " << power;
+      }
+    }
+    const double rate_scale[3] = {
+        kSpeed,
+        (p_sat / kSpeed + truck.C_roll * truck.m * truck.g +
+         0.5 * truck.CdAf * truck.rho_a * (kSpeed - truck.W) * (kSpeed - truck.W) +
+         truck.m * truck.g * std::abs(std::sin(kSlope))) /
+            mass,
+        driver.Ki * std::abs(error) + (p_sat + std::abs(closed.drive.power)) / driver.Kb};
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(closed.rate(i), reference(i).a, 4 * kEps * rate_scale[i]) << "rate " << i;
+    }
+    // p_sat and its partials in (v, I, v_ref, K_p): the power residual's row.
+    EXPECT_NEAR(closed.drive.saturated_power, jet_drive.saturated_power.a, 4 * kEps * p_sat);
+    const int columns[4] = {1, 2, 3, 5};
+    for (int c = 0; c < 4; ++c) {
+      const double expected = jet_drive.saturated_power.v[columns[c]];
+      EXPECT_NEAR(closed.d_saturated_power(c), expected, kPartialUlps * kEps * std::abs(expected))
+          << "d p_sat column " << columns[c] << " at p = " << power;
+    }
   }
 }
 
