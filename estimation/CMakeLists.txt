@@ -6,6 +6,7 @@ add_library(longhaul_estimation
   ceres/ceres_window_solver.cc
   ceres/window_residuals.cc
   driver_fit.cc
+  driver_riccati.cc
   driver_mhe.cc
   innovation_check.cc
   ipopt/ipopt_window_solver.cc

@@ -3,7 +3,7 @@
 // (problems/driver_mhe_window.h), the arrival cost, and the runner over a whole log.
 //
 // Each Gauss-Newton step linearizes the window (its stage QP), solves it by the Riccati recursion
-// (estimation/stage_riccati.h) and updates z ← z + γΔz.
+// (estimation/driver_riccati.h) and updates z ← z + γΔz.
 //  - Iterate(): full steps (γ = 1), one per sample in the RTI of the thesis (Section 3.3.1).
 //  - Solve(): to convergence. After each step the states are re-simulated from the updated x_0,
 //    inputs and parameters, so every iterate satisfies the dynamics and γ comes from an Armijo
@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "estimation/solver_summary.h"
-#include "estimation/stage_riccati.h"
+#include "estimation/driver_riccati.h"
 #include "problems/driver_mhe_window.h"
 #include "problems/measurement_log.h"
 
@@ -66,7 +66,7 @@ class DriverSqpSolver {
                  bool resimulate, DriverMheVariables* to) const;
 
   DriverSqpOptions options_;
-  StageRiccatiSolver riccati_;
+  DriverRiccatiSolver riccati_;
   StageQp qp_;
   StageStep step_;
   DriverMheVariables trial_;

@@ -204,7 +204,7 @@ StageQp DriverMheWindow::MakeQp() const {
   return qp;
 }
 
-void DriverMheWindow::LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const {
   const int np = num_parameters();
   const int nx = state_size();
   const int nw = nx + kInputs;
@@ -242,70 +242,125 @@ void DriverMheWindow::LinearizeGeneric(const DriverMheVariables& z, StageQp* qp)
     for (int j = 0; j < np; ++j) A(kStates + j, kStates + j) = 1.0;
   }
   LinearizeEnds(z, qp);
+  return Objective(z);
 }
 
-void DriverMheWindow::LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const {
   const int nx = state_size();
   // The arrival cost on ξ_0.
   StageStateVector xi(nx);
   xi << z.x[0], z.rho;
+  const StageStateVector delta = xi - arrival_.mean;
+  const StageStateVector arrival_gradient = arrival_.information * delta;
   qp->hessian[0].topLeftCorner(nx, nx) += arrival_.information;
-  qp->gradient[0].head(nx) += arrival_.information * (xi - arrival_.mean);
+  qp->gradient[0].head(nx) += arrival_gradient;
   // The terminal residuals are linear with a diagonal Jacobian 1/σ (I scaled).
   qp->terminal_hessian.setZero();
   qp->terminal_gradient.setZero();
   double r[3];
   const int terminal = TerminalResiduals(z.x[horizon_], r);
   const double inverse_sigma[3] = {1.0 / sigma_.s, 1.0 / sigma_.v, kPowerScale / sigma_.I};
+  double objective = delta.dot(arrival_gradient);
   for (int i = 0; i < terminal; ++i) {
     qp->terminal_hessian(i, i) = inverse_sigma[i] * inverse_sigma[i];
     qp->terminal_gradient(i) = inverse_sigma[i] * r[i];
+    objective += r[i] * r[i];
   }
+  return objective;
 }
 
 template <int Np>
-void DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const {
   constexpr int kNx = kStates + Np;
   constexpr int kNw = kNx + kInputs;
-  using FixedJet = ceres::Jet<double, (kNw + 1) / 2 * 2>;
-  FixedJet rho[Np];
-  for (int j = 0; j < Np; ++j) rho[j] = FixedJet(z.rho(j), kStates + j);
-  const models::BasicDriverParams<FixedJet> driver = Driver(rho);
-  const models::BasicTruckParams<FixedJet> truck = truck_.Cast<FixedJet>();
-  Eigen::Matrix<double, kStageResiduals, kNw> jacobian;
-  Eigen::Matrix<double, kStageResiduals, 1> residual;
+  const models::DriverParams driver = Driver(z.rho.data());
+  // The column of each estimated gain in ∂ẋ/∂(K_p, K_i, K_b), and its nominal value (ρ's scale).
+  int driver_column[Np];
+  double nominal[Np];
+  for (int j = 0; j < Np; ++j) {
+    driver_column[j] = static_cast<int>(estimated_[j]);
+    nominal[j] = nominal_values_(j);
+  }
+  const bool augmented = method_ == DriverMheMethod::kAugmented;
+  const double scale = kPowerScale;
+  const double inverse_scale = 1.0 / kPowerScale;
+  const double inverse_sigma_s = 1.0 / sigma_.s, inverse_sigma_v = 1.0 / sigma_.v;
+  const double inverse_sigma_vref = 1.0 / sigma_.vref, inverse_sigma_theta = 1.0 / sigma_.theta;
+  const double inverse_sigma_power = 1.0 / (augmented ? sigma_.p : sigma_.I);
+  // H = JᵀJ: J is diagonal in (s, v, v_ref, θ) but for the power (or integrator) row.
+  Eigen::Matrix<double, kNw, 1> diagonal = Eigen::Matrix<double, kNw, 1>::Zero();
+  diagonal(0) = inverse_sigma_s * inverse_sigma_s;
+  diagonal(1) = inverse_sigma_v * inverse_sigma_v;
+  diagonal(kNx) = inverse_sigma_vref * inverse_sigma_vref;
+  diagonal(kNx + 1) = inverse_sigma_theta * inverse_sigma_theta;
+  Eigen::Matrix<double, kNw, 1> power_row = Eigen::Matrix<double, kNw, 1>::Zero();
+  if (!augmented) power_row(2) = scale * inverse_sigma_power;
+  double objective = 0.0;
+  const double dt = dt_;
   for (int k = 0; k < horizon_; ++k) {
-    Eigen::Matrix<FixedJet, 3, 1> x;
-    for (int i = 0; i < kStates; ++i) x(i) = FixedJet(z.x[k](i), i);
-    const FixedJet v_ref(z.u[k](0), kNx), theta(z.u[k](1), kNx + 1);
-    FixedJet r[kStageResiduals];
-    StageResiduals<FixedJet>(k, driver, x, v_ref, theta, r);
-    for (int i = 0; i < kStageResiduals; ++i) {
-      residual(i) = r[i].a;
-      jacobian.row(i) = r[i].v.template head<kNw>().transpose();
+    const Eigen::Vector3d& x = z.x[k];
+    const double v_ref = z.u[k](0), theta = z.u[k](1);
+    const models::TimeLoopState<double> state(x(0), x(1), x(2) * scale);
+    const models::ClosedLoopTimePartials<double> loop =
+        models::ClosedLoopTimeDynamicsWithPartials(truck_, driver, state, v_ref, theta);
+    // The residuals (StageResiduals) and the power row of their Jacobian.
+    const double r0 = (x(0) - measured_s_[k]) * inverse_sigma_s;
+    const double r1 = (x(1) - measured_v_[k]) * inverse_sigma_v;
+    const double r3 = (v_ref - measured_vref_[k]) * inverse_sigma_vref;
+    const double r4 = (theta - measured_theta_[k]) * inverse_sigma_theta;
+    double r2;
+    if (augmented) {
+      r2 = (loop.drive.saturated_power - measured_p_[k]) * inverse_sigma_power;
+      power_row(1) = loop.d_saturated_power(0) * inverse_sigma_power;
+      power_row(2) = loop.d_saturated_power(1) * scale * inverse_sigma_power;
+      power_row(kNx) = loop.d_saturated_power(2) * inverse_sigma_power;
+      for (int j = 0; j < Np; ++j) {
+        power_row(kStates + j) = driver_column[j] == 0
+                                     ? loop.d_saturated_power(3) * nominal[j] * inverse_sigma_power
+                                     : 0.0;
+      }
+    } else {
+      r2 = (state(2) - measured_I_[k]) * inverse_sigma_power;
     }
+    objective += r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3 + r4 * r4;
     Eigen::Map<Eigen::Matrix<double, kNw, kNw>> H(qp->hessian[k].data());
     Eigen::Map<Eigen::Matrix<double, kNw, 1>> g(qp->gradient[k].data());
-    H.noalias() = jacobian.transpose() * jacobian;
-    g.noalias() = jacobian.transpose() * residual;
-    const Eigen::Matrix<FixedJet, 3, 1> next = Transition<FixedJet>(truck, driver, x, v_ref, theta);
+    H.noalias() = power_row * power_row.transpose();
+    H.diagonal() += diagonal;
+    g = power_row * r2;
+    g(0) += inverse_sigma_s * r0;
+    g(1) += inverse_sigma_v * r1;
+    g(kNx) += inverse_sigma_vref * r3;
+    g(kNx + 1) += inverse_sigma_theta * r4;
+    // F = x + Δt ẋ on the scaled state (Transition's operations) and its Jacobians: row i and
+    // column j of ∂ẋ/∂(s, v, I) carry the scales 1/s_i and s_j, s = (1, 1, kPowerScale).
     Eigen::Map<Eigen::Matrix<double, kNx, kNx>> A(qp->A[k].data());
     Eigen::Map<Eigen::Matrix<double, kNx, kInputs>> B(qp->B[k].data());
     Eigen::Map<Eigen::Matrix<double, kNx, 1>> c(qp->c[k].data());
+    c(0) = (state(0) + dt * loop.rate(0)) - z.x[k + 1](0);
+    c(1) = (state(1) + dt * loop.rate(1)) - z.x[k + 1](1);
+    c(2) = (state(2) + dt * loop.rate(2)) / scale - z.x[k + 1](2);
+    const double row_scale[kStates] = {dt, dt, dt * inverse_scale};
     for (int i = 0; i < kStates; ++i) {
-      A.row(i) = next(i).v.template head<kNx>().transpose();
-      B.row(i) = next(i).v.template segment<kInputs>(kNx).transpose();
-      c(i) = next(i).a - z.x[k + 1](i);
+      A(i, 0) = row_scale[i] * loop.d_state(i, 0);
+      A(i, 1) = row_scale[i] * loop.d_state(i, 1);
+      A(i, 2) = row_scale[i] * loop.d_state(i, 2) * scale;
+      for (int j = 0; j < Np; ++j) {
+        A(i, kStates + j) = row_scale[i] * loop.d_driver(i, driver_column[j]) * nominal[j];
+      }
+      A(i, i) += 1.0;
+      B(i, 0) = row_scale[i] * loop.d_input(i, 0);
+      B(i, 1) = row_scale[i] * loop.d_input(i, 1);
     }
     A.template bottomRows<Np>().setZero();
     A.template bottomRightCorner<Np, Np>().setIdentity();
     B.template bottomRows<Np>().setZero();
     c.template tail<Np>().setZero();
   }
-  LinearizeEnds(z, qp);
+  return objective + LinearizeEnds(z, qp);
 }
 
-void DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
   if (qp->state_size != state_size() || qp->input_size != kInputs || qp->horizon != horizon_) {
     return LinearizeGeneric(z, qp);
   }

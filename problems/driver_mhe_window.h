@@ -207,9 +207,10 @@ class DriverMheWindow {
   double Objective(const DriverMheVariables& z) const;
   // max_k ‖x_{k+1} − F(x_k, u_k, ρ)‖∞ (scaled units).
   double MaxDefect(const DriverMheVariables& z) const;
-  // The Gauss-Newton subproblem of ½J at z into *qp (sized by MakeQp); allocates nothing.
-  void Linearize(const DriverMheVariables& z, StageQp* qp) const;
-  void LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const;
+  // The Gauss-Newton subproblem of ½J at z into *qp (sized by MakeQp); allocates nothing. Returns
+  // J(z) (Objective(z) up to the rounding of the sums: the residuals are evaluated here anyway).
+  double Linearize(const DriverMheVariables& z, StageQp* qp) const;
+  double LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const;
   StageQp MakeQp() const;
 
   // z from x_0 = (s^m_0, v^m_0, I_0) and ρ, the measured inputs, and the states simulated by F
@@ -250,13 +251,14 @@ class DriverMheWindow {
       measured_theta_;
   DriverArrival arrival_;
 
-  // Linearize() with n_ρ = Np known at compile time: a Jet of 5 + Np derivatives (rounded up to
-  // an even count, as the truck window's was), fixed-size stage blocks, the truck and the driver
-  // cast once per window.
+  // Linearize() with n_ρ = Np known at compile time: the closed loop's partials in closed form
+  // (models::ClosedLoopTimeDynamicsWithPartials, one evaluation per stage), fixed-size stage
+  // blocks, H = JᵀJ from the diagonal of J and its one dense (power) row. Returns J(z).
   template <int Np>
-  void LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const;
-  // The rest of Linearize(): the arrival cost on stage 0 and the terminal residuals.
-  void LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const;
+  double LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const;
+  // The rest of Linearize(): the arrival cost on stage 0 and the terminal residuals; returns
+  // their part of J(z).
+  double LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const;
 };
 
 }  // namespace longhaul
