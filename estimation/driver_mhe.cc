@@ -34,14 +34,16 @@ bool Finite(const DriverMheVariables& z) {
 }  // namespace
 
 bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMheVariables& z,
-                                  SolverSummary* summary) {
+                                  SolverSummary* summary, double* cost) {
   if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
     qp_ = window.MakeQp();
   }
   const auto linearize_start = Clock::now();
-  window.Linearize(z, &qp_);
-  summary->linearize_us += MicrosecondsSince(linearize_start);
+  const double objective = window.Linearize(z, &qp_);
+  if (cost != nullptr) *cost = objective;
   const auto kkt_start = Clock::now();
+  summary->linearize_us +=
+      std::chrono::duration<double, std::micro>(kkt_start - linearize_start).count();
   const KktStatus status = riccati_.Solve(qp_, &step_);
   summary->kkt_us += MicrosecondsSince(kkt_start);
   if (status == KktStatus::kOk) return true;
@@ -53,15 +55,16 @@ bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMhe
 }
 
 double DriverSqpSolver::ScaledStepNorm(const DriverMheWindow& window) const {
-  const Eigen::Vector3d state_sigma = window.state_sigma();
-  const Eigen::Vector2d input_sigma = window.input_sigma();
+  const Eigen::Vector3d inverse_state_sigma = window.state_sigma().cwiseInverse();
+  const Eigen::Vector2d inverse_input_sigma = window.input_sigma().cwiseInverse();
   double norm = step_.dxi[0].tail(window.num_parameters()).lpNorm<Eigen::Infinity>();
   for (int k = 0; k <= window.horizon(); ++k) {
-    norm =
-        std::max(norm, step_.dxi[k].head<3>().cwiseQuotient(state_sigma).lpNorm<Eigen::Infinity>());
+    norm = std::max(
+        norm, step_.dxi[k].head<3>().cwiseProduct(inverse_state_sigma).lpNorm<Eigen::Infinity>());
     if (k < window.horizon()) {
       norm = std::max(
-          norm, Eigen::Vector2d(step_.du[k]).cwiseQuotient(input_sigma).lpNorm<Eigen::Infinity>());
+          norm,
+          Eigen::Vector2d(step_.du[k]).cwiseProduct(inverse_input_sigma).lpNorm<Eigen::Infinity>());
     }
   }
   return norm;
@@ -71,10 +74,14 @@ void DriverSqpSolver::ApplyStep(const DriverMheWindow& window, double gamma,
                                 const DriverMheVariables& from, bool resimulate,
                                 DriverMheVariables* to) const {
   const int np = window.num_parameters();
-  *to = from;
-  for (int k = 0; k <= window.horizon(); ++k) to->x[k] += gamma * step_.dxi[k].head<3>();
-  for (int k = 0; k < window.horizon(); ++k) to->u[k] += gamma * Eigen::Vector2d(step_.du[k]);
-  to->rho += gamma * step_.dxi[0].tail(np);
+  if (to->x.size() != from.x.size() || to->u.size() != from.u.size()) *to = from;
+  for (int k = 0; k <= window.horizon(); ++k) {
+    to->x[k] = from.x[k] + gamma * step_.dxi[k].head<3>();
+  }
+  for (int k = 0; k < window.horizon(); ++k) {
+    to->u[k] = from.u[k] + gamma * Eigen::Vector2d(step_.du[k]);
+  }
+  to->rho = from.rho + gamma * step_.dxi[0].tail(np);
   if (resimulate) window.Simulate(to);
 }
 
@@ -84,10 +91,14 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
   SolverSummary summary;
   summary.solver = "rti";
   summary.backend.name = "riccati";
-  summary.initial_cost = window.Objective(*z);
   summary.status = SolverStatus::kMaxIterations;
+  // J at the start comes with the first linearization (the residuals are evaluated there).
+  if (steps < 1) summary.initial_cost = window.Objective(*z);
   for (int i = 0; i < steps; ++i) {
-    if (!ComputeStep(window, *z, &summary)) break;
+    double cost = 0.0;
+    const bool solved = ComputeStep(window, *z, &summary, &cost);
+    if (i == 0) summary.initial_cost = cost;
+    if (!solved) break;
     ApplyStep(window, 1.0, *z, false, &trial_);
     if (!Finite(trial_)) {
       summary.status = SolverStatus::kNonFinite;
@@ -102,8 +113,8 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
       break;
     }
   }
-  summary.final_cost = window.Objective(*z);
-  summary.max_defect = window.MaxDefect(*z);
+  // J and the largest defect at the end in one pass over the stages.
+  window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect);
   summary.time_us = MicrosecondsSince(start);
   return summary;
 }
@@ -122,7 +133,7 @@ SolverSummary DriverSqpSolver::Solve(const DriverMheWindow& window, DriverMheVar
     summary.message = "the driver window's objective is not finite at the start";
   }
   for (int i = 0; i < options_.max_iterations && std::isfinite(cost); ++i) {
-    if (!ComputeStep(window, *z, &summary)) break;
+    if (!ComputeStep(window, *z, &summary, nullptr)) break;
     summary.last_step = ScaledStepNorm(window);
     // The directional derivative of ½J along the step (the states follow the linearized
     // dynamics, which is exact to first order for the re-simulated iterates).

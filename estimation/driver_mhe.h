@@ -28,8 +28,8 @@
 #include <string>
 #include <vector>
 
-#include "estimation/solver_summary.h"
 #include "estimation/driver_riccati.h"
+#include "estimation/solver_summary.h"
 #include "problems/driver_mhe_window.h"
 #include "problems/measurement_log.h"
 
@@ -59,8 +59,9 @@ class DriverSqpSolver {
   const StageStep& last_step() const { return step_; }
 
  private:
+  // Linearizes at z (J(z) into *cost if not null) and solves the QP into step_.
   bool ComputeStep(const DriverMheWindow& window, const DriverMheVariables& z,
-                   SolverSummary* summary);
+                   SolverSummary* summary, double* cost);
   double ScaledStepNorm(const DriverMheWindow& window) const;
   void ApplyStep(const DriverMheWindow& window, double gamma, const DriverMheVariables& from,
                  bool resimulate, DriverMheVariables* to) const;

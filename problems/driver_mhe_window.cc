@@ -198,6 +198,47 @@ double DriverMheWindow::MaxDefect(const DriverMheVariables& z) const {
   return worst;
 }
 
+void DriverMheWindow::ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective,
+                                            double* max_defect) const {
+  const models::DriverParams driver = Driver(z.rho.data());
+  const bool augmented = method_ == DriverMheMethod::kAugmented;
+  const double inverse_sigma_s = 1.0 / sigma_.s, inverse_sigma_v = 1.0 / sigma_.v;
+  const double inverse_sigma_vref = 1.0 / sigma_.vref, inverse_sigma_theta = 1.0 / sigma_.theta;
+  const double inverse_sigma_power = 1.0 / (augmented ? sigma_.p : sigma_.I);
+  double total = 0.0, worst = 0.0;
+  for (int k = 0; k < horizon_; ++k) {
+    const Eigen::Vector3d& x = z.x[k];
+    const double v_ref = z.u[k](0), theta = z.u[k](1);
+    // Transition's operations, with the driver's output kept for the power residual.
+    const models::TimeLoopState<double> state(x(0), x(1), x(2) * kPowerScale);
+    models::DriverOutput<double> drive;
+    const models::TimeLoopState<double> rate =
+        models::ClosedLoopTimeDynamics(truck_, driver, models::DriverModel::kModel2,
+                                       models::Saturation::kSmooth, state, v_ref, theta, &drive);
+    const Eigen::Vector3d& next = z.x[k + 1];
+    worst = std::max(worst, std::abs((state(0) + dt_ * rate(0)) - next(0)));
+    worst = std::max(worst, std::abs((state(1) + dt_ * rate(1)) - next(1)));
+    worst = std::max(worst, std::abs((state(2) + dt_ * rate(2)) / kPowerScale - next(2)));
+    const double r0 = (x(0) - measured_s_[k]) * inverse_sigma_s;
+    const double r1 = (x(1) - measured_v_[k]) * inverse_sigma_v;
+    const double r2 = ((augmented ? drive.saturated_power : state(2)) -
+                       (augmented ? measured_p_[k] : measured_I_[k])) *
+                      inverse_sigma_power;
+    const double r3 = (v_ref - measured_vref_[k]) * inverse_sigma_vref;
+    const double r4 = (theta - measured_theta_[k]) * inverse_sigma_theta;
+    total += r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3 + r4 * r4;
+  }
+  double r[kStageResiduals];
+  const int terminal = TerminalResiduals(z.x[horizon_], r);
+  for (int i = 0; i < terminal; ++i) total += r[i] * r[i];
+  StageStateVector xi(state_size());
+  xi << z.x[0], z.rho;
+  const StageStateVector delta = xi - arrival_.mean;
+  total += delta.dot(arrival_.information * delta);
+  *objective = total;
+  *max_defect = worst;
+}
+
 StageQp DriverMheWindow::MakeQp() const {
   StageQp qp;
   qp.Resize(horizon_, state_size(), kInputs);

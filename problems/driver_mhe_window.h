@@ -207,6 +207,11 @@ class DriverMheWindow {
   double Objective(const DriverMheVariables& z) const;
   // max_k ‖x_{k+1} − F(x_k, u_k, ρ)‖∞ (scaled units).
   double MaxDefect(const DriverMheVariables& z) const;
+  // Both in one pass over the stages, one evaluation of the closed loop per stage (the RTI step's
+  // summary, issue 14): MaxDefect(z) exactly (the same operations), and Objective(z) up to the
+  // rounding of the residuals, which are multiplied by 1/σ here instead of divided by σ.
+  void ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective,
+                             double* max_defect) const;
   // The Gauss-Newton subproblem of ½J at z into *qp (sized by MakeQp); allocates nothing. Returns
   // J(z) (Objective(z) up to the rounding of the sums: the residuals are evaluated here anyway).
   double Linearize(const DriverMheVariables& z, StageQp* qp) const;
