@@ -15,148 +15,176 @@ void ResizeStep(const StageQp& qp, StageStep* step) {
   }
 }
 
+// The backward pass by blocks (see the header), on plain arrays of compile-time size so that
+// every loop unrolls: with Y = P_{·x}G (the x columns of P times G: P_xxG on the x rows, P_ρxG on
+// the ρ rows), Q = H + GᵀY_x + (Y_ρ on the ρ rows and its transpose on the ρ columns) + P_ρρ, of
+// which only the upper triangle is formed; then the Schur complement on the inputs. The upper
+// triangle of P_k is formed and mirrored, so P_k is symmetric exactly. Leaves P_0 in P
+// (column-major) and p_0 in p.
+template <int Np>
+[[gnu::always_inline]] inline KktStatus BackwardPass(const StageQp& qp, double* gains,
+                                                     double* P_out, double* p_out) {
+  constexpr int Nx = DriverRiccatiSolver::kDynamicStates;
+  constexpr int Nxi = Nx + Np;
+  constexpr int Nu = DriverRiccatiSolver::kInputs;
+  constexpr int Nw = Nxi + Nu;
+  constexpr std::size_t kStageGain = Nu * Nxi + Nu;
+  const int horizon = qp.horizon;
+  double P[Nxi][Nxi];  // P[i][j], symmetric
+  double p[Nxi];
+  _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
+    p[j] = qp.terminal_gradient(j);
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) P[i][j] = qp.terminal_hessian(i, j);
+  }
+  for (int k = horizon - 1; k >= 0; --k) {
+    const double* H = qp.hessian[k].data();  // column-major, leading dimension Nw
+    const double* g = qp.gradient[k].data();
+    const double* A = qp.A[k].data();  // column-major, leading dimension Nxi
+    const double* B = qp.B[k].data();
+    const double* c = qp.c[k].data();
+    // G = [A_x E B_x]: the x rows of [A B].
+    double G[Nx][Nw];
+    _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) {
+      _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) G[m][j] = A[j * Nxi + m];
+      _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) G[m][Nxi + l] = B[l * Nxi + m];
+    }
+    // r = Pc + p and Y = P_{·x}G.
+    double r[Nxi];
+    double Y[Nxi][Nw];
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
+      r[i] = p[i] + P[i][0] * c[0] + P[i][1] * c[1] + P[i][2] * c[2];
+      _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
+        Y[i][j] = P[i][0] * G[0][j] + P[i][1] * G[1][j] + P[i][2] * G[2][j];
+      }
+    }
+    // Q = H + [A B]ᵀP[A B] (upper triangle) and q = g + [A B]ᵀr.
+    double Q[Nw][Nw];
+    double q[Nw];
+    _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
+      q[j] = g[j] + G[0][j] * r[0] + G[1][j] * r[1] + G[2][j] * r[2];
+      if (j >= Nx && j < Nxi) q[j] += r[j];
+      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
+        double value = H[j * Nw + i] + G[0][i] * Y[0][j] + G[1][i] * Y[1][j] + G[2][i] * Y[2][j];
+        if (i >= Nx && i < Nxi) value += Y[i][j];
+        if (j >= Nx && j < Nxi) value += Y[j][i];
+        if (i >= Nx && j < Nxi) value += P[i][j];
+        Q[i][j] = value;
+      }
+    }
+    // Q_uu = LLᵀ, L = [l00 0; l10 l11].
+    const double q00 = Q[Nxi][Nxi];
+    const double q10 = Q[Nxi][Nxi + 1];
+    const double q11 = Q[Nxi + 1][Nxi + 1];
+    if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
+    const double l00 = std::sqrt(q00);
+    const double inv00 = 1.0 / l00;
+    const double l10 = q10 * inv00;
+    const double d11 = q11 - l10 * l10;
+    if (!(d11 > 0.0)) return d11 == d11 ? KktStatus::kSingular : KktStatus::kNonFinite;
+    const double inv11 = 1.0 / std::sqrt(d11);
+    // Wᵀ = (L⁻¹Q_uξ)ᵀ, w = L⁻¹q_u; K = −L⁻ᵀW, k = −L⁻ᵀw.
+    double W0[Nxi], W1[Nxi];
+    double* gain = gains + k * kStageGain;  // K column-major (Nu × Nxi), then k
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
+      W0[i] = inv00 * Q[i][Nxi];
+      W1[i] = inv11 * (Q[i][Nxi + 1] - l10 * W0[i]);
+      const double K1 = -inv11 * W1[i];
+      gain[i * Nu + 1] = K1;
+      gain[i * Nu] = -inv00 * (W0[i] + l10 * K1);
+    }
+    const double w0 = inv00 * q[Nxi];
+    const double w1 = inv11 * (q[Nxi + 1] - l10 * w0);
+    const double k1 = -inv11 * w1;
+    gain[Nu * Nxi + 1] = k1;
+    gain[Nu * Nxi] = -inv00 * (w0 + l10 * k1);
+    // P_k = Q_ξξ − WᵀW, p_k = q_ξ − Wᵀw.
+    _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
+      p[j] = q[j] - W0[j] * w0 - W1[j] * w1;
+      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
+        const double value = Q[i][j] - W0[i] * W0[j] - W1[i] * W1[j];
+        P[i][j] = value;
+        P[j][i] = value;
+      }
+    }
+  }
+  for (int j = 0; j < Nxi; ++j) {
+    p_out[j] = p[j];
+    for (int i = 0; i < Nxi; ++i) P_out[j * Nxi + i] = P[i][j];
+  }
+  return KktStatus::kOk;
+}
+
+// The backward pass compiled for the baseline and for x86-64-v3 (AVX2 + FMA), chosen at run time
+// (target_clones, as the Monte Carlo's batch functions): FMA fuses each of its ≈ 270
+// multiply-adds per stage.
+#define LONGHAUL_DRIVER_BACKWARD_CLONE(NAME, NP)                              \
+  __attribute__((target_clones("arch=x86-64-v3", "default"))) KktStatus NAME( \
+      const StageQp& qp, double* gains, double* P, double* p) {               \
+    return BackwardPass<NP>(qp, gains, P, p);                                 \
+  }
+LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass1, 1)
+LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass2, 2)
+LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass3, 3)
+#undef LONGHAUL_DRIVER_BACKWARD_CLONE
+
 }  // namespace
 
-// The backward pass by blocks (see the header), with the transposes Aᵀ, Bᵀ, Eᵀ, Q_uξᵀ, Wᵀ and P_ρx
-// stored so that every product is a sum of columns times scalars, as the truck's Riccati back end
-// (kkt_riccati.cc) does; then the forward pass.
 template <int Np>
 KktStatus DriverRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
   constexpr int Nx = kDynamicStates;
   constexpr int Nxi = Nx + Np;
   constexpr int Nu = kInputs;
-  constexpr int Nw = Nxi + Nu;
-  using Matrix3 = Eigen::Matrix<double, Nx, Nx>;
-  using Vector3 = Eigen::Matrix<double, Nx, 1>;
-  using Rho = Eigen::Matrix<double, Np, 1>;
-  using RhoMatrix = Eigen::Matrix<double, Np, Np>;
-  using RhoCoupling = Eigen::Matrix<double, Np, Nx>;  // P_ρx, Eᵀ, Nᵀ
-  using Coupling = Eigen::Matrix<double, Nx, Np>;     // E
-  using InputJacobian = Eigen::Matrix<double, Nx, Nu>;
   using Xi = Eigen::Matrix<double, Nxi, 1>;
   using XiMatrix = Eigen::Matrix<double, Nxi, Nxi>;
-  using GainT = Eigen::Matrix<double, Nxi, Nu>;
-  using Gain = Eigen::Matrix<double, Nu, Nxi>;
-  using Hessian = Eigen::Matrix<double, Nw, Nw>;
-  using Gradient = Eigen::Matrix<double, Nw, 1>;
-  using StateMatrix = Eigen::Matrix<double, Nxi, Nxi>;
-  using StateInputMatrix = Eigen::Matrix<double, Nxi, Nu>;
   const int horizon = qp.horizon;
   constexpr std::size_t kStageGain = Nu * Nxi + Nu;
   if (gains_.size() != static_cast<std::size_t>(horizon) * kStageGain) {
     gains_.assign(static_cast<std::size_t>(horizon) * kStageGain, 0.0);
   }
-  // P = [P_xx P_xρ; P_ρx P_ρρ] by blocks, P_ρx kept (= P_xρᵀ), and p = (p_x, p_ρ).
-  const Eigen::Map<const XiMatrix> terminal(qp.terminal_hessian.data());
-  Matrix3 Pxx = terminal.template topLeftCorner<Nx, Nx>();
-  RhoCoupling Prx = terminal.template bottomLeftCorner<Np, Nx>();
-  RhoMatrix Prr = terminal.template bottomRightCorner<Np, Np>();
-  const Eigen::Map<const Xi> terminal_gradient(qp.terminal_gradient.data());
-  Vector3 px = terminal_gradient.template head<Nx>();
-  Rho pr = terminal_gradient.template tail<Np>();
-  for (int k = horizon - 1; k >= 0; --k) {
-    const Eigen::Map<const Hessian> H(qp.hessian[k].data());
-    const Eigen::Map<const Gradient> g(qp.gradient[k].data());
-    const Eigen::Map<const StateMatrix> A_full(qp.A[k].data());
-    const Eigen::Map<const StateInputMatrix> B_full(qp.B[k].data());
-    const Matrix3 A = A_full.template topLeftCorner<Nx, Nx>();
-    const Coupling E = A_full.template topRightCorner<Nx, Np>();
-    const InputJacobian B = B_full.template topRows<Nx>();
-    const Vector3 c = Eigen::Map<const Xi>(qp.c[k].data()).template head<Nx>();
-    const Matrix3 At = A.transpose();
-    const Eigen::Matrix<double, Nu, Nx> Bt = B.transpose();
-    const RhoCoupling Et = E.transpose();
-    // r = Pc + p (c has no parameter rows).
-    const Vector3 rx = px + Pxx * c;
-    const Rho rr = pr + Prx * c;
-    // P_xx A, M = P_xx B and Nᵀ = (P_xx E + P_xρ)ᵀ = EᵀP_xx + P_ρx.
-    const Matrix3 PA = Pxx * A;
-    const InputJacobian M = Pxx * B;
-    const RhoCoupling Nt = Et * Pxx + Prx;
-    // Q_uu = H_uu + BᵀP_xxB and its Cholesky factor L = [l00 0; l10 l11].
-    const Eigen::Matrix<double, Nu, Nu> Quu = Bt * M;
-    const double q00 = Quu(0, 0) + H(Nxi, Nxi);
-    const double q10 = 0.5 * (Quu(1, 0) + Quu(0, 1)) + H(Nxi + 1, Nxi);
-    const double q11 = Quu(1, 1) + H(Nxi + 1, Nxi + 1);
-    if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
-    const double l00 = std::sqrt(q00);
-    const double l10 = q10 / l00;
-    const double d11 = q11 - l10 * l10;
-    if (!(d11 > 0.0)) return d11 == d11 ? KktStatus::kSingular : KktStatus::kNonFinite;
-    const double l11 = std::sqrt(d11);
-    // Q_uξᵀ = H_ξu + [AᵀM; NᵀB] and q_u = g_u + Bᵀr_x.
-    GainT Quxt = H.template topRightCorner<Nxi, Nu>();
-    Quxt.template topRows<Nx>().noalias() += At * M;
-    Quxt.template bottomRows<Np>().noalias() += Nt * B;
-    const Eigen::Matrix<double, Nu, 1> gu = g.template tail<Nu>() + Bt * rx;
-    // Wᵀ = (L⁻¹Q_uξ)ᵀ, w = L⁻¹q_u (forward substitution).
-    const double inv00 = 1.0 / l00;
-    const double inv11 = 1.0 / l11;
-    GainT Wt;
-    Wt.col(0) = inv00 * Quxt.col(0);
-    Wt.col(1) = inv11 * (Quxt.col(1) - l10 * Wt.col(0));
-    Eigen::Matrix<double, Nu, 1> w;
-    w(0) = inv00 * gu(0);
-    w(1) = inv11 * (gu(1) - l10 * w(0));
-    // K = −L⁻ᵀW, k = −L⁻ᵀw (back substitution).
-    GainT Kt;
-    Kt.col(1) = -inv11 * Wt.col(1);
-    Kt.col(0) = -inv00 * (Wt.col(0) + l10 * Kt.col(1));
-    Eigen::Map<Gain>(gains_.data() + k * kStageGain) = Kt.transpose();
-    double* feedforward = gains_.data() + k * kStageGain + Nu * Nxi;
-    feedforward[1] = -inv11 * w(1);
-    feedforward[0] = -inv00 * (w(0) + l10 * feedforward[1]);
-    // P_k = Q_ξξ − WᵀW, p_k = q_ξ − Wᵀw, by blocks.
-    XiMatrix WtW;
-    WtW.noalias() = Wt * Wt.transpose();
-    const Xi Wtw = Wt * w;
-    const Matrix3 Pxx_new =
-        H.template topLeftCorner<Nx, Nx>() + At * PA - WtW.template topLeftCorner<Nx, Nx>();
-    const RhoCoupling Prx_new =
-        H.template block<Np, Nx>(Nx, 0) + Nt * A - WtW.template bottomLeftCorner<Np, Nx>();
-    const RhoMatrix Prr_new = H.template block<Np, Np>(Nx, Nx) + Nt * E + Et * Prx.transpose() +
-                              Prr - WtW.template bottomRightCorner<Np, Np>();
-    px = g.template head<Nx>() + At * rx - Wtw.template head<Nx>();
-    pr = g.template segment<Np>(Nx) + Et * rx + rr - Wtw.template tail<Np>();
-    Pxx = 0.5 * (Pxx_new + Pxx_new.transpose());
-    Prx = Prx_new;
-    Prr = 0.5 * (Prr_new + Prr_new.transpose());
-  }
-  XiMatrix P;
-  P.template topLeftCorner<Nx, Nx>() = Pxx;
-  P.template bottomLeftCorner<Np, Nx>() = Prx;
-  P.template topRightCorner<Nx, Np>() = Prx.transpose();
-  P.template bottomRightCorner<Np, Np>() = Prr;
-  Xi p;
-  p << px, pr;
-  information_ = P;
-  if (!P.allFinite() || !p.allFinite()) return KktStatus::kNonFinite;
-  const Eigen::LLT<XiMatrix> llt(P);
+  XiMatrix information;
+  Xi linear;
+  const KktStatus backward =
+      Np == 1   ? BackwardPass1(qp, gains_.data(), information.data(), linear.data())
+      : Np == 2 ? BackwardPass2(qp, gains_.data(), information.data(), linear.data())
+                : BackwardPass3(qp, gains_.data(), information.data(), linear.data());
+  if (backward != KktStatus::kOk) return backward;
+  information_ = information;
+  if (!information.allFinite() || !linear.allFinite()) return KktStatus::kNonFinite;
+  const Eigen::LLT<XiMatrix> llt(information);
   if (llt.info() != Eigen::Success) return KktStatus::kSingular;
-  const Xi dxi0 = -llt.solve(p);
+  const Xi dxi0 = -llt.solve(linear);
   if (!dxi0.allFinite()) return KktStatus::kNonFinite;
-  // Forward: Δu_k = K_kΔξ_k + k_k, Δx_{k+1} = AΔx_k + EΔρ + BΔu_k + c_k, Δρ constant.
-  const Rho drho = dxi0.template tail<Np>();
-  Vector3 dx = dxi0.template head<Nx>();
+  // Forward: Δu_k = K_kΔξ_k + k_k, Δx_{k+1} = A_xΔx_k + EΔρ + B_xΔu_k + c_k, Δρ constant.
+  double dxi[Nxi];
+  _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) dxi[i] = dxi0(i);
   for (int k = 0; k < horizon; ++k) {
-    Eigen::Map<Xi> dxi(step->dxi[k].data());
-    dxi.template head<Nx>() = dx;
-    dxi.template tail<Np>() = drho;
-    const Eigen::Map<const Gain> K(gains_.data() + k * kStageGain);
-    const Eigen::Map<const Eigen::Matrix<double, Nu, 1>> feedforward(gains_.data() +
-                                                                     k * kStageGain + Nu * Nxi);
-    const Eigen::Matrix<double, Nu, 1> du = K * dxi + feedforward;
-    Eigen::Map<Eigen::Matrix<double, Nu, 1>>(step->du[k].data()) = du;
-    const Eigen::Map<const StateMatrix> A_full(qp.A[k].data());
-    const Eigen::Map<const StateInputMatrix> B_full(qp.B[k].data());
-    dx = A_full.template topLeftCorner<Nx, Nx>() * dx +
-         A_full.template topRightCorner<Nx, Np>() * drho + B_full.template topRows<Nx>() * du +
-         Eigen::Map<const Xi>(qp.c[k].data()).template head<Nx>();
+    double* out = step->dxi[k].data();
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) out[i] = dxi[i];
+    const double* gain = gains_.data() + k * kStageGain;
+    double du[Nu];
+    _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) {
+      double value = gain[Nu * Nxi + l];
+      _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) value += gain[i * Nu + l] * dxi[i];
+      du[l] = value;
+      step->du[k](l) = value;
+    }
+    const double* A = qp.A[k].data();
+    const double* B = qp.B[k].data();
+    const double* c = qp.c[k].data();
+    double next[Nx];
+    _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) {
+      double value = c[m];
+      _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) value += A[j * Nxi + m] * dxi[j];
+      _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) value += B[l * Nxi + m] * du[l];
+      next[m] = value;
+    }
+    _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) dxi[m] = next[m];
   }
-  Eigen::Map<Xi> last(step->dxi[horizon].data());
-  last.template head<Nx>() = dx;
-  last.template tail<Np>() = drho;
-  if (!dx.allFinite()) return KktStatus::kNonFinite;
+  double* last = step->dxi[horizon].data();
+  _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) last[i] = dxi[i];
+  _Pragma("GCC unroll 16") for (int i = 0; i < Nx; ++i) {
+    if (!std::isfinite(dxi[i])) return KktStatus::kNonFinite;
+  }
   return KktStatus::kOk;
 }
 
