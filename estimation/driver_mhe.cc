@@ -39,12 +39,14 @@ bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMhe
     qp_ = window.MakeQp();
   }
   const auto linearize_start = Clock::now();
-  const double objective = window.Linearize(z, &qp_);
+  const double objective =
+      options_.reference_path ? window.LinearizeGeneric(z, &qp_) : window.Linearize(z, &qp_);
   if (cost != nullptr) *cost = objective;
   const auto kkt_start = Clock::now();
   summary->linearize_us +=
       std::chrono::duration<double, std::micro>(kkt_start - linearize_start).count();
-  const KktStatus status = riccati_.Solve(qp_, &step_);
+  const KktStatus status = options_.reference_path ? reference_riccati_.SolveDynamic(qp_, &step_)
+                                                   : riccati_.Solve(qp_, &step_);
   summary->kkt_us += MicrosecondsSince(kkt_start);
   if (status == KktStatus::kOk) return true;
   summary->status =
@@ -114,7 +116,12 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
     }
   }
   // J and the largest defect at the end in one pass over the stages.
-  window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect);
+  if (options_.reference_path) {
+    summary.final_cost = window.Objective(*z);
+    summary.max_defect = window.MaxDefect(*z);
+  } else {
+    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect);
+  }
   summary.time_us = MicrosecondsSince(start);
   return summary;
 }
@@ -183,12 +190,20 @@ KktStatus DriverSqpSolver::Covariance(const DriverMheWindow& window, const Drive
   if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
     qp_ = window.MakeQp();
   }
-  window.Linearize(z, &qp_);
-  const KktStatus status = riccati_.Solve(qp_, &step_);
+  KktStatus status;
+  if (options_.reference_path) {
+    window.LinearizeGeneric(z, &qp_);
+    status = reference_riccati_.SolveDynamic(qp_, &step_);
+  } else {
+    window.Linearize(z, &qp_);
+    status = riccati_.Solve(qp_, &step_);
+  }
   if (status != KktStatus::kOk) return status;
   const int np = window.num_parameters();
   const int nx = window.state_size();
-  const Eigen::LLT<StageStateMatrix> llt(riccati_.initial_information());
+  const Eigen::LLT<StageStateMatrix> llt(options_.reference_path
+                                             ? reference_riccati_.initial_information()
+                                             : riccati_.initial_information());
   if (llt.info() != Eigen::Success) return KktStatus::kSingular;
   const StageStateMatrix inverse = llt.solve(StageStateMatrix::Identity(nx, nx));
   const ParameterVector scale = window.Physical(ParameterVector::Ones(np));
@@ -403,7 +418,9 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
   bool restart = true;  // the next window starts from its measurements
   ParameterVector rho = ParameterVector::Ones(np);
   StageStateMatrix restart_information = prior;
-  DriverSqpSolver solver;
+  DriverSqpOptions sqp_options;
+  sqp_options.reference_path = options.reference_path;
+  DriverSqpSolver solver(sqp_options);
   DriverMheResult result;
   const std::size_t windows = data.rows() - N;
   result.samples.reserve(windows);

@@ -41,6 +41,10 @@ struct DriverSqpOptions {
   double armijo = 1e-4;
   double backtracking_factor = 0.5;
   int max_backtracks = 30;
+  // The path before issue 14, kept as the reference of the fast one (tests): the Jet
+  // linearization (DriverMheWindow::LinearizeGeneric), the run-time sized recursion
+  // (StageRiccatiSolver::SolveDynamic), and Objective and MaxDefect evaluated separately.
+  bool reference_path = false;
 };
 
 class DriverSqpSolver {
@@ -68,6 +72,7 @@ class DriverSqpSolver {
 
   DriverSqpOptions options_;
   DriverRiccatiSolver riccati_;
+  StageRiccatiSolver reference_riccati_;  // options_.reference_path
   StageQp qp_;
   StageStep step_;
   DriverMheVariables trial_;
@@ -104,6 +109,8 @@ struct DriverMheOptions {
   // Windows whose measured speed falls below this are skipped [m/s] ((4.2) divides by v); the
   // window after them starts afresh from its measurements, the information on the gains kept.
   double speed_floor = 1.0;
+  // Every window solved by DriverSqpOptions::reference_path (tests: the fast path against it).
+  bool reference_path = false;
 
   bool IsValid(std::string* why) const;
 };

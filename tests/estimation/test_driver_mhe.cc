@@ -212,6 +212,118 @@ TEST(StageRiccati, TheRtiStepAllocatesNothing) {
   EXPECT_EQ(testing::AllocationCount(), before_step) << "an RTI step allocated";
 }
 
+// A random stage QP with the driver window's structure: ξ = (x, ρ) with 3 dynamic states and
+// n_ρ parameters of identity dynamics, A = [A_x E; 0 I], B = [B_x; 0], c = (c_x, 0).
+StageQp RandomParameterQp(int horizon, int num_parameters, std::mt19937_64& rng) {
+  StageQp qp = RandomQp(horizon, 3 + num_parameters, 2, rng);
+  for (int k = 0; k < horizon; ++k) {
+    qp.A[k].bottomRows(num_parameters).setZero();
+    qp.A[k].bottomRightCorner(num_parameters, num_parameters).setIdentity();
+    qp.B[k].bottomRows(num_parameters).setZero();
+    qp.c[k].tail(num_parameters).setZero();
+  }
+  return qp;
+}
+
+// The largest difference of two steps, and the size of the first.
+void StepDifference(const StageStep& a, const StageStep& reference, double* worst, double* scale) {
+  *worst = 0.0;
+  *scale = 0.0;
+  for (std::size_t k = 0; k < reference.dxi.size(); ++k) {
+    *scale = std::max(*scale, reference.dxi[k].lpNorm<Eigen::Infinity>());
+    *worst = std::max(*worst, (a.dxi[k] - reference.dxi[k]).lpNorm<Eigen::Infinity>());
+    if (k < reference.du.size()) {
+      *scale = std::max(*scale, reference.du[k].lpNorm<Eigen::Infinity>());
+      *worst = std::max(*worst, (a.du[k] - reference.du[k]).lpNorm<Eigen::Infinity>());
+    }
+  }
+}
+
+double Condition(const StageStateMatrix& information) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen((Eigen::MatrixXd(information)));
+  return eigen.eigenvalues().maxCoeff() / eigen.eigenvalues().minCoeff();
+}
+
+// DriverRiccatiSolver (issue 14: the recursion by the blocks of [A E; 0 I], compiled for AVX2 +
+// FMA where the machine has them) is the run-time sized recursion of StageRiccatiSolver with the
+// products of the zero and identity blocks left out and the sums in another order: the bound of
+// FixedSizePathIsTheRunTimeSizedPath, 16 n_w N eps κ(P_0) of the step's size, for the step and
+// for P_0 (relative to its largest entry).
+TEST(DriverRiccati, IsTheRunTimeSizedRecursion) {
+  std::mt19937_64 rng(13);
+  const double eps = std::numeric_limits<double>::epsilon();
+  for (int num_parameters : {1, 2, 3}) {
+    for (int horizon : {1, 7, 50}) {
+      const StageQp qp = RandomParameterQp(horizon, num_parameters, rng);
+      StageStep fast, reference;
+      DriverRiccatiSolver solver;
+      StageRiccatiSolver reference_solver;
+      ASSERT_EQ(solver.Solve(qp, &fast), KktStatus::kOk);
+      ASSERT_EQ(reference_solver.SolveDynamic(qp, &reference), KktStatus::kOk);
+      const double condition = Condition(reference_solver.initial_information());
+      const double bound = 16.0 * (num_parameters + 5) * horizon * eps * condition;
+      double worst, scale;
+      StepDifference(fast, reference, &worst, &scale);
+      EXPECT_LE(worst, bound * scale) << "n_rho " << num_parameters << " horizon " << horizon;
+      const StageStateMatrix& P = reference_solver.initial_information();
+      EXPECT_LE((solver.initial_information() - P).cwiseAbs().maxCoeff(),
+                bound * P.cwiseAbs().maxCoeff())
+          << "n_rho " << num_parameters << " horizon " << horizon;
+    }
+  }
+  // Other shapes go to StageRiccatiSolver.
+  const StageQp other = RandomQp(5, 2, 2, rng);
+  StageStep fast, reference;
+  DriverRiccatiSolver solver;
+  ASSERT_EQ(solver.Solve(other, &fast), KktStatus::kOk);
+  ASSERT_EQ(StageRiccatiSolver().Solve(other, &reference), KktStatus::kOk);
+  double worst, scale;
+  StepDifference(fast, reference, &worst, &scale);
+  EXPECT_EQ(worst, 0.0);
+}
+
+// On the driver window's own QP (the Fig. 6.19 data, all three gains, the thesis and the augmented
+// method) the three back ends agree: DriverRiccatiSolver, StageRiccatiSolver's run-time sized
+// recursion and the dense LU of the whole KKT matrix, to 16 n_w N eps κ(P_0) of the step; the
+// driver window's P_0 is far worse conditioned than the random QPs' (κ is computed, not assumed).
+TEST(DriverRiccati, AgreesWithTheOtherBackEndsOnTheDriverWindow) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  data.ExtendThesisIntegrator(data.rows(), kDriver);
+  const double eps = std::numeric_limits<double>::epsilon();
+  const std::vector<DriverParameter> all = {DriverParameter::kKp, DriverParameter::kKi,
+                                            DriverParameter::kKb};
+  for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
+    const int horizon = 50;
+    DriverMheWindow window(models::TruckParams{}, kDriver, all, method, horizon, data.dt,
+                           DataSigma());
+    window.SetMeasurements(data, 3000);
+    DriverArrival arrival;
+    arrival.mean = StageStateVector::Constant(6, 1.0);
+    arrival.mean.head<3>() << data.s[3000], data.v[3000], 1.0;
+    arrival.information = StageStateMatrix::Identity(6, 6);
+    window.SetArrival(arrival);
+    DriverMheVariables z =
+        window.Rollout(arrival.mean.head<3>(), ParameterVector::Constant(3, 0.95));
+    for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k](1) += 0.01 * std::cos(0.3 * k);
+    StageQp qp = window.MakeQp();
+    window.Linearize(z, &qp);
+    StageStep fast, reference, dense;
+    DriverRiccatiSolver solver;
+    StageRiccatiSolver reference_solver;
+    ASSERT_EQ(solver.Solve(qp, &fast), KktStatus::kOk);
+    ASSERT_EQ(reference_solver.SolveDynamic(qp, &reference), KktStatus::kOk);
+    ASSERT_EQ(SolveStageQpDense(qp, &dense), KktStatus::kOk);
+    const double condition = Condition(reference_solver.initial_information());
+    const double bound = 16.0 * 8 * horizon * eps * condition;
+    double worst, scale;
+    StepDifference(fast, reference, &worst, &scale);
+    EXPECT_LE(worst, bound * scale) << DriverMheMethodName(method) << " condition " << condition;
+    StepDifference(fast, dense, &worst, &scale);
+    EXPECT_LE(worst, bound * scale) << DriverMheMethodName(method) << " condition " << condition;
+  }
+}
+
 TEST(StageRiccati, IndefiniteIsSingularAndNaNIsNonFinite) {
   std::mt19937_64 rng(1);
   StageQp qp = RandomQp(5, 4, 2, rng);
@@ -316,6 +428,43 @@ TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
       EXPECT_EQ(fixed.terminal_hessian, generic.terminal_hessian);
       EXPECT_EQ(fixed.terminal_gradient, generic.terminal_gradient);
     }
+  }
+}
+
+// The RTI step's summary in one pass (ObjectiveAndMaxDefect) and the J(z) that Linearize returns
+// are Objective and MaxDefect: the defects are the same operations (Transition's), so they agree
+// to the rounding of a contraction, 4 eps of the largest state entry; each residual is multiplied
+// by 1/σ instead of divided by σ (two roundings instead of one, 2 eps relative), so each square is
+// within 4 eps and their positive sum within 8 eps of J.
+TEST(DriverMheWindow, OnePassSummaryIsObjectiveAndMaxDefect) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  data.ExtendThesisIntegrator(data.rows(), kDriver);
+  const double eps = std::numeric_limits<double>::epsilon();
+  for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
+    DriverMheWindow window(models::TruckParams{}, kDriver, kGains, method, 40, data.dt,
+                           DataSigma());
+    window.SetMeasurements(data, 1500);
+    DriverArrival arrival;
+    arrival.mean = StageStateVector::Constant(5, 0.9);
+    arrival.information = StageStateMatrix::Identity(5, 5);
+    window.SetArrival(arrival);
+    DriverMheVariables z =
+        window.Rollout({data.s[1500], data.v[1500], 2.0}, ParameterVector::Constant(2, 1.05));
+    double largest = 0.0;
+    for (std::size_t k = 0; k < z.x.size(); ++k) {
+      z.x[k](1) += 0.03 * std::sin(0.7 * k);
+      largest = std::max(largest, z.x[k].lpNorm<Eigen::Infinity>());
+    }
+    double objective = 0.0, defect = 0.0;
+    window.ObjectiveAndMaxDefect(z, &objective, &defect);
+    const double reference = window.Objective(z);
+    EXPECT_NEAR(objective, reference, 8 * eps * reference) << DriverMheMethodName(method);
+    EXPECT_NEAR(defect, window.MaxDefect(z), 4 * eps * largest) << DriverMheMethodName(method);
+    EXPECT_GT(defect, 1e-4) << "the perturbation leaves defects";
+    StageQp qp = window.MakeQp();
+    EXPECT_NEAR(window.Linearize(z, &qp), reference, 8 * eps * reference)
+        << DriverMheMethodName(method);
   }
 }
 
@@ -478,6 +627,47 @@ TEST(DriverMhe, AugmentedConvergesOnTheFig619Data) {
 // K_b named too (the thesis's ρ of (4.20)): from 90 %, 90 % and 80 % the three settle within
 // 2 % (the smooth saturation's leak (p_sat − p)/K_b acts on every sample, so K_b is observable
 // away from the limits too). And from half the true gains the two-gain MHE still converges.
+// The fast path of issue 14 (closed-form linearization, DriverRiccatiSolver with its AVX2 + FMA
+// clone, J and the max defect in one pass) against the reference path (the Jet linearization, the
+// run-time sized recursion: the path before issue 14) over the whole Fig. 6.19 run: 900 s, 8951
+// windows of N = 50, K_p and K_i from 90 %, the updated arrival. Both paths compute the same
+// steps up to rounding, which the window amplifies by the condition of its information P_0 and the
+// arrival carries from window to window; the estimates must agree far inside their own
+// uncertainty: to 1e-3 of the deviation σ each sample reports (its covariance), and the integrator
+// to 1e-3 of the power noise σ_p that measures it. A wrong partial or a dropped block moves the
+// estimates by O(σ) or more.
+TEST(DriverMhe, FastPathIsTheReferencePathOverTheWholeRun) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheOptions options = Fig619Options(DriverMheMethod::kAugmented);
+  const DriverMheResult fast = RunDriverMhe(log, models::TruckParams{}, options);
+  options.reference_path = true;
+  const DriverMheResult reference = RunDriverMhe(log, models::TruckParams{}, options);
+  ASSERT_EQ(fast.samples.size(), reference.samples.size());
+  EXPECT_TRUE(fast.converged);
+  EXPECT_TRUE(reference.converged);
+  EXPECT_EQ(fast.failed_steps, reference.failed_steps);
+  EXPECT_EQ(fast.skipped_windows, reference.skipped_windows);
+  double worst_relative = 0.0, worst_in_sigma = 0.0;
+  for (std::size_t i = 0; i < fast.samples.size(); ++i) {
+    const DriverMheSample& a = fast.samples[i];
+    const DriverMheSample& b = reference.samples[i];
+    ASSERT_EQ(a.skipped, b.skipped) << i;
+    if (b.skipped) continue;
+    for (int j = 0; j < 2; ++j) {
+      ASSERT_TRUE(std::isfinite(b.deviation(j))) << i;
+      const double difference = std::abs(a.estimate(j) - b.estimate(j));
+      EXPECT_LE(difference, 1e-3 * b.deviation(j)) << "sample " << i << " gain " << j;
+      worst_relative = std::max(worst_relative, difference / std::abs(b.estimate(j)));
+      worst_in_sigma = std::max(worst_in_sigma, difference / b.deviation(j));
+    }
+    EXPECT_LE(std::abs(a.integrator - b.integrator), 1e-3 * options.sigma.p) << "sample " << i;
+  }
+  std::printf(
+      "fast vs reference path over %zu windows: worst relative difference of the gains "
+      "%.2g, %.2g of their sigma\n",
+      fast.samples.size(), worst_relative, worst_in_sigma);
+}
+
 TEST(DriverMhe, EstimatesKbAndConvergesFromHalfTheGains) {
   const MeasurementLog log = Fig619Data(1);
   DriverMheOptions options = Fig619Options(DriverMheMethod::kAugmented);
