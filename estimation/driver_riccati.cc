@@ -18,7 +18,8 @@ void ResizeStep(const StageQp& qp, StageStep* step) {
 // The backward pass by blocks (see the header), on plain arrays of compile-time size so that
 // every loop unrolls: with Y = P_{·x}G (the x columns of P times G: P_xxG on the x rows, P_ρxG on
 // the ρ rows), Q = H + GᵀY_x + (Y_ρ on the ρ rows and its transpose on the ρ columns) + P_ρρ, of
-// which only the upper triangle is formed; then the Schur complement on the inputs. The upper
+// which only the upper triangle is formed; then the Schur complement on the inputs by the 2 × 2
+// inverse. The upper
 // triangle of P_k is formed and mirrored, so P_k is symmetric exactly. Leaves P_0 in P
 // (column-major) and p_0 in p.
 template <int Np>
@@ -71,37 +72,35 @@ template <int Np>
         Q[i][j] = value;
       }
     }
-    // Q_uu = LLᵀ, L = [l00 0; l10 l11].
+    // Q_uu⁻¹ = [q11 −q10; −q10 q00]/det: one division on the path from P_{k+1} to P_k, where
+    // a Cholesky factor puts two square roots and two divisions in series. Q_uu is positive
+    // definite iff q00 > 0 and det > 0.
     const double q00 = Q[Nxi][Nxi];
     const double q10 = Q[Nxi][Nxi + 1];
     const double q11 = Q[Nxi + 1][Nxi + 1];
+    const double det = q00 * q11 - q10 * q10;
     if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
-    const double l00 = std::sqrt(q00);
-    const double inv00 = 1.0 / l00;
-    const double l10 = q10 * inv00;
-    const double d11 = q11 - l10 * l10;
-    if (!(d11 > 0.0)) return d11 == d11 ? KktStatus::kSingular : KktStatus::kNonFinite;
-    const double inv11 = 1.0 / std::sqrt(d11);
-    // Wᵀ = (L⁻¹Q_uξ)ᵀ, w = L⁻¹q_u; K = −L⁻ᵀW, k = −L⁻ᵀw.
-    double W0[Nxi], W1[Nxi];
+    if (!(det > 0.0)) return det == det ? KktStatus::kSingular : KktStatus::kNonFinite;
+    const double inverse_det = 1.0 / det;
+    const double i00 = q11 * inverse_det, i10 = -q10 * inverse_det, i11 = q00 * inverse_det;
+    // Z = Q_uu⁻¹Q_uξ, z = Q_uu⁻¹q_u; K = −Z, k = −z.
+    double Z0[Nxi], Z1[Nxi];
     double* gain = gains + k * kStageGain;  // K column-major (Nu × Nxi), then k
     _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
-      W0[i] = inv00 * Q[i][Nxi];
-      W1[i] = inv11 * (Q[i][Nxi + 1] - l10 * W0[i]);
-      const double K1 = -inv11 * W1[i];
-      gain[i * Nu + 1] = K1;
-      gain[i * Nu] = -inv00 * (W0[i] + l10 * K1);
+      Z0[i] = i00 * Q[i][Nxi] + i10 * Q[i][Nxi + 1];
+      Z1[i] = i10 * Q[i][Nxi] + i11 * Q[i][Nxi + 1];
+      gain[i * Nu] = -Z0[i];
+      gain[i * Nu + 1] = -Z1[i];
     }
-    const double w0 = inv00 * q[Nxi];
-    const double w1 = inv11 * (q[Nxi + 1] - l10 * w0);
-    const double k1 = -inv11 * w1;
-    gain[Nu * Nxi + 1] = k1;
-    gain[Nu * Nxi] = -inv00 * (w0 + l10 * k1);
-    // P_k = Q_ξξ − WᵀW, p_k = q_ξ − Wᵀw.
+    const double z0 = i00 * q[Nxi] + i10 * q[Nxi + 1];
+    const double z1 = i10 * q[Nxi] + i11 * q[Nxi + 1];
+    gain[Nu * Nxi] = -z0;
+    gain[Nu * Nxi + 1] = -z1;
+    // P_k = Q_ξξ − Q_ξuZ, p_k = q_ξ − Q_ξuz (upper triangle, mirrored).
     _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
-      p[j] = q[j] - W0[j] * w0 - W1[j] * w1;
+      p[j] = q[j] - Q[j][Nxi] * z0 - Q[j][Nxi + 1] * z1;
       _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
-        const double value = Q[i][j] - W0[i] * W0[j] - W1[i] * W1[j];
+        const double value = Q[i][j] - Q[i][Nxi] * Z0[j] - Q[i][Nxi + 1] * Z1[j];
         P[i][j] = value;
         P[j][i] = value;
       }

@@ -9,13 +9,16 @@
 //   [A B]ᵀP[A B] = GᵀP_xxG + (GᵀP_xρ on the ρ columns) + (P_ρxG on the ρ rows) + (P_ρρ at ρ, ρ),
 //   [A B]ᵀ(Pc + p) = Gᵀ(P_xx c_x + p_x) + (P_ρx c_x + p_ρ on the ρ rows),
 // so one stage costs the products with the 3 × n_w block G instead of the dense (3 + n_ρ) × n_w
-// one: Q = H + [A B]ᵀP[A B], q = g + [A B]ᵀ(Pc + p), then Q_uu = LLᵀ (the 2 × 2 Cholesky written
-// out), Y = L⁻¹Q_uξ, y = L⁻¹q_u and
-//   P_k = Q_ξξ − YᵀY,  p_k = q_ξ − Yᵀy,  K_k = −L⁻ᵀY,  k_k = −L⁻ᵀy,
-// which is StageRiccatiSolver's P_k = Q_ξξ + Q_uξᵀK_k written through the factor. The forward
-// pass and P_0 (the information on ξ_0, for the covariance) are StageRiccatiSolver's. Blocks of
-// compile-time size for each n_ρ; nothing allocated after the first solve of a size; O(N).
-// Other shapes (not 3 + n_ρ states and 2 inputs) go to StageRiccatiSolver.
+// one: Q = H + [A B]ᵀP[A B], q = g + [A B]ᵀ(Pc + p), then with the 2 × 2 inverse written out,
+// Q_uu⁻¹ = [q_11 −q_10; −q_10 q_00]/(q_00 q_11 − q_10²) (one division on the path from P_{k+1} to
+// P_k, where a Cholesky factor puts two square roots and two divisions in series),
+//   K_k = −Q_uu⁻¹Q_uξ,  k_k = −Q_uu⁻¹q_u,  P_k = Q_ξξ + Q_uξᵀK_k,  p_k = q_ξ + Q_uξᵀk_k,
+// StageRiccatiSolver's formulas. Only upper triangles of the symmetric Q and P_k are formed (P_k
+// mirrored: symmetric exactly). The forward pass and P_0 (the information on ξ_0, for the
+// covariance) are StageRiccatiSolver's. Blocks of compile-time size for each n_ρ on plain arrays;
+// the backward pass is compiled for the baseline and for x86-64-v3 (AVX2 + FMA) and chosen at
+// run time (target_clones). Nothing allocated after the first solve of a size; O(N). Other
+// shapes (not 3 + n_ρ states and 2 inputs) go to StageRiccatiSolver.
 #pragma once
 
 #include <vector>
