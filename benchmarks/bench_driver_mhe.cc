@@ -1,7 +1,9 @@
-// One RTI step of the closed-loop driver MHE (linearize (4.18) by automatic differentiation, solve
-// the stage QP, update) with the Riccati recursion, against the same step with the stage QP
-// solved by a dense LU of the whole KKT matrix (the thesis's layout and factorization) as the
-// baseline in the same binary; and the whole 900 s Fig. 6.19 run.
+// One RTI step of the closed-loop driver MHE (linearize (4.18) by the model's closed-form partials,
+// solve the stage QP by DriverRiccatiSolver, update, J and the max defect at the new iterate) with
+// the Riccati recursion, against the same step with the stage QP solved by a dense LU of the whole
+// KKT matrix (the thesis's layout and factorization) as the baseline in the same binary, and the
+// path before issue 14 (DriverSqpOptions::reference_path: Jet linearization, run-time sized
+// recursion); and the whole 900 s Fig. 6.19 run.
 //
 //   build/benchmarks/bench_driver_mhe --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
@@ -45,10 +47,12 @@ struct Fixture {
   }
 };
 
-void BM_DriverRtiStep(benchmark::State& state, bool dense) {
+void BM_DriverRtiStep(benchmark::State& state, bool dense, bool reference_path) {
   const int horizon = static_cast<int>(state.range(0));
   Fixture fixture(horizon);
-  DriverSqpSolver solver;
+  DriverSqpOptions options;
+  options.reference_path = reference_path;
+  DriverSqpSolver solver(options);
   StageQp qp = fixture.window.MakeQp();
   StageStep step;
   DriverMheVariables z = fixture.warm;
@@ -74,11 +78,12 @@ void BM_DriverRtiStep(benchmark::State& state, bool dense) {
   if (!dense && !summary.usable()) state.SkipWithError(summary.BriefReport().c_str());
   state.counters["N"] = horizon;
 }
-BENCHMARK_CAPTURE(BM_DriverRtiStep, dense, true)->Arg(50)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_DriverRtiStep, riccati, false)
+BENCHMARK_CAPTURE(BM_DriverRtiStep, dense, true, false)->Arg(50)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DriverRtiStep, riccati, false, false)
     ->Arg(50)
     ->Arg(200)
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DriverRtiStep, reference, false, true)->Arg(50)->Unit(benchmark::kMicrosecond);
 
 // The whole Fig. 6.19 run: 8951 windows of N = 50, one RTI step each, with covariance and arrival.
 void BM_DriverMheRun(benchmark::State& state) {
