@@ -34,15 +34,19 @@ bool Finite(const DriverMheVariables& z) {
 }  // namespace
 
 bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMheVariables& z,
-                                  SolverSummary* summary) {
+                                  SolverSummary* summary, double* cost) {
   if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
     qp_ = window.MakeQp();
   }
   const auto linearize_start = Clock::now();
-  window.Linearize(z, &qp_);
-  summary->linearize_us += MicrosecondsSince(linearize_start);
+  const double objective =
+      options_.reference_path ? window.LinearizeGeneric(z, &qp_) : window.Linearize(z, &qp_);
+  if (cost != nullptr) *cost = objective;
   const auto kkt_start = Clock::now();
-  const KktStatus status = riccati_.Solve(qp_, &step_);
+  summary->linearize_us +=
+      std::chrono::duration<double, std::micro>(kkt_start - linearize_start).count();
+  const KktStatus status = options_.reference_path ? reference_riccati_.SolveDynamic(qp_, &step_)
+                                                   : riccati_.Solve(qp_, &step_);
   summary->kkt_us += MicrosecondsSince(kkt_start);
   if (status == KktStatus::kOk) return true;
   summary->status =
@@ -53,15 +57,16 @@ bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMhe
 }
 
 double DriverSqpSolver::ScaledStepNorm(const DriverMheWindow& window) const {
-  const Eigen::Vector3d state_sigma = window.state_sigma();
-  const Eigen::Vector2d input_sigma = window.input_sigma();
+  const Eigen::Vector3d inverse_state_sigma = window.state_sigma().cwiseInverse();
+  const Eigen::Vector2d inverse_input_sigma = window.input_sigma().cwiseInverse();
   double norm = step_.dxi[0].tail(window.num_parameters()).lpNorm<Eigen::Infinity>();
   for (int k = 0; k <= window.horizon(); ++k) {
-    norm =
-        std::max(norm, step_.dxi[k].head<3>().cwiseQuotient(state_sigma).lpNorm<Eigen::Infinity>());
+    norm = std::max(
+        norm, step_.dxi[k].head<3>().cwiseProduct(inverse_state_sigma).lpNorm<Eigen::Infinity>());
     if (k < window.horizon()) {
       norm = std::max(
-          norm, Eigen::Vector2d(step_.du[k]).cwiseQuotient(input_sigma).lpNorm<Eigen::Infinity>());
+          norm,
+          Eigen::Vector2d(step_.du[k]).cwiseProduct(inverse_input_sigma).lpNorm<Eigen::Infinity>());
     }
   }
   return norm;
@@ -71,10 +76,14 @@ void DriverSqpSolver::ApplyStep(const DriverMheWindow& window, double gamma,
                                 const DriverMheVariables& from, bool resimulate,
                                 DriverMheVariables* to) const {
   const int np = window.num_parameters();
-  *to = from;
-  for (int k = 0; k <= window.horizon(); ++k) to->x[k] += gamma * step_.dxi[k].head<3>();
-  for (int k = 0; k < window.horizon(); ++k) to->u[k] += gamma * Eigen::Vector2d(step_.du[k]);
-  to->rho += gamma * step_.dxi[0].tail(np);
+  if (to->x.size() != from.x.size() || to->u.size() != from.u.size()) *to = from;
+  for (int k = 0; k <= window.horizon(); ++k) {
+    to->x[k] = from.x[k] + gamma * step_.dxi[k].head<3>();
+  }
+  for (int k = 0; k < window.horizon(); ++k) {
+    to->u[k] = from.u[k] + gamma * Eigen::Vector2d(step_.du[k]);
+  }
+  to->rho = from.rho + gamma * step_.dxi[0].tail(np);
   if (resimulate) window.Simulate(to);
 }
 
@@ -84,10 +93,14 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
   SolverSummary summary;
   summary.solver = "rti";
   summary.backend.name = "riccati";
-  summary.initial_cost = window.Objective(*z);
   summary.status = SolverStatus::kMaxIterations;
+  // J at the start comes with the first linearization (the residuals are evaluated there).
+  if (steps < 1) summary.initial_cost = window.Objective(*z);
   for (int i = 0; i < steps; ++i) {
-    if (!ComputeStep(window, *z, &summary)) break;
+    double cost = 0.0;
+    const bool solved = ComputeStep(window, *z, &summary, &cost);
+    if (i == 0) summary.initial_cost = cost;
+    if (!solved) break;
     ApplyStep(window, 1.0, *z, false, &trial_);
     if (!Finite(trial_)) {
       summary.status = SolverStatus::kNonFinite;
@@ -102,8 +115,13 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
       break;
     }
   }
-  summary.final_cost = window.Objective(*z);
-  summary.max_defect = window.MaxDefect(*z);
+  // J and the largest defect at the end in one pass over the stages.
+  if (options_.reference_path) {
+    summary.final_cost = window.Objective(*z);
+    summary.max_defect = window.MaxDefect(*z);
+  } else {
+    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect);
+  }
   summary.time_us = MicrosecondsSince(start);
   return summary;
 }
@@ -122,7 +140,7 @@ SolverSummary DriverSqpSolver::Solve(const DriverMheWindow& window, DriverMheVar
     summary.message = "the driver window's objective is not finite at the start";
   }
   for (int i = 0; i < options_.max_iterations && std::isfinite(cost); ++i) {
-    if (!ComputeStep(window, *z, &summary)) break;
+    if (!ComputeStep(window, *z, &summary, nullptr)) break;
     summary.last_step = ScaledStepNorm(window);
     // The directional derivative of ½J along the step (the states follow the linearized
     // dynamics, which is exact to first order for the re-simulated iterates).
@@ -172,12 +190,20 @@ KktStatus DriverSqpSolver::Covariance(const DriverMheWindow& window, const Drive
   if (qp_.horizon != window.horizon() || qp_.state_size != window.state_size()) {
     qp_ = window.MakeQp();
   }
-  window.Linearize(z, &qp_);
-  const KktStatus status = riccati_.Solve(qp_, &step_);
+  KktStatus status;
+  if (options_.reference_path) {
+    window.LinearizeGeneric(z, &qp_);
+    status = reference_riccati_.SolveDynamic(qp_, &step_);
+  } else {
+    window.Linearize(z, &qp_);
+    status = riccati_.Solve(qp_, &step_);
+  }
   if (status != KktStatus::kOk) return status;
   const int np = window.num_parameters();
   const int nx = window.state_size();
-  const Eigen::LLT<StageStateMatrix> llt(riccati_.initial_information());
+  const Eigen::LLT<StageStateMatrix> llt(options_.reference_path
+                                             ? reference_riccati_.initial_information()
+                                             : riccati_.initial_information());
   if (llt.info() != Eigen::Success) return KktStatus::kSingular;
   const StageStateMatrix inverse = llt.solve(StageStateMatrix::Identity(nx, nx));
   const ParameterVector scale = window.Physical(ParameterVector::Ones(np));
@@ -392,7 +418,9 @@ DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParam
   bool restart = true;  // the next window starts from its measurements
   ParameterVector rho = ParameterVector::Ones(np);
   StageStateMatrix restart_information = prior;
-  DriverSqpSolver solver;
+  DriverSqpOptions sqp_options;
+  sqp_options.reference_path = options.reference_path;
+  DriverSqpSolver solver(sqp_options);
   DriverMheResult result;
   const std::size_t windows = data.rows() - N;
   result.samples.reserve(windows);

@@ -3,7 +3,7 @@
 // (problems/driver_mhe_window.h), the arrival cost, and the runner over a whole log.
 //
 // Each Gauss-Newton step linearizes the window (its stage QP), solves it by the Riccati recursion
-// (estimation/stage_riccati.h) and updates z ← z + γΔz.
+// (estimation/driver_riccati.h) and updates z ← z + γΔz.
 //  - Iterate(): full steps (γ = 1), one per sample in the RTI of the thesis (Section 3.3.1).
 //  - Solve(): to convergence. After each step the states are re-simulated from the updated x_0,
 //    inputs and parameters, so every iterate satisfies the dynamics and γ comes from an Armijo
@@ -28,8 +28,8 @@
 #include <string>
 #include <vector>
 
+#include "estimation/driver_riccati.h"
 #include "estimation/solver_summary.h"
-#include "estimation/stage_riccati.h"
 #include "problems/driver_mhe_window.h"
 #include "problems/measurement_log.h"
 
@@ -41,6 +41,10 @@ struct DriverSqpOptions {
   double armijo = 1e-4;
   double backtracking_factor = 0.5;
   int max_backtracks = 30;
+  // The path before issue 14, kept as the reference of the fast one (tests): the Jet
+  // linearization (DriverMheWindow::LinearizeGeneric), the run-time sized recursion
+  // (StageRiccatiSolver::SolveDynamic), and Objective and MaxDefect evaluated separately.
+  bool reference_path = false;
 };
 
 class DriverSqpSolver {
@@ -59,14 +63,16 @@ class DriverSqpSolver {
   const StageStep& last_step() const { return step_; }
 
  private:
+  // Linearizes at z (J(z) into *cost if not null) and solves the QP into step_.
   bool ComputeStep(const DriverMheWindow& window, const DriverMheVariables& z,
-                   SolverSummary* summary);
+                   SolverSummary* summary, double* cost);
   double ScaledStepNorm(const DriverMheWindow& window) const;
   void ApplyStep(const DriverMheWindow& window, double gamma, const DriverMheVariables& from,
                  bool resimulate, DriverMheVariables* to) const;
 
   DriverSqpOptions options_;
-  StageRiccatiSolver riccati_;
+  DriverRiccatiSolver riccati_;
+  StageRiccatiSolver reference_riccati_;  // options_.reference_path
   StageQp qp_;
   StageStep step_;
   DriverMheVariables trial_;
@@ -103,6 +109,8 @@ struct DriverMheOptions {
   // Windows whose measured speed falls below this are skipped [m/s] ((4.2) divides by v); the
   // window after them starts afresh from its measurements, the information on the gains kept.
   double speed_floor = 1.0;
+  // Every window solved by DriverSqpOptions::reference_path (tests: the fast path against it).
+  bool reference_path = false;
 
   bool IsValid(std::string* why) const;
 };
