@@ -7,6 +7,9 @@
 //                                       SamplePlan, PredictThesisForm), row sums as the MC's
 //   BM_MonteCarlo/1000/65000            the batched Monte Carlo (32 lanes, every core), hard
 //                                       saturation as Function 1; the same samples
+//   BM_MonteCarloOneThread/256/65000    the batched Monte Carlo on one thread, 8 batches: the
+//                                       configuration for callgrind's instruction counts
+//                                       (docs/benchmarks.md), which are independent of the load
 //   BM_MonteCarloSmooth/1000/65000      the same with the smooth saturation (4.17), the model of
 //                                       the first-order propagation (its atan is scalar)
 //   BM_FirstOrder/65000                 (5.10)–(5.18), smooth saturation
@@ -50,6 +53,13 @@ const Scenario& GetScenario(double horizon) {
   return s;
 }
 
+// The version of the batch integrator that the dispatch picks here, in the context beside
+// machine_context.cc's (docs/benchmarks.md quotes it with every table).
+const bool kIsaRegistered = [] {
+  benchmark::AddCustomContext("monte_carlo_isa", MonteCarloInstructionSet());
+  return true;
+}();
+
 void Report(benchmark::State& state, const std::vector<double>& v, const std::vector<double>& tau,
             std::size_t steps) {
   state.counters["v_std"] = Summarize(v).std;
@@ -58,11 +68,12 @@ void Report(benchmark::State& state, const std::vector<double>& v, const std::ve
       static_cast<double>(v.size() * steps), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void MonteCarlo(benchmark::State& state, longhaul::models::Saturation saturation) {
+void MonteCarlo(benchmark::State& state, longhaul::models::Saturation saturation, int threads = 0) {
   const Scenario& s = GetScenario(static_cast<double>(state.range(1)));
   MonteCarloOptions options;
   options.samples = static_cast<std::size_t>(state.range(0));
   options.saturation = saturation;
+  options.threads = threads;
   MonteCarloResult result;
   for (auto _ : state) {
     result = RunMonteCarlo(s.plan, s.loop, s.start, {}, options);
@@ -78,6 +89,9 @@ void MonteCarlo(benchmark::State& state, longhaul::models::Saturation saturation
 
 void BM_MonteCarlo(benchmark::State& state) {
   MonteCarlo(state, longhaul::models::Saturation::kHard);
+}
+void BM_MonteCarloOneThread(benchmark::State& state) {
+  MonteCarlo(state, longhaul::models::Saturation::kHard, 1);
 }
 void BM_MonteCarloSmooth(benchmark::State& state) {
   MonteCarlo(state, longhaul::models::Saturation::kSmooth);
@@ -160,6 +174,7 @@ BENCHMARK(BM_MonteCarlo)
     ->Args({10000, 65000})  // the thesis's sample count and `uncertainty`'s default
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK(BM_MonteCarloOneThread)->Args({256, 65000})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MonteCarloSmooth)->Args({1000, 65000})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_FirstOrder)->Arg(65000)->Unit(benchmark::kMillisecond)->UseRealTime();
 

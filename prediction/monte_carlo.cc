@@ -45,6 +45,8 @@ struct Kernel {
   double weight = 0.0;  // m g [N]
   double half_rho = 0.0;
   double CdAf = 0.0, C_roll = 0.0, W = 0.0, v0 = 0.0, I0 = 0.0;
+  // The step's constants with ds folded in (StepLanes): ds/(m + J/r²), ds·K_i, ds/K_b.
+  double step_over_mass = 0.0, step_Ki = 0.0, step_inverse_Kb = 0.0;
   UncertaintyDeviations deviation;  // with I already in the driver's unit
   double ds = 1.0;
   std::size_t steps = 0;
@@ -97,6 +99,7 @@ template <std::size_t kCount>
 // The state of the batch's lanes and the per-sample constants.
 struct alignas(64) Lanes {
   double v[kLanes], I[kLanes], power_out[kLanes];
+  // C_roll m g and ½ ρ CdAf of the lane, times ds/(m + J/r²) (the step's factor, folded in).
   double rolling[kLanes], air[kLanes], wind[kLanes];
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
@@ -155,11 +158,31 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   }
 }
 
+// a·b + c: fused (one rounding) in the instantiations for the instruction sets with FMA, which
+// only the dispatcher's x86-64-v3 and x86-64-v4 versions use; two roundings in the baseline one.
+// The file is built with -ffp-contract=off, so nothing else is fused: the draws (counter_normal.h)
+// are the same bits in every version, and only the dynamics' rounding differs between them.
+template <bool kFma>
+[[gnu::always_inline]] inline double MulAdd(double a, double b, double c) {
+  if constexpr (kFma) {
+    return __builtin_fma(a, b, c);
+  } else {
+    return a * b + c;
+  }
+}
+
 // Row i and the step from s_i to s_{i+1}, for every lane, in one loop (one pass over the lanes'
 // state, which stays in registers from the row's sums to the step): the row's power, torque and
 // deviations from the nominal, their lane sums into the accumulator, then (5.2) and the driver's
 // integrator by an Euler step of ds with the slope θ_i + δ (δ from `noise`).
-template <models::DriverModel kModel, models::Saturation kSaturation>
+//   v_{i+1} = v + (1/v)·(k p_sat/v − k (R cos(θ+δ) + G sin(θ+δ)) − k A (v − W)²),  k = ds/(m+J/r²)
+// with k folded into the lane's R = C_roll m g and A = ½ρ CdAf and into the step's G = m g, and
+// cos δ, sin δ by their series to δ² and δ³: |δ| ≤ 6.66 σ_θ (counter_normal.h bounds |z|), so
+// the terms left out, δ⁴/24 and δ⁵/120, are below 5.1e-12 and 3.4e-15 of the force (at σ_θ =
+// 5e-4; for any σ_θ ≤ 1e-3 below 8.2e-11), a perturbation of the drawn slope far below its own
+// single-precision rounding (a relative 6e-8 of δ). kFull: a batch of samples only (no padding
+// lanes), whose weights are all 1 and need no multiplication.
+template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
 [[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
                                              const double* noise, Lanes* lanes,
                                              Accumulator* accumulator) {
@@ -173,8 +196,11 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   const double tau_nominal = kernel.tau_nominal[i];
   const double c = kernel.cos_theta[i];
   const double s = kernel.sin_theta[i];
-  const double weight_s = kernel.weight * s;
-  const double weight_c = kernel.weight * c;
+  const double weight_s = kernel.step_over_mass * kernel.weight * s;
+  const double weight_c = kernel.step_over_mass * kernel.weight * c;
+  const double Kp = kernel.Kp, Ki = kernel.Ki, pmax = kernel.pmax, r_wheel = kernel.r_wheel;
+  const double step_over_mass = kernel.step_over_mass, ds = kernel.ds;
+  const double step_Ki = kernel.step_Ki, step_inverse_Kb = kernel.step_inverse_Kb;
   // The smooth saturation's atan is a library call, which would keep the whole loop scalar: it
   // gets a loop of its own (LanePowers).
   double smooth_error[kLanes], smooth_power[kLanes], smooth_saturated[kLanes];
@@ -186,53 +212,65 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     const double v = lanes->v[l];
     const double error = v_limit - v;
     const double power = kModel == models::DriverModel::kModel1
-                             ? kernel.Kp * error + kernel.Ki * lanes->I[l]
-                             : kernel.Kp * error + lanes->I[l];
+                             ? MulAdd<kFma>(Kp, error, Ki * lanes->I[l])
+                             : MulAdd<kFma>(Kp, error, lanes->I[l]);
     double saturated_power;
     if constexpr (kSaturation == models::Saturation::kHard) {
-      saturated_power = std::min(std::max(power, -kernel.pmax), kernel.pmax);
+      saturated_power = std::min(std::max(power, -pmax), pmax);
     } else {
       saturated_power = smooth_saturated[l];
     }
     const double iv = 1.0 / v;
     // The row: τ from the power the truck had arriving here (AccumulateRow's sums).
-    const double tau = lanes->power_out[l] * kernel.r_wheel * iv;
-    const double weight = lanes->weight[l];
-    const double a = (v - v_nominal) * weight;
-    const double b = (tau - tau_nominal) * weight;
-    dv[l] = a;
-    dv2[l] = a * a;
-    dtau[l] = b;
-    dtau2[l] = b * b;
-    const bool at_limit = power >= kernel.pmax || power <= -kernel.pmax;
-    saturated[l] = at_limit ? weight : 0.0;
+    const double tau = lanes->power_out[l] * r_wheel * iv;
+    const double at_limit_power = std::abs(power);
+    if constexpr (kFull) {
+      const double a = v - v_nominal;
+      const double b = tau - tau_nominal;
+      dv[l] = a;
+      dv2[l] = a * a;
+      dtau[l] = b;
+      dtau2[l] = b * b;
+      saturated[l] = at_limit_power >= pmax ? 1.0 : 0.0;
+    } else {
+      const double weight = lanes->weight[l];
+      const double a = (v - v_nominal) * weight;
+      const double b = (tau - tau_nominal) * weight;
+      dv[l] = a;
+      dv2[l] = a * a;
+      dtau[l] = b;
+      dtau2[l] = b * b;
+      saturated[l] = at_limit_power >= pmax ? weight : 0.0;
+    }
     // The step.
     const double d = noise[l];
     const double d2 = d * d;
-    const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-    const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-    // F_r + m g sin θ of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
+    const double cos_d = MulAdd<kFma>(-0.5, d2, 1.0);
+    const double sin_d = MulAdd<kFma>(d * d2, -1.0 / 6.0, d);
+    // k (F_r + m g sin θ) of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
     // R cos(θ + δ) + G sin(θ + δ) = cos δ (R c + G s) + sin δ (G c − R s), with R = C_roll m g
     // (the lane's), G = m g, c = cos θ_i, s = sin θ_i.
     const double rolling = lanes->rolling[l];
-    const double grade = cos_d * (rolling * c + weight_s) + sin_d * (weight_c - rolling * s);
+    const double grade = MulAdd<kFma>(cos_d, MulAdd<kFma>(rolling, c, weight_s),
+                                      sin_d * MulAdd<kFma>(-rolling, s, weight_c));
     const double relative_air = v - lanes->wind[l];
-    // (5.2) with p_sat.
-    const double dv_ds =
-        (saturated_power * iv - grade - lanes->air[l] * relative_air * relative_air) * iv *
-        kernel.inverse_mass;
-    double dI_ds;
+    // (5.2) with p_sat, times ds.
+    const double force = MulAdd<kFma>(step_over_mass * saturated_power, iv, -grade);
+    const double v_next =
+        MulAdd<kFma>(MulAdd<kFma>(-lanes->air[l] * relative_air, relative_air, force), iv, v);
+    double I_next;
     if constexpr (kModel == models::DriverModel::kModel1) {
       // (4.4)/v: integrate only while unsaturated.
-      const bool free = power < kernel.pmax && power > -kernel.pmax;
-      dI_ds = (free ? error : 0.0) * iv;
+      const bool free = at_limit_power < pmax;
+      I_next = MulAdd<kFma>((free ? ds * error : 0.0), iv, lanes->I[l]);
     } else {
       // (5.6): back-calculation.
-      dI_ds = (kernel.Ki * error + (saturated_power - power) * kernel.inverse_Kb) * iv;
+      I_next =
+          MulAdd<kFma>(MulAdd<kFma>(step_Ki, error, (saturated_power - power) * step_inverse_Kb),
+                       iv, lanes->I[l]);
     }
-    const double v_next = v + kernel.ds * dv_ds;
     lanes->v[l] = v_next;
-    lanes->I[l] = lanes->I[l] + kernel.ds * dI_ds;
+    lanes->I[l] = I_next;
     lanes->power_out[l] = saturated_power;
     lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
   }
@@ -244,7 +282,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
 }
 
 // One batch: samples first..first + kLanes − 1 over the whole plan.
-template <models::DriverModel kModel, models::Saturation kSaturation>
+template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
 [[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
                                                       BatchScratch* scratch,
                                                       Accumulator* accumulator, double* final_v,
@@ -257,8 +295,10 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     for (std::uint64_t pair = 0; pair < 3; ++pair) {
       NormalPair(lanes.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
     }
-    lanes.air[l] = kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]);
-    lanes.rolling[l] = kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]);
+    lanes.air[l] =
+        kernel.step_over_mass * (kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]));
+    lanes.rolling[l] =
+        kernel.step_over_mass * (kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]));
     lanes.wind[l] = kernel.W + kernel.deviation.W * z[2];
     lanes.v[l] = kernel.v0 + kernel.deviation.v * z[3];
     lanes.I[l] = kernel.I0 + kernel.deviation.I * z[4];
@@ -303,7 +343,8 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
                                         saturated_power);
         for (std::size_t l = 0; l < kLanes; ++l) lanes.power_out[l] = saturated_power[l];
       }
-      StepLanes<kModel, kSaturation>(kernel, i, scratch->noise[j], &lanes, accumulator);
+      StepLanes<kModel, kSaturation, kFma, kFull>(kernel, i, scratch->noise[j], &lanes,
+                                                  accumulator);
     }
   }
   // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.
@@ -324,23 +365,82 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
 using BatchFunction = void (*)(const Kernel&, std::uint64_t, BatchScratch*, Accumulator*, double*,
                                double*, double*);
 
-#define LONGHAUL_BATCH_CLONE(NAME, MODEL, SATURATION)                                              \
-  __attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void NAME(                   \
-      const Kernel& kernel, std::uint64_t first, BatchScratch* scratch, Accumulator* accumulator,  \
-      double* final_v, double* final_tau, double* v_min) {                                         \
-    IntegrateBatchImpl<MODEL, SATURATION>(kernel, first, scratch, accumulator, final_v, final_tau, \
-                                          v_min);                                                  \
+// The batch functions, one per driver model, saturation and instruction set: x86-64-v4
+// (AVX-512, FMA), AVX2 with FMA (x86-64-v3's vector part), and the build's own target (the x86-64
+// baseline, SSE2, unless LONGHAUL_MARCH says otherwise; never fused).
+// The first two fuse the dynamics' a·b + c (MulAdd); the draws are the same bits in all three.
+// Each picks the full-batch instantiation (no padding lanes: no weights) where it can.
+#define LONGHAUL_BATCH_VERSION(NAME, ATTRIBUTE, MODEL, SATURATION, FMA)                      \
+  ATTRIBUTE void NAME(const Kernel& kernel, std::uint64_t first, BatchScratch* scratch,      \
+                      Accumulator* accumulator, double* final_v, double* final_tau,          \
+                      double* v_min) {                                                       \
+    if (first + kLanes <= kernel.samples) {                                                  \
+      IntegrateBatchImpl<MODEL, SATURATION, FMA, true>(kernel, first, scratch, accumulator,  \
+                                                       final_v, final_tau, v_min);           \
+    } else {                                                                                 \
+      IntegrateBatchImpl<MODEL, SATURATION, FMA, false>(kernel, first, scratch, accumulator, \
+                                                        final_v, final_tau, v_min);          \
+    }                                                                                        \
   }
-LONGHAUL_BATCH_CLONE(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
-LONGHAUL_BATCH_CLONE(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
-LONGHAUL_BATCH_CLONE(BatchModel1Smooth, models::DriverModel::kModel1, models::Saturation::kSmooth)
-LONGHAUL_BATCH_CLONE(BatchModel2Smooth, models::DriverModel::kModel2, models::Saturation::kSmooth)
-#undef LONGHAUL_BATCH_CLONE
+#define LONGHAUL_BATCH_VERSIONS(NAME, MODEL, SATURATION)                                         \
+  LONGHAUL_BATCH_VERSION(NAME##V4, __attribute__((target("arch=x86-64-v4"))), MODEL, SATURATION, \
+                         true)                                                                   \
+  LONGHAUL_BATCH_VERSION(NAME##Avx2Fma, __attribute__((target("avx2,fma"))), MODEL, SATURATION,  \
+                         true)                                                                   \
+  LONGHAUL_BATCH_VERSION(NAME##Baseline, , MODEL, SATURATION, false)
+LONGHAUL_BATCH_VERSIONS(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
+LONGHAUL_BATCH_VERSIONS(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
+LONGHAUL_BATCH_VERSIONS(BatchModel1Smooth, models::DriverModel::kModel1,
+                        models::Saturation::kSmooth)
+LONGHAUL_BATCH_VERSIONS(BatchModel2Smooth, models::DriverModel::kModel2,
+                        models::Saturation::kSmooth)
+#undef LONGHAUL_BATCH_VERSIONS
+#undef LONGHAUL_BATCH_VERSION
 
-BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturation) {
+enum class Version { kV4, kAvx2Fma, kBaseline };
+
+// The dispatcher's rule: the highest of the three that the CPU runs.
+Version ChooseVersion() {
+  static const Version version = [] {
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("x86-64-v4")) return Version::kV4;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Version::kAvx2Fma;
+    return Version::kBaseline;
+  }();
+  return version;
+}
+
+const char* VersionName(Version version) {
+  switch (version) {
+    case Version::kV4:
+      return "x86-64-v4 (avx512, fma)";
+    case Version::kAvx2Fma:
+      return "avx2, fma";
+    default:
+      return "baseline (the build's -march, no fma)";
+  }
+}
+
+BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturation,
+                          Version version) {
   const bool first = model == models::DriverModel::kModel1;
-  if (saturation == models::Saturation::kHard) return first ? BatchModel1Hard : BatchModel2Hard;
-  return first ? BatchModel1Smooth : BatchModel2Smooth;
+  const bool hard = saturation == models::Saturation::kHard;
+  const int which = (first ? 0 : 1) + (hard ? 0 : 2);
+  static constexpr BatchFunction kV4[] = {BatchModel1HardV4, BatchModel2HardV4, BatchModel1SmoothV4,
+                                          BatchModel2SmoothV4};
+  static constexpr BatchFunction kAvx2Fma[] = {BatchModel1HardAvx2Fma, BatchModel2HardAvx2Fma,
+                                               BatchModel1SmoothAvx2Fma, BatchModel2SmoothAvx2Fma};
+  static constexpr BatchFunction kBaseline[] = {BatchModel1HardBaseline, BatchModel2HardBaseline,
+                                                BatchModel1SmoothBaseline,
+                                                BatchModel2SmoothBaseline};
+  switch (version) {
+    case Version::kV4:
+      return kV4[which];
+    case Version::kAvx2Fma:
+      return kAvx2Fma[which];
+    default:
+      return kBaseline[which];
+  }
 }
 
 MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
@@ -350,6 +450,8 @@ MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::st
 }
 
 }  // namespace
+
+const char* MonteCarloInstructionSet() { return VersionName(ChooseVersion()); }
 
 bool MonteCarloOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& message) {
@@ -493,6 +595,9 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   kernel.pmax = loop.driver.pmax;
   kernel.smoothness = loop.driver.smoothness;
   kernel.inverse_mass = 1.0 / models::EquivalentMass(loop.truck);
+  kernel.step_over_mass = plan.ds * kernel.inverse_mass;
+  kernel.step_Ki = plan.ds * loop.driver.Ki;
+  kernel.step_inverse_Kb = plan.ds * kernel.inverse_Kb;
   kernel.r_wheel = loop.truck.r_wheel;
   kernel.weight = loop.truck.m * loop.truck.g;
   kernel.half_rho = 0.5 * loop.truck.rho_a;
@@ -530,7 +635,9 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   for (Accumulator& a : local) a.Resize(rows);
   std::vector<BatchScratch> scratch(static_cast<std::size_t>(threads));
 
-  const BatchFunction batch = ChooseBatch(loop.model, options.saturation);
+  const Version version = options.baseline_version ? Version::kBaseline : ChooseVersion();
+  result.instruction_set = VersionName(version);
+  const BatchFunction batch = ChooseBatch(loop.model, options.saturation, version);
   std::atomic<std::size_t> next_chunk{0};
   std::size_t merged = 0;  // chunks added into `total`, in order
   std::mutex mutex;

@@ -63,6 +63,13 @@ namespace longhaul::prediction {
 // lanes per grid point shared by 32 samples; 30 % faster than 16 lanes, 64 is slower again).
 inline constexpr std::size_t kMonteCarloLanes = 32;
 
+// The version of the Monte Carlo's batch integrator that the run-time dispatch picks on this CPU
+// (prediction/monte_carlo.cc): "x86-64-v4 (avx512, fma)", "avx2, fma" or "baseline (the build's
+// -march, no fma)". The versions with FMA round the dynamics differently from the baseline (the
+// last bits of a result differ between them; the draws are the same bits); one version gives the
+// same bytes for any number of threads.
+const char* MonteCarloInstructionSet();
+
 // Table 5.1: the deviations of the normal perturbations.
 struct UncertaintyDeviations {
   double CdAf = 1.29;      // drag area [m²]
@@ -108,6 +115,9 @@ struct MonteCarloOptions {
   // Called with (samples done, samples in all) each time about another tenth of the samples is
   // done, from whichever worker finishes it, one call at a time; empty: no calls.
   std::function<void(std::size_t, std::size_t)> progress;
+  // true: the baseline version of the batch integrator (MonteCarloInstructionSet) whatever the
+  // CPU, so that tests on a machine with FMA check that version too.
+  bool baseline_version = false;
 
   bool IsValid(std::string* why) const;
 };
@@ -123,6 +133,8 @@ struct MonteCarloResult {
   std::size_t samples = 0;
   int threads = 0;       // threads used
   double seconds = 0.0;  // wall time of the whole call [s]
+  // The version of the batch integrator that ran (MonteCarloInstructionSet's names).
+  std::string instruction_set;
 
   bool ok() const { return status == UncertaintyStatus::kSuccess; }
 };

@@ -112,8 +112,7 @@ TEST(CounterNormal, SeriesMatchTheLibrary) {
   }
   EXPECT_LT(worst_trig, kTrigBound);
   // The stated tail: the smallest u₁, 2⁻³², gives the largest radius √(64 ln 2) = 6.660.
-  EXPECT_NEAR(BoxMullerRadius(0x1.0p-32f), std::sqrt(64.0 * std::numbers::ln2),
-              kFloatBound * 6.66);
+  EXPECT_NEAR(BoxMullerRadius(0x1.0p-32f), std::sqrt(64.0 * std::numbers::ln2), kFloatBound * 6.66);
   EXPECT_EQ(BoxMullerRadius(1.0f), 0.0f);
 }
 
@@ -175,6 +174,7 @@ TEST(Summarize, KnownDistributions) {
 struct Case {
   DriverModel model;
   Saturation saturation;
+  bool baseline_version = false;  // MonteCarloOptions::baseline_version
 };
 
 class MonteCarloSamples : public ::testing::TestWithParam<Case> {};
@@ -184,6 +184,9 @@ class MonteCarloSamples : public ::testing::TestWithParam<Case> {};
 // SampleClosedLoop/SamplePlan. They differ by rounding only: 1e-9 relative on v and τ is 10⁶
 // times the rounding of one step and far below any difference of the model (a missing term of
 // the grade force moves v by 1e-3 within 100 m). 37 samples: a full batch of 32 and a partial one.
+// Each case runs twice, with the version the CPU's dispatch picks (with FMA on AVX2 and AVX-512
+// machines) and with the baseline version, which rounds the dynamics differently: each is held
+// to the same bound against the same reference, never to the other's bits.
 TEST_P(MonteCarloSamples, EachSampleIsTheThesisFormWithItsPerturbations) {
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {10000.0, 3000.0, 1.0});
   ClosedLoop loop;
@@ -195,9 +198,15 @@ TEST_P(MonteCarloSamples, EachSampleIsTheThesisFormWithItsPerturbations) {
   options.samples = 37;
   options.seed = 11;
   options.saturation = GetParam().saturation;
+  options.baseline_version = GetParam().baseline_version;
   const MonteCarloResult mc = RunMonteCarlo(plan, loop, start, {}, options);
   ASSERT_TRUE(mc.ok()) << mc.message;
   ASSERT_EQ(mc.final_v.size(), 37u);
+  if (options.baseline_version) {
+    EXPECT_EQ(mc.instruction_set, "baseline (the build's -march, no fma)");
+  } else {
+    EXPECT_EQ(mc.instruction_set, MonteCarloInstructionSet());
+  }
 
   ThesisIntegratorOptions thesis;
   thesis.saturation = options.saturation;
@@ -246,9 +255,16 @@ INSTANTIATE_TEST_SUITE_P(ModelsAndSaturations, MonteCarloSamples,
                          ::testing::Values(Case{DriverModel::kModel1, Saturation::kHard},
                                            Case{DriverModel::kModel2, Saturation::kHard},
                                            Case{DriverModel::kModel1, Saturation::kSmooth},
-                                           Case{DriverModel::kModel2, Saturation::kSmooth}));
+                                           Case{DriverModel::kModel2, Saturation::kSmooth},
+                                           Case{DriverModel::kModel1, Saturation::kHard, true},
+                                           Case{DriverModel::kModel2, Saturation::kHard, true},
+                                           Case{DriverModel::kModel1, Saturation::kSmooth, true},
+                                           Case{DriverModel::kModel2, Saturation::kSmooth, true}));
 
-TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
+class MonteCarloVersions : public ::testing::TestWithParam<bool> {};
+
+// For the dispatched version and for the baseline one (GetParam: baseline_version).
+TEST_P(MonteCarloVersions, SameSeedSameBytesWhateverTheThreads) {
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 2000.0, 1.0});
   ClosedLoop loop;
   InitialState start;
@@ -257,6 +273,7 @@ TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
   options.samples = 1000;  // 32 batches, 8 chunks: every thread count splits them differently
   options.seed = 3;
   options.threads = 1;
+  options.baseline_version = GetParam();
   const MonteCarloResult one = RunMonteCarlo(plan, loop, start, {}, options);
   ASSERT_TRUE(one.ok()) << one.message;
   auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
@@ -278,6 +295,8 @@ TEST(MonteCarlo, SameSeedSameBytesWhateverTheThreads) {
   options.seed = 4;
   EXPECT_NE(RunMonteCarlo(plan, loop, start, {}, options).final_v, one.final_v);
 }
+
+INSTANTIATE_TEST_SUITE_P(DispatchedAndBaseline, MonteCarloVersions, ::testing::Bool());
 
 TEST(MonteCarlo, ReportsProgressInTenths) {
   const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 200.0, 1.0});
