@@ -118,11 +118,17 @@ inline void BoxMullerRotate(float radius, float fraction, std::uint32_t quarter,
                             float* second) {
   float c, s;
   QuarterTurnCosSin((fraction - 0.5f) * 1.57079632679489662f, &c, &s);
-  // Rotation by q quarter turns: (c, s), (−s, c), (−c, −s), (s, −c).
-  const float x = quarter == 0 ? c : quarter == 1 ? -s : quarter == 2 ? -c : s;
-  const float y = quarter == 0 ? s : quarter == 1 ? c : quarter == 2 ? -s : -c;
-  *first = radius * x;
-  *second = radius * y;
+  // Rotation by q quarter turns: (c, s), (−s, c), (−c, −s), (s, −c). An odd q swaps c and s; the
+  // first is negative for q = 1, 2 and the second for q = 2, 3: sign bits set by an exclusive or,
+  // which negates exactly, as the unary minus would (one select and two xors per lane instead of
+  // a chain of compares and selects).
+  const bool swap = (quarter & 1u) != 0;
+  const float x = swap ? s : c;
+  const float y = swap ? c : s;
+  const std::uint32_t sign_x = ((quarter + 1u) & 2u) << 30;
+  const std::uint32_t sign_y = (quarter & 2u) << 30;
+  *first = std::bit_cast<float>(std::bit_cast<std::uint32_t>(radius * x) ^ sign_x);
+  *second = std::bit_cast<float>(std::bit_cast<std::uint32_t>(radius * y) ^ sign_y);
 }
 
 inline void NormalPair(std::uint64_t key, std::uint64_t pair, double* first, double* second) {

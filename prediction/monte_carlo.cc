@@ -87,19 +87,41 @@ template <std::size_t kCount>
     HalvesSum<kCount / 2>(half, sum);
   }
 }
-[[gnu::always_inline]] inline double LaneSum(const double* x) {
+// (Out-parameters, not return values, for the 4-lane vectors: GCC warns that returning one changes
+// the ABI between the versions; everything here is inlined.)
+[[gnu::always_inline]] inline void LaneVectorSum(const double* x, Double4* sum) {
   static_assert(kLanes >= 4 && (kLanes & (kLanes - 1)) == 0, "the tree needs a power of two");
   Double4 v[kLanes / 4];
   std::memcpy(v, x, sizeof v);
+  HalvesSum<kLanes / 4>(v, sum);
+}
+[[gnu::always_inline]] inline double LaneSum(const double* x) {
   Double4 sum;
-  HalvesSum<kLanes / 4>(v, &sum);
+  LaneVectorSum(x, &sum);
   return (sum[0] + sum[2]) + (sum[1] + sum[3]);
+}
+// LaneSum of four quantities a, b, c, d in the same order, the last two levels for all four at
+// once: (x_0 + x_2, x_1 + x_3) of a and b side by side, and of c and d, then the pairs
+// interleaved and added (3 + 3 vector instructions instead of 4 × 3 scalar ones).
+// Writes (Σa, Σc, Σb, Σd).
+[[gnu::always_inline]] inline void LaneSums(const double* a, const double* b, const double* c,
+                                            const double* d, Double4* sums) {
+  Double4 va, vb, vc, vd;
+  LaneVectorSum(a, &va);
+  LaneVectorSum(b, &vb);
+  LaneVectorSum(c, &vc);
+  LaneVectorSum(d, &vd);
+  const Double4 ab = __builtin_shufflevector(va, vb, 0, 1, 4, 5) +
+                     __builtin_shufflevector(va, vb, 2, 3, 6, 7);  // a0+a2, a1+a3, b0+b2, b1+b3
+  const Double4 cd =
+      __builtin_shufflevector(vc, vd, 0, 1, 4, 5) + __builtin_shufflevector(vc, vd, 2, 3, 6, 7);
+  *sums = __builtin_shufflevector(ab, cd, 0, 4, 2, 6) + __builtin_shufflevector(ab, cd, 1, 5, 3, 7);
 }
 
 // The state of the batch's lanes and the per-sample constants.
 struct alignas(64) Lanes {
   double v[kLanes], I[kLanes], power_out[kLanes];
-  // C_roll m g and ½ ρ CdAf of the lane, times ds/(m + J/r²) (the step's factor, folded in).
+  // C_roll m g and −½ ρ CdAf of the lane, times ds/(m + J/r²) (the step's factor, folded in).
   double rolling[kLanes], air[kLanes], wind[kLanes];
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
@@ -257,7 +279,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
     // (5.2) with p_sat, times ds.
     const double force = MulAdd<kFma>(step_over_mass * saturated_power, iv, -grade);
     const double v_next =
-        MulAdd<kFma>(MulAdd<kFma>(-lanes->air[l] * relative_air, relative_air, force), iv, v);
+        MulAdd<kFma>(MulAdd<kFma>(lanes->air[l] * relative_air, relative_air, force), iv, v);
     double I_next;
     if constexpr (kModel == models::DriverModel::kModel1) {
       // (4.4)/v: integrate only while unsaturated.
@@ -274,10 +296,12 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
     lanes->power_out[l] = saturated_power;
     lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
   }
-  accumulator->dv[i] += LaneSum(dv);
-  accumulator->dv2[i] += LaneSum(dv2);
-  accumulator->dtau[i] += LaneSum(dtau);
-  accumulator->dtau2[i] += LaneSum(dtau2);
+  Double4 sums;
+  LaneSums(dv, dv2, dtau, dtau2, &sums);
+  accumulator->dv[i] += sums[0];
+  accumulator->dv2[i] += sums[2];
+  accumulator->dtau[i] += sums[1];
+  accumulator->dtau2[i] += sums[3];
   accumulator->flagged[i] += LaneSum(saturated);
 }
 
@@ -296,7 +320,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
       NormalPair(lanes.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
     }
     lanes.air[l] =
-        kernel.step_over_mass * (kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]));
+        -kernel.step_over_mass * (kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]));
     lanes.rolling[l] =
         kernel.step_over_mass * (kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]));
     lanes.wind[l] = kernel.W + kernel.deviation.W * z[2];
