@@ -307,10 +307,14 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
 
 // One batch: samples first..first + kLanes − 1 over the whole plan.
 template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
-[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
-                                                      BatchScratch* scratch,
+[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& shared_kernel,
+                                                      std::uint64_t first, BatchScratch* scratch,
                                                       Accumulator* accumulator, double* final_v,
                                                       double* final_tau, double* v_min) {
+  // A copy on this stack frame: the accumulator's stores cannot alias it, so the compiler keeps
+  // the constants (and the plan's pointers) out of the per-step set-up instead of reloading and
+  // re-broadcasting them at every step.
+  const Kernel kernel = shared_kernel;
   Lanes lanes;
   for (std::size_t l = 0; l < kLanes; ++l) {
     const std::uint64_t sample = first + l;
