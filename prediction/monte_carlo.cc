@@ -95,22 +95,29 @@ template <std::size_t kCount>
   std::memcpy(v, x, sizeof v);
   HalvesSum<kLanes / 4>(v, sum);
 }
+// The same tree over the squares x_l².
+[[gnu::always_inline]] inline void LaneVectorSumOfSquares(const double* x, Double4* sum) {
+  Double4 v[kLanes / 4];
+  std::memcpy(v, x, sizeof v);
+  for (Double4& vector : v) vector *= vector;
+  HalvesSum<kLanes / 4>(v, sum);
+}
 [[gnu::always_inline]] inline double LaneSum(const double* x) {
   Double4 sum;
   LaneVectorSum(x, &sum);
   return (sum[0] + sum[2]) + (sum[1] + sum[3]);
 }
-// LaneSum of four quantities a, b, c, d in the same order, the last two levels for all four at
-// once: (x_0 + x_2, x_1 + x_3) of a and b side by side, and of c and d, then the pairs
-// interleaved and added (3 + 3 vector instructions instead of 4 × 3 scalar ones).
-// Writes (Σa, Σc, Σb, Σd).
-[[gnu::always_inline]] inline void LaneSums(const double* a, const double* b, const double* c,
-                                            const double* d, Double4* sums) {
+// LaneSum of a, a², b and b² in the same order (the squares rounded before they are summed, as
+// a row's a·a would be), the last two levels for all four at once: (x_0 + x_2, x_1 + x_3) of a and
+// a² side by side, and of b and b², then the pairs interleaved and added (3 + 3 vector
+// instructions instead of 4 × 3 scalar ones). The squares are taken here rather than in the
+// step's loop, which then stores two quantities fewer. Writes (Σa, Σb, Σa², Σb²).
+[[gnu::always_inline]] inline void LaneSums(const double* a, const double* b, Double4* sums) {
   Double4 va, vb, vc, vd;
   LaneVectorSum(a, &va);
-  LaneVectorSum(b, &vb);
-  LaneVectorSum(c, &vc);
-  LaneVectorSum(d, &vd);
+  LaneVectorSumOfSquares(a, &vb);
+  LaneVectorSum(b, &vc);
+  LaneVectorSumOfSquares(b, &vd);
   const Double4 ab = __builtin_shufflevector(va, vb, 0, 1, 4, 5) +
                      __builtin_shufflevector(va, vb, 2, 3, 6, 7);  // a0+a2, a1+a3, b0+b2, b1+b3
   const Double4 cd =
@@ -126,9 +133,10 @@ struct alignas(64) Lanes {
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
   std::uint64_t key[kLanes];
-  // A row's terms of the sums, per lane (StepLanes): beside the state, so that one pointer and
-  // fixed offsets address everything the step's loop reads and writes.
-  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
+  // A row's terms of the sums, per lane (StepLanes; their squares are taken by LaneSums): beside
+  // the state, so that one pointer and fixed offsets address everything the step's loop reads and
+  // writes.
+  double dv[kLanes], dtau[kLanes], saturated[kLanes];
 };
 
 // Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
@@ -209,9 +217,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
                                              const double* noise, Lanes* lanes,
                                              Accumulator* accumulator) {
   double* const dv = lanes->dv;
-  double* const dv2 = lanes->dv2;
   double* const dtau = lanes->dtau;
-  double* const dtau2 = lanes->dtau2;
   double* const saturated = lanes->saturated;
   const double v_limit = kernel.vlim[i];
   const double v_nominal = kernel.v_nominal[i];
@@ -247,21 +253,13 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
     const double tau = lanes->power_out[l] * r_wheel * iv;
     const double at_limit_power = std::abs(power);
     if constexpr (kFull) {
-      const double a = v - v_nominal;
-      const double b = tau - tau_nominal;
-      dv[l] = a;
-      dv2[l] = a * a;
-      dtau[l] = b;
-      dtau2[l] = b * b;
+      dv[l] = v - v_nominal;
+      dtau[l] = tau - tau_nominal;
       saturated[l] = at_limit_power >= pmax ? 1.0 : 0.0;
     } else {
       const double weight = lanes->weight[l];
-      const double a = (v - v_nominal) * weight;
-      const double b = (tau - tau_nominal) * weight;
-      dv[l] = a;
-      dv2[l] = a * a;
-      dtau[l] = b;
-      dtau2[l] = b * b;
+      dv[l] = (v - v_nominal) * weight;
+      dtau[l] = (tau - tau_nominal) * weight;
       saturated[l] = at_limit_power >= pmax ? weight : 0.0;
     }
     // The step.
@@ -297,7 +295,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
     lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
   }
   Double4 sums;
-  LaneSums(dv, dv2, dtau, dtau2, &sums);
+  LaneSums(dv, dtau, &sums);
   accumulator->dv[i] += sums[0];
   accumulator->dv2[i] += sums[2];
   accumulator->dtau[i] += sums[1];
