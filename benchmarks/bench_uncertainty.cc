@@ -5,7 +5,7 @@
 //   BM_MonteCarloScalarLoop/1000/65000  the baseline: the scalar thesis predictor called in a
 //                                       loop, one sample after another (SampleClosedLoop,
 //                                       SamplePlan, PredictThesisForm), row sums as the MC's
-//   BM_MonteCarlo/1000/65000            the batched Monte Carlo (32 lanes, every core), hard
+//   BM_MonteCarlo/1000/65000            the batched Monte Carlo (64 lanes, every core), hard
 //                                       saturation as Function 1; the same samples
 //   BM_MonteCarloOneThread/256/65000    the batched Monte Carlo on one thread, 8 batches: the
 //                                       configuration for callgrind's instruction counts

@@ -27,7 +27,7 @@ namespace longhaul::prediction {
 namespace {
 
 constexpr std::size_t kLanes = kMonteCarloLanes;
-constexpr std::size_t kChunkBatches = 4;  // 128 samples per chunk
+constexpr std::size_t kChunkBatches = 4;  // 256 samples per chunk
 constexpr std::size_t kNoiseBlock = 32;   // grid steps whose δθ are drawn at once (even)
 constexpr std::size_t kBlockPairs = kNoiseBlock / 2;
 // Draw indices of a sample's stream (uncertainty.h).
@@ -207,11 +207,9 @@ template <bool kFma>
 // integrator by an Euler step of ds with the slope θ_i + δ (δ from `noise`).
 //   v_{i+1} = v + (1/v)·(k p_sat/v − k (R cos(θ+δ) + G sin(θ+δ)) − k A (v − W)²),  k = ds/(m+J/r²)
 // with k folded into the lane's R = C_roll m g and A = ½ρ CdAf and into the step's G = m g, and
-// cos δ, sin δ by their series to δ² and δ³: |δ| ≤ 6.66 σ_θ (counter_normal.h bounds |z|), so
-// the terms left out, δ⁴/24 and δ⁵/120, are below 5.1e-12 and 3.4e-15 of the force (at σ_θ =
-// 5e-4; for any σ_θ ≤ 1e-3 below 8.2e-11), a perturbation of the drawn slope far below its own
-// single-precision rounding (a relative 6e-8 of δ). kFull: a batch of samples only (no padding
-// lanes), whose weights are all 1 and need no multiplication.
+// cos δ, sin δ by their series to δ⁴ and δ⁵ (docs/method.md: exact to rounding for |δ| < 6e-3).
+// kFull: a batch of samples only (no padding lanes), whose weights are all 1 and need no
+// multiplication.
 template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
 [[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
                                              const double* noise, Lanes* lanes,
@@ -265,8 +263,8 @@ template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma,
     // The step.
     const double d = noise[l];
     const double d2 = d * d;
-    const double cos_d = MulAdd<kFma>(-0.5, d2, 1.0);
-    const double sin_d = MulAdd<kFma>(d * d2, -1.0 / 6.0, d);
+    const double cos_d = MulAdd<kFma>(d2, MulAdd<kFma>(d2, 1.0 / 24.0, -0.5), 1.0);
+    const double sin_d = MulAdd<kFma>(d * d2, MulAdd<kFma>(d2, 1.0 / 120.0, -1.0 / 6.0), d);
     // k (F_r + m g sin θ) of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
     // R cos(θ + δ) + G sin(θ + δ) = cos δ (R c + G s) + sin δ (G c − R s), with R = C_roll m g
     // (the lane's), G = m g, c = cos θ_i, s = sin θ_i.

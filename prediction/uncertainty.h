@@ -58,10 +58,12 @@
 
 namespace longhaul::prediction {
 
-// Samples per batch: the SIMD lanes of the Monte Carlo's integrator (32 doubles, four AVX-512
-// registers per quantity: four independent chains per instruction stream, and the sums over the
-// lanes per grid point shared by 32 samples; 30 % faster than 16 lanes, 64 is slower again).
-inline constexpr std::size_t kMonteCarloLanes = 32;
+// Samples per batch: the SIMD lanes of the Monte Carlo's integrator (64 doubles: 16 AVX2 or 8
+// AVX-512 registers per quantity, the step a loop over them; the sums over the lanes and the
+// per-step set-up shared by 64 samples: 3 % fewer instructions than 32 lanes in callgrind and 5–20
+// % less CPU time on AVX2 (docs/benchmarks.md, issue 15; in issue 8, before the step became one
+// loop, 32 had been 30 % faster than 16 and 64 slower again on AVX-512).
+inline constexpr std::size_t kMonteCarloLanes = 64;
 
 // The version of the Monte Carlo's batch integrator that the run-time dispatch picks on this CPU
 // (prediction/monte_carlo.cc): "x86-64-v4 (avx512, fma)", "avx2, fma" or "baseline (the build's

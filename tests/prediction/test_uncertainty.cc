@@ -183,7 +183,8 @@ class MonteCarloSamples : public ::testing::TestWithParam<Case> {};
 // division per step, the slope's cos and sin by the angle sum) against PredictThesisForm on
 // SampleClosedLoop/SamplePlan. They differ by rounding only: 1e-9 relative on v and τ is 10⁶
 // times the rounding of one step and far below any difference of the model (a missing term of
-// the grade force moves v by 1e-3 within 100 m). 37 samples: a full batch of 32 and a partial one.
+// the grade force moves v by 1e-3 within 100 m). kMonteCarloLanes + 5 samples: a full batch and a
+// partial one (the two instantiations of the batch, with and without weights).
 // Each case runs twice, with the version the CPU's dispatch picks (with FMA on AVX2 and AVX-512
 // machines) and with the baseline version, which rounds the dynamics differently: each is held
 // to the same bound against the same reference, never to the other's bits.
@@ -195,13 +196,13 @@ TEST_P(MonteCarloSamples, EachSampleIsTheThesisFormWithItsPerturbations) {
   start.v = plan.vlim.front() - 1.0;
   start.I = IntegratorFromPower(loop, 1.5e5, 1.0);
   MonteCarloOptions options;
-  options.samples = 37;
+  options.samples = kMonteCarloLanes + 5;
   options.seed = 11;
   options.saturation = GetParam().saturation;
   options.baseline_version = GetParam().baseline_version;
   const MonteCarloResult mc = RunMonteCarlo(plan, loop, start, {}, options);
   ASSERT_TRUE(mc.ok()) << mc.message;
-  ASSERT_EQ(mc.final_v.size(), 37u);
+  ASSERT_EQ(mc.final_v.size(), kMonteCarloLanes + 5);
   if (options.baseline_version) {
     EXPECT_EQ(mc.instruction_set, "baseline (the build's -march, no fma)");
   } else {
@@ -270,7 +271,8 @@ TEST_P(MonteCarloVersions, SameSeedSameBytesWhateverTheThreads) {
   InitialState start;
   start.v = plan.vlim.front();
   MonteCarloOptions options;
-  options.samples = 1000;  // 32 batches, 8 chunks: every thread count splits them differently
+  // 8 chunks of 4 batches: every thread count splits them differently.
+  options.samples = 32 * kMonteCarloLanes;
   options.seed = 3;
   options.threads = 1;
   options.baseline_version = GetParam();
@@ -304,7 +306,7 @@ TEST(MonteCarlo, ReportsProgressInTenths) {
   InitialState start;
   start.v = plan.vlim.front();
   MonteCarloOptions options;
-  options.samples = 5000;  // 40 chunks of 128
+  options.samples = 5000;  // 20 chunks of 256 (4 batches of 64)
   std::vector<std::size_t> done;
   options.progress = [&](std::size_t samples, std::size_t total) {
     EXPECT_EQ(total, 5000u);
@@ -312,7 +314,7 @@ TEST(MonteCarlo, ReportsProgressInTenths) {
   };
   ASSERT_TRUE(RunMonteCarlo(plan, loop, start, {}, options).ok());
   ASSERT_EQ(done.size(), 10u);
-  EXPECT_EQ(done.front(), 512u);  // 4 chunks
+  EXPECT_EQ(done.front(), 512u);  // 2 chunks
   EXPECT_EQ(done.back(), 5000u);
   EXPECT_TRUE(std::is_sorted(done.begin(), done.end()));
 }
