@@ -2,14 +2,14 @@
 //
 // Layout. A batch is kMonteCarloLanes consecutive samples; every per-sample quantity is an array
 // over the lanes and every loop over the lanes is branch-free, so the compiler turns it into SIMD
-// instructions (a clone per instruction set, picked at load time). Batches are grouped into
-// chunks of kChunkBatches; worker threads take chunks in order from an atomic counter, sum their
-// rows into their own accumulator and add it into the result in chunk order. Every sum therefore
-// runs in the same order whatever the number of threads, and so the result is the same to the bit.
+// instructions (a version per instruction set, picked at run time: ChooseVersion). Batches are
+// grouped into chunks of kChunkBatches; worker threads take chunks in order, sum their rows into an
+// accumulator of their own and the accumulators are added into the result in chunk order. Every
+// sum therefore runs in the same order whatever the number of threads, and so the result is the
+// same to the bit (for one version: the versions with FMA round differently from the baseline).
 // Sums are of the deviations from the nominal trajectory (v − v_nom, τ − τ_nom), which keeps the
 // one-pass variance free of cancellation.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -651,26 +651,44 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   result.threads = threads;
   result.samples = options.samples;
 
-  // Everything the workers write is allocated here.
+  // Everything the workers write is allocated here. The chunks' row sums go into accumulators
+  // from a pool of threads + 2: a worker takes one before it takes a chunk number, fills it, and
+  // leaves it ready; whoever leaves a chunk ready adds every ready chunk into `total` in chunk
+  // order and returns their accumulators to the pool. So the sums keep their order (the same bytes
+  // for any number of threads) while a worker may run up to two chunks ahead of a slower one
+  // instead of waiting for it at every chunk. (A worker holding a chunk number always holds an
+  // accumulator, so the earliest unmerged chunk is always being computed: no deadlock.)
   std::vector<double> final_v(padded), final_tau(padded), v_min(padded);
   Accumulator total;
   total.Resize(rows);
-  std::vector<Accumulator> local(static_cast<std::size_t>(threads));
-  for (Accumulator& a : local) a.Resize(rows);
+  const std::size_t pool_size = static_cast<std::size_t>(threads) + 2;
+  std::vector<Accumulator> accumulators(pool_size);
+  for (Accumulator& a : accumulators) a.Resize(rows);
+  std::vector<std::size_t> free_accumulators(pool_size);
+  for (std::size_t k = 0; k < pool_size; ++k) free_accumulators[k] = k;
+  constexpr std::size_t kNotReady = static_cast<std::size_t>(-1);
+  std::vector<std::size_t> ready(chunks, kNotReady);  // the accumulator of a computed chunk
   std::vector<BatchScratch> scratch(static_cast<std::size_t>(threads));
 
   const Version version = options.baseline_version ? Version::kBaseline : ChooseVersion();
   result.instruction_set = VersionName(version);
   const BatchFunction batch = ChooseBatch(loop.model, options.saturation, version);
-  std::atomic<std::size_t> next_chunk{0};
-  std::size_t merged = 0;  // chunks added into `total`, in order
+  std::size_t next_chunk = 0;  // under `mutex`
+  std::size_t merged = 0;      // chunks added into `total`, in order
   std::mutex mutex;
-  std::condition_variable merged_changed;
+  std::condition_variable pool_changed;
   auto work = [&](std::size_t worker) {
-    Accumulator& accumulator = local[worker];
     for (;;) {
-      const std::size_t chunk = next_chunk.fetch_add(1);
-      if (chunk >= chunks) return;
+      std::size_t slot, chunk;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        pool_changed.wait(lock, [&] { return !free_accumulators.empty() || next_chunk >= chunks; });
+        if (next_chunk >= chunks) return;
+        slot = free_accumulators.back();
+        free_accumulators.pop_back();
+        chunk = next_chunk++;
+      }
+      Accumulator& accumulator = accumulators[slot];
       accumulator.Zero();
       const std::size_t end = std::min(batches, (chunk + 1) * kChunkBatches);
       for (std::size_t b = chunk * kChunkBatches; b < end; ++b) {
@@ -679,18 +697,21 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
               &v_min[first]);
       }
       std::unique_lock<std::mutex> lock(mutex);
-      merged_changed.wait(lock, [&] { return merged == chunk; });
-      total.Add(accumulator);
-      ++merged;
-      if (options.progress) {
-        // Every tenth of the chunks (and the last): the samples merged so far.
-        const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
-        if (merged % tenth == 0 || merged == chunks) {
-          options.progress(std::min(options.samples, merged * kChunkBatches * kLanes),
-                           options.samples);
+      ready[chunk] = slot;
+      while (merged < chunks && ready[merged] != kNotReady) {
+        total.Add(accumulators[ready[merged]]);
+        free_accumulators.push_back(ready[merged]);
+        ++merged;
+        if (options.progress) {
+          // Every tenth of the chunks (and the last): the samples merged so far.
+          const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
+          if (merged % tenth == 0 || merged == chunks) {
+            options.progress(std::min(options.samples, merged * kChunkBatches * kLanes),
+                             options.samples);
+          }
         }
       }
-      merged_changed.notify_all();
+      pool_changed.notify_all();
     }
   };
   std::vector<std::thread> pool;
