@@ -427,7 +427,16 @@ enum class Version { kV4, kAvx2Fma, kBaseline };
 Version ChooseVersion() {
   static const Version version = [] {
     __builtin_cpu_init();
-    if (__builtin_cpu_supports("x86-64-v4")) return Version::kV4;
+#if defined(__clang__)
+    // clang (14, the fuzz build's) knows no architecture levels here: x86-64-v4's AVX-512 subsets
+    // (every CPU that has them has the rest of x86-64-v4).
+    const bool v4 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                    __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
+                    __builtin_cpu_supports("avx512vl");
+#else
+    const bool v4 = __builtin_cpu_supports("x86-64-v4");
+#endif
+    if (v4) return Version::kV4;
     if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Version::kAvx2Fma;
     return Version::kBaseline;
   }();
