@@ -189,7 +189,7 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
 }
 
 // a·b + c: fused (one rounding) in the instantiations for the instruction sets with FMA, which
-// only the dispatcher's x86-64-v3 and x86-64-v4 versions use; two roundings in the baseline one.
+// only the AVX2 + FMA and x86-64-v4 versions use; two roundings in the baseline one.
 // The file is built with -ffp-contract=off, so nothing else is fused: the draws (counter_normal.h)
 // are the same bits in every version, and only the dynamics' rounding differs between them.
 template <bool kFma>
