@@ -4,9 +4,11 @@
 //   cpu_model       /proc/cpuinfo's "model name"
 //   cpu_simd        which of AVX-512F, AVX2 and FMA the CPU has
 //   build_isa       what the project's code was compiled for (-march; baseline x86-64 = SSE2)
-//   clones_isa      the clone that the run-time dispatch (target_clones: the Monte Carlo's
-//                   x86-64-v4 | avx2 | default, the fast integrator's avx512f | avx2 | default)
-//                   picks on this CPU, by the resolver's rule: the highest level supported
+//   clones_isa      the clone that the run-time dispatch (the Monte Carlo's x86-64-v4 |
+//                   avx2 (+ fma since issue 15's session 5) | baseline, the fast integrator's
+//                   target_clones avx512f | avx2 | default) picks on this CPU: the highest level
+//                   supported (bench_uncertainty adds monte_carlo_isa, the Monte Carlo's own
+//                   dispatcher's answer)
 #include <benchmark/benchmark.h>
 
 #include <fstream>
