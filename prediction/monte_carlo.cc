@@ -2,14 +2,14 @@
 //
 // Layout. A batch is kMonteCarloLanes consecutive samples; every per-sample quantity is an array
 // over the lanes and every loop over the lanes is branch-free, so the compiler turns it into SIMD
-// instructions (a clone per instruction set, picked at load time). Batches are grouped into
-// chunks of kChunkBatches; worker threads take chunks in order from an atomic counter, sum their
-// rows into their own accumulator and add it into the result in chunk order. Every sum therefore
-// runs in the same order whatever the number of threads, and so the result is the same to the bit.
+// instructions (a version per instruction set, picked at run time: ChooseVersion). Batches are
+// grouped into chunks of kChunkBatches; worker threads take chunks in order, sum their rows into an
+// accumulator of their own and the accumulators are added into the result in chunk order. Every
+// sum therefore runs in the same order whatever the number of threads, and so the result is the
+// same to the bit (for one version: the versions with FMA round differently from the baseline).
 // Sums are of the deviations from the nominal trajectory (v − v_nom, τ − τ_nom), which keeps the
 // one-pass variance free of cancellation.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -27,7 +27,7 @@ namespace longhaul::prediction {
 namespace {
 
 constexpr std::size_t kLanes = kMonteCarloLanes;
-constexpr std::size_t kChunkBatches = 4;  // 128 samples per chunk
+constexpr std::size_t kChunkBatches = 4;  // 256 samples per chunk
 constexpr std::size_t kNoiseBlock = 32;   // grid steps whose δθ are drawn at once (even)
 constexpr std::size_t kBlockPairs = kNoiseBlock / 2;
 // Draw indices of a sample's stream (uncertainty.h).
@@ -45,6 +45,8 @@ struct Kernel {
   double weight = 0.0;  // m g [N]
   double half_rho = 0.0;
   double CdAf = 0.0, C_roll = 0.0, W = 0.0, v0 = 0.0, I0 = 0.0;
+  // The step's constants with ds folded in (StepLanes): ds/(m + J/r²), ds·K_i, ds/K_b.
+  double step_over_mass = 0.0, step_Ki = 0.0, step_inverse_Kb = 0.0;
   UncertaintyDeviations deviation;  // with I already in the driver's unit
   double ds = 1.0;
   std::size_t steps = 0;
@@ -85,25 +87,56 @@ template <std::size_t kCount>
     HalvesSum<kCount / 2>(half, sum);
   }
 }
-[[gnu::always_inline]] inline double LaneSum(const double* x) {
+// (Out-parameters, not return values, for the 4-lane vectors: GCC warns that returning one changes
+// the ABI between the versions; everything here is inlined.)
+[[gnu::always_inline]] inline void LaneVectorSum(const double* x, Double4* sum) {
   static_assert(kLanes >= 4 && (kLanes & (kLanes - 1)) == 0, "the tree needs a power of two");
   Double4 v[kLanes / 4];
   std::memcpy(v, x, sizeof v);
+  HalvesSum<kLanes / 4>(v, sum);
+}
+// The same tree over the squares x_l².
+[[gnu::always_inline]] inline void LaneVectorSumOfSquares(const double* x, Double4* sum) {
+  Double4 v[kLanes / 4];
+  std::memcpy(v, x, sizeof v);
+  for (Double4& vector : v) vector *= vector;
+  HalvesSum<kLanes / 4>(v, sum);
+}
+[[gnu::always_inline]] inline double LaneSum(const double* x) {
   Double4 sum;
-  HalvesSum<kLanes / 4>(v, &sum);
+  LaneVectorSum(x, &sum);
   return (sum[0] + sum[2]) + (sum[1] + sum[3]);
+}
+// LaneSum of a, a², b and b² in the same order (the squares rounded before they are summed, as
+// a row's a·a would be), the last two levels for all four at once: (x_0 + x_2, x_1 + x_3) of a and
+// a² side by side, and of b and b², then the pairs interleaved and added (3 + 3 vector
+// instructions instead of 4 × 3 scalar ones). The squares are taken here rather than in the
+// step's loop, which then stores two quantities fewer. Writes (Σa, Σb, Σa², Σb²).
+[[gnu::always_inline]] inline void LaneSums(const double* a, const double* b, Double4* sums) {
+  Double4 va, vb, vc, vd;
+  LaneVectorSum(a, &va);
+  LaneVectorSumOfSquares(a, &vb);
+  LaneVectorSum(b, &vc);
+  LaneVectorSumOfSquares(b, &vd);
+  const Double4 ab = __builtin_shufflevector(va, vb, 0, 1, 4, 5) +
+                     __builtin_shufflevector(va, vb, 2, 3, 6, 7);  // a0+a2, a1+a3, b0+b2, b1+b3
+  const Double4 cd =
+      __builtin_shufflevector(vc, vd, 0, 1, 4, 5) + __builtin_shufflevector(vc, vd, 2, 3, 6, 7);
+  *sums = __builtin_shufflevector(ab, cd, 0, 4, 2, 6) + __builtin_shufflevector(ab, cd, 1, 5, 3, 7);
 }
 
 // The state of the batch's lanes and the per-sample constants.
 struct alignas(64) Lanes {
   double v[kLanes], I[kLanes], power_out[kLanes];
+  // C_roll m g and −½ ρ CdAf of the lane, times ds/(m + J/r²) (the step's factor, folded in).
   double rolling[kLanes], air[kLanes], wind[kLanes];
   double weight[kLanes];  // 1 for a sample of the run, 0 for the padding of the last batch
   double v_min[kLanes];
   std::uint64_t key[kLanes];
-  // A row's terms of the sums, per lane (StepLanes): beside the state, so that one pointer and
-  // fixed offsets address everything the step's loop reads and writes.
-  double dv[kLanes], dv2[kLanes], dtau[kLanes], dtau2[kLanes], saturated[kLanes];
+  // A row's terms of the sums, per lane (StepLanes; their squares are taken by LaneSums): beside
+  // the state, so that one pointer and fixed offsets address everything the step's loop reads and
+  // writes.
+  double dv[kLanes], dtau[kLanes], saturated[kLanes];
 };
 
 // Accumulates row `row` (state v, I; torque from power_out) and returns nothing; `power`,
@@ -155,26 +188,45 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
   }
 }
 
+// a·b + c: fused (one rounding) in the instantiations for the instruction sets with FMA, which
+// only the AVX2 + FMA and x86-64-v4 versions use; two roundings in the baseline one.
+// The file is built with -ffp-contract=off, so nothing else is fused: the draws (counter_normal.h)
+// are the same bits in every version, and only the dynamics' rounding differs between them.
+template <bool kFma>
+[[gnu::always_inline]] inline double MulAdd(double a, double b, double c) {
+  if constexpr (kFma) {
+    return __builtin_fma(a, b, c);
+  } else {
+    return a * b + c;
+  }
+}
+
 // Row i and the step from s_i to s_{i+1}, for every lane, in one loop (one pass over the lanes'
 // state, which stays in registers from the row's sums to the step): the row's power, torque and
 // deviations from the nominal, their lane sums into the accumulator, then (5.2) and the driver's
 // integrator by an Euler step of ds with the slope θ_i + δ (δ from `noise`).
-template <models::DriverModel kModel, models::Saturation kSaturation>
+//   v_{i+1} = v + (1/v)·(k p_sat/v − k (R cos(θ+δ) + G sin(θ+δ)) − k A (v − W)²),  k = ds/(m+J/r²)
+// with k folded into the lane's R = C_roll m g and A = ½ρ CdAf and into the step's G = m g, and
+// cos δ, sin δ by their series to δ⁴ and δ⁵ (docs/method.md: exact to rounding for |δ| < 6e-3).
+// kFull: a batch of samples only (no padding lanes), whose weights are all 1 and need no
+// multiplication.
+template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
 [[gnu::always_inline]] inline void StepLanes(const Kernel& kernel, std::size_t i,
                                              const double* noise, Lanes* lanes,
                                              Accumulator* accumulator) {
   double* const dv = lanes->dv;
-  double* const dv2 = lanes->dv2;
   double* const dtau = lanes->dtau;
-  double* const dtau2 = lanes->dtau2;
   double* const saturated = lanes->saturated;
   const double v_limit = kernel.vlim[i];
   const double v_nominal = kernel.v_nominal[i];
   const double tau_nominal = kernel.tau_nominal[i];
   const double c = kernel.cos_theta[i];
   const double s = kernel.sin_theta[i];
-  const double weight_s = kernel.weight * s;
-  const double weight_c = kernel.weight * c;
+  const double weight_s = kernel.step_over_mass * kernel.weight * s;
+  const double weight_c = kernel.step_over_mass * kernel.weight * c;
+  const double Kp = kernel.Kp, Ki = kernel.Ki, pmax = kernel.pmax, r_wheel = kernel.r_wheel;
+  const double step_over_mass = kernel.step_over_mass, ds = kernel.ds;
+  const double step_Ki = kernel.step_Ki, step_inverse_Kb = kernel.step_inverse_Kb;
   // The smooth saturation's atan is a library call, which would keep the whole loop scalar: it
   // gets a loop of its own (LanePowers).
   double smooth_error[kLanes], smooth_power[kLanes], smooth_saturated[kLanes];
@@ -186,69 +238,79 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     const double v = lanes->v[l];
     const double error = v_limit - v;
     const double power = kModel == models::DriverModel::kModel1
-                             ? kernel.Kp * error + kernel.Ki * lanes->I[l]
-                             : kernel.Kp * error + lanes->I[l];
+                             ? MulAdd<kFma>(Kp, error, Ki * lanes->I[l])
+                             : MulAdd<kFma>(Kp, error, lanes->I[l]);
     double saturated_power;
     if constexpr (kSaturation == models::Saturation::kHard) {
-      saturated_power = std::min(std::max(power, -kernel.pmax), kernel.pmax);
+      saturated_power = std::min(std::max(power, -pmax), pmax);
     } else {
       saturated_power = smooth_saturated[l];
     }
     const double iv = 1.0 / v;
     // The row: τ from the power the truck had arriving here (AccumulateRow's sums).
-    const double tau = lanes->power_out[l] * kernel.r_wheel * iv;
-    const double weight = lanes->weight[l];
-    const double a = (v - v_nominal) * weight;
-    const double b = (tau - tau_nominal) * weight;
-    dv[l] = a;
-    dv2[l] = a * a;
-    dtau[l] = b;
-    dtau2[l] = b * b;
-    const bool at_limit = power >= kernel.pmax || power <= -kernel.pmax;
-    saturated[l] = at_limit ? weight : 0.0;
+    const double tau = lanes->power_out[l] * r_wheel * iv;
+    const double at_limit_power = std::abs(power);
+    if constexpr (kFull) {
+      dv[l] = v - v_nominal;
+      dtau[l] = tau - tau_nominal;
+      saturated[l] = at_limit_power >= pmax ? 1.0 : 0.0;
+    } else {
+      const double weight = lanes->weight[l];
+      dv[l] = (v - v_nominal) * weight;
+      dtau[l] = (tau - tau_nominal) * weight;
+      saturated[l] = at_limit_power >= pmax ? weight : 0.0;
+    }
     // The step.
     const double d = noise[l];
     const double d2 = d * d;
-    const double cos_d = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-    const double sin_d = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-    // F_r + m g sin θ of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
+    const double cos_d = MulAdd<kFma>(d2, MulAdd<kFma>(d2, 1.0 / 24.0, -0.5), 1.0);
+    const double sin_d = MulAdd<kFma>(d * d2, MulAdd<kFma>(d2, 1.0 / 120.0, -1.0 / 6.0), d);
+    // k (F_r + m g sin θ) of (2.1) at θ + δ by the angle sum, gathered by cos δ and sin δ:
     // R cos(θ + δ) + G sin(θ + δ) = cos δ (R c + G s) + sin δ (G c − R s), with R = C_roll m g
     // (the lane's), G = m g, c = cos θ_i, s = sin θ_i.
     const double rolling = lanes->rolling[l];
-    const double grade = cos_d * (rolling * c + weight_s) + sin_d * (weight_c - rolling * s);
+    const double grade = MulAdd<kFma>(cos_d, MulAdd<kFma>(rolling, c, weight_s),
+                                      sin_d * MulAdd<kFma>(-rolling, s, weight_c));
     const double relative_air = v - lanes->wind[l];
-    // (5.2) with p_sat.
-    const double dv_ds =
-        (saturated_power * iv - grade - lanes->air[l] * relative_air * relative_air) * iv *
-        kernel.inverse_mass;
-    double dI_ds;
+    // (5.2) with p_sat, times ds.
+    const double force = MulAdd<kFma>(step_over_mass * saturated_power, iv, -grade);
+    const double v_next =
+        MulAdd<kFma>(MulAdd<kFma>(lanes->air[l] * relative_air, relative_air, force), iv, v);
+    double I_next;
     if constexpr (kModel == models::DriverModel::kModel1) {
       // (4.4)/v: integrate only while unsaturated.
-      const bool free = power < kernel.pmax && power > -kernel.pmax;
-      dI_ds = (free ? error : 0.0) * iv;
+      const bool free = at_limit_power < pmax;
+      I_next = MulAdd<kFma>((free ? ds * error : 0.0), iv, lanes->I[l]);
     } else {
       // (5.6): back-calculation.
-      dI_ds = (kernel.Ki * error + (saturated_power - power) * kernel.inverse_Kb) * iv;
+      I_next =
+          MulAdd<kFma>(MulAdd<kFma>(step_Ki, error, (saturated_power - power) * step_inverse_Kb),
+                       iv, lanes->I[l]);
     }
-    const double v_next = v + kernel.ds * dv_ds;
     lanes->v[l] = v_next;
-    lanes->I[l] = lanes->I[l] + kernel.ds * dI_ds;
+    lanes->I[l] = I_next;
     lanes->power_out[l] = saturated_power;
     lanes->v_min[l] = std::min(lanes->v_min[l], v_next);
   }
-  accumulator->dv[i] += LaneSum(dv);
-  accumulator->dv2[i] += LaneSum(dv2);
-  accumulator->dtau[i] += LaneSum(dtau);
-  accumulator->dtau2[i] += LaneSum(dtau2);
+  Double4 sums;
+  LaneSums(dv, dtau, &sums);
+  accumulator->dv[i] += sums[0];
+  accumulator->dv2[i] += sums[2];
+  accumulator->dtau[i] += sums[1];
+  accumulator->dtau2[i] += sums[3];
   accumulator->flagged[i] += LaneSum(saturated);
 }
 
 // One batch: samples first..first + kLanes − 1 over the whole plan.
-template <models::DriverModel kModel, models::Saturation kSaturation>
-[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& kernel, std::uint64_t first,
-                                                      BatchScratch* scratch,
+template <models::DriverModel kModel, models::Saturation kSaturation, bool kFma, bool kFull>
+[[gnu::always_inline]] inline void IntegrateBatchImpl(const Kernel& shared_kernel,
+                                                      std::uint64_t first, BatchScratch* scratch,
                                                       Accumulator* accumulator, double* final_v,
                                                       double* final_tau, double* v_min) {
+  // A copy on this stack frame: the accumulator's stores cannot alias it, so the compiler keeps
+  // the constants (and the plan's pointers) out of the per-step set-up instead of reloading and
+  // re-broadcasting them at every step.
+  const Kernel kernel = shared_kernel;
   Lanes lanes;
   for (std::size_t l = 0; l < kLanes; ++l) {
     const std::uint64_t sample = first + l;
@@ -257,8 +319,10 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
     for (std::uint64_t pair = 0; pair < 3; ++pair) {
       NormalPair(lanes.key[l], pair, &z[2 * pair], &z[2 * pair + 1]);
     }
-    lanes.air[l] = kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]);
-    lanes.rolling[l] = kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]);
+    lanes.air[l] =
+        -kernel.step_over_mass * (kernel.half_rho * (kernel.CdAf + kernel.deviation.CdAf * z[0]));
+    lanes.rolling[l] =
+        kernel.step_over_mass * (kernel.weight * (kernel.C_roll + kernel.deviation.C_roll * z[1]));
     lanes.wind[l] = kernel.W + kernel.deviation.W * z[2];
     lanes.v[l] = kernel.v0 + kernel.deviation.v * z[3];
     lanes.I[l] = kernel.I0 + kernel.deviation.I * z[4];
@@ -303,7 +367,8 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
                                         saturated_power);
         for (std::size_t l = 0; l < kLanes; ++l) lanes.power_out[l] = saturated_power[l];
       }
-      StepLanes<kModel, kSaturation>(kernel, i, scratch->noise[j], &lanes, accumulator);
+      StepLanes<kModel, kSaturation, kFma, kFull>(kernel, i, scratch->noise[j], &lanes,
+                                                  accumulator);
     }
   }
   // The last row, s_n: its power for the saturation count and, with no step, row 0's torque.
@@ -324,23 +389,91 @@ template <models::DriverModel kModel, models::Saturation kSaturation>
 using BatchFunction = void (*)(const Kernel&, std::uint64_t, BatchScratch*, Accumulator*, double*,
                                double*, double*);
 
-#define LONGHAUL_BATCH_CLONE(NAME, MODEL, SATURATION)                                              \
-  __attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void NAME(                   \
-      const Kernel& kernel, std::uint64_t first, BatchScratch* scratch, Accumulator* accumulator,  \
-      double* final_v, double* final_tau, double* v_min) {                                         \
-    IntegrateBatchImpl<MODEL, SATURATION>(kernel, first, scratch, accumulator, final_v, final_tau, \
-                                          v_min);                                                  \
+// The batch functions, one per driver model, saturation and instruction set: x86-64-v4
+// (AVX-512, FMA), AVX2 with FMA (x86-64-v3's vector part), and the build's own target (the x86-64
+// baseline, SSE2, unless LONGHAUL_MARCH says otherwise; never fused).
+// The first two fuse the dynamics' a·b + c (MulAdd); the draws are the same bits in all three.
+// Each picks the full-batch instantiation (no padding lanes: no weights) where it can.
+#define LONGHAUL_BATCH_VERSION(NAME, ATTRIBUTE, MODEL, SATURATION, FMA)                      \
+  ATTRIBUTE void NAME(const Kernel& kernel, std::uint64_t first, BatchScratch* scratch,      \
+                      Accumulator* accumulator, double* final_v, double* final_tau,          \
+                      double* v_min) {                                                       \
+    if (first + kLanes <= kernel.samples) {                                                  \
+      IntegrateBatchImpl<MODEL, SATURATION, FMA, true>(kernel, first, scratch, accumulator,  \
+                                                       final_v, final_tau, v_min);           \
+    } else {                                                                                 \
+      IntegrateBatchImpl<MODEL, SATURATION, FMA, false>(kernel, first, scratch, accumulator, \
+                                                        final_v, final_tau, v_min);          \
+    }                                                                                        \
   }
-LONGHAUL_BATCH_CLONE(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
-LONGHAUL_BATCH_CLONE(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
-LONGHAUL_BATCH_CLONE(BatchModel1Smooth, models::DriverModel::kModel1, models::Saturation::kSmooth)
-LONGHAUL_BATCH_CLONE(BatchModel2Smooth, models::DriverModel::kModel2, models::Saturation::kSmooth)
-#undef LONGHAUL_BATCH_CLONE
+#define LONGHAUL_BATCH_VERSIONS(NAME, MODEL, SATURATION)                                         \
+  LONGHAUL_BATCH_VERSION(NAME##V4, __attribute__((target("arch=x86-64-v4"))), MODEL, SATURATION, \
+                         true)                                                                   \
+  LONGHAUL_BATCH_VERSION(NAME##Avx2Fma, __attribute__((target("avx2,fma"))), MODEL, SATURATION,  \
+                         true)                                                                   \
+  LONGHAUL_BATCH_VERSION(NAME##Baseline, , MODEL, SATURATION, false)
+LONGHAUL_BATCH_VERSIONS(BatchModel1Hard, models::DriverModel::kModel1, models::Saturation::kHard)
+LONGHAUL_BATCH_VERSIONS(BatchModel2Hard, models::DriverModel::kModel2, models::Saturation::kHard)
+LONGHAUL_BATCH_VERSIONS(BatchModel1Smooth, models::DriverModel::kModel1,
+                        models::Saturation::kSmooth)
+LONGHAUL_BATCH_VERSIONS(BatchModel2Smooth, models::DriverModel::kModel2,
+                        models::Saturation::kSmooth)
+#undef LONGHAUL_BATCH_VERSIONS
+#undef LONGHAUL_BATCH_VERSION
 
-BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturation) {
+enum class Version { kV4, kAvx2Fma, kBaseline };
+
+// The dispatcher's rule: the highest of the three that the CPU runs.
+Version ChooseVersion() {
+  static const Version version = [] {
+    __builtin_cpu_init();
+#if defined(__clang__)
+    // clang (14, the fuzz build's) knows no architecture levels here: x86-64-v4's AVX-512 subsets
+    // (every CPU that has them has the rest of x86-64-v4).
+    const bool v4 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                    __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
+                    __builtin_cpu_supports("avx512vl");
+#else
+    const bool v4 = __builtin_cpu_supports("x86-64-v4");
+#endif
+    if (v4) return Version::kV4;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Version::kAvx2Fma;
+    return Version::kBaseline;
+  }();
+  return version;
+}
+
+const char* VersionName(Version version) {
+  switch (version) {
+    case Version::kV4:
+      return "x86-64-v4 (avx512, fma)";
+    case Version::kAvx2Fma:
+      return "avx2, fma";
+    default:
+      return "baseline (the build's -march, no fma)";
+  }
+}
+
+BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturation,
+                          Version version) {
   const bool first = model == models::DriverModel::kModel1;
-  if (saturation == models::Saturation::kHard) return first ? BatchModel1Hard : BatchModel2Hard;
-  return first ? BatchModel1Smooth : BatchModel2Smooth;
+  const bool hard = saturation == models::Saturation::kHard;
+  const int which = (first ? 0 : 1) + (hard ? 0 : 2);
+  static constexpr BatchFunction kV4[] = {BatchModel1HardV4, BatchModel2HardV4, BatchModel1SmoothV4,
+                                          BatchModel2SmoothV4};
+  static constexpr BatchFunction kAvx2Fma[] = {BatchModel1HardAvx2Fma, BatchModel2HardAvx2Fma,
+                                               BatchModel1SmoothAvx2Fma, BatchModel2SmoothAvx2Fma};
+  static constexpr BatchFunction kBaseline[] = {BatchModel1HardBaseline, BatchModel2HardBaseline,
+                                                BatchModel1SmoothBaseline,
+                                                BatchModel2SmoothBaseline};
+  switch (version) {
+    case Version::kV4:
+      return kV4[which];
+    case Version::kAvx2Fma:
+      return kAvx2Fma[which];
+    default:
+      return kBaseline[which];
+  }
 }
 
 MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
@@ -350,6 +483,8 @@ MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::st
 }
 
 }  // namespace
+
+const char* MonteCarloInstructionSet() { return VersionName(ChooseVersion()); }
 
 bool MonteCarloOptions::IsValid(std::string* why) const {
   auto fail = [why](const std::string& message) {
@@ -493,6 +628,9 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   kernel.pmax = loop.driver.pmax;
   kernel.smoothness = loop.driver.smoothness;
   kernel.inverse_mass = 1.0 / models::EquivalentMass(loop.truck);
+  kernel.step_over_mass = plan.ds * kernel.inverse_mass;
+  kernel.step_Ki = plan.ds * loop.driver.Ki;
+  kernel.step_inverse_Kb = plan.ds * kernel.inverse_Kb;
   kernel.r_wheel = loop.truck.r_wheel;
   kernel.weight = loop.truck.m * loop.truck.g;
   kernel.half_rho = 0.5 * loop.truck.rho_a;
@@ -522,24 +660,44 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   result.threads = threads;
   result.samples = options.samples;
 
-  // Everything the workers write is allocated here.
+  // Everything the workers write is allocated here. The chunks' row sums go into accumulators
+  // from a pool of threads + 2: a worker takes one before it takes a chunk number, fills it, and
+  // leaves it ready; whoever leaves a chunk ready adds every ready chunk into `total` in chunk
+  // order and returns their accumulators to the pool. So the sums keep their order (the same bytes
+  // for any number of threads) while a worker may run up to two chunks ahead of a slower one
+  // instead of waiting for it at every chunk. (A worker holding a chunk number always holds an
+  // accumulator, so the earliest unmerged chunk is always being computed: no deadlock.)
   std::vector<double> final_v(padded), final_tau(padded), v_min(padded);
   Accumulator total;
   total.Resize(rows);
-  std::vector<Accumulator> local(static_cast<std::size_t>(threads));
-  for (Accumulator& a : local) a.Resize(rows);
+  const std::size_t pool_size = static_cast<std::size_t>(threads) + 2;
+  std::vector<Accumulator> accumulators(pool_size);
+  for (Accumulator& a : accumulators) a.Resize(rows);
+  std::vector<std::size_t> free_accumulators(pool_size);
+  for (std::size_t k = 0; k < pool_size; ++k) free_accumulators[k] = k;
+  constexpr std::size_t kNotReady = static_cast<std::size_t>(-1);
+  std::vector<std::size_t> ready(chunks, kNotReady);  // the accumulator of a computed chunk
   std::vector<BatchScratch> scratch(static_cast<std::size_t>(threads));
 
-  const BatchFunction batch = ChooseBatch(loop.model, options.saturation);
-  std::atomic<std::size_t> next_chunk{0};
-  std::size_t merged = 0;  // chunks added into `total`, in order
+  const Version version = options.baseline_version ? Version::kBaseline : ChooseVersion();
+  result.instruction_set = VersionName(version);
+  const BatchFunction batch = ChooseBatch(loop.model, options.saturation, version);
+  std::size_t next_chunk = 0;  // under `mutex`
+  std::size_t merged = 0;      // chunks added into `total`, in order
   std::mutex mutex;
-  std::condition_variable merged_changed;
+  std::condition_variable pool_changed;
   auto work = [&](std::size_t worker) {
-    Accumulator& accumulator = local[worker];
     for (;;) {
-      const std::size_t chunk = next_chunk.fetch_add(1);
-      if (chunk >= chunks) return;
+      std::size_t slot, chunk;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        pool_changed.wait(lock, [&] { return !free_accumulators.empty() || next_chunk >= chunks; });
+        if (next_chunk >= chunks) return;
+        slot = free_accumulators.back();
+        free_accumulators.pop_back();
+        chunk = next_chunk++;
+      }
+      Accumulator& accumulator = accumulators[slot];
       accumulator.Zero();
       const std::size_t end = std::min(batches, (chunk + 1) * kChunkBatches);
       for (std::size_t b = chunk * kChunkBatches; b < end; ++b) {
@@ -548,18 +706,21 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
               &v_min[first]);
       }
       std::unique_lock<std::mutex> lock(mutex);
-      merged_changed.wait(lock, [&] { return merged == chunk; });
-      total.Add(accumulator);
-      ++merged;
-      if (options.progress) {
-        // Every tenth of the chunks (and the last): the samples merged so far.
-        const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
-        if (merged % tenth == 0 || merged == chunks) {
-          options.progress(std::min(options.samples, merged * kChunkBatches * kLanes),
-                           options.samples);
+      ready[chunk] = slot;
+      while (merged < chunks && ready[merged] != kNotReady) {
+        total.Add(accumulators[ready[merged]]);
+        free_accumulators.push_back(ready[merged]);
+        ++merged;
+        if (options.progress) {
+          // Every tenth of the chunks (and the last): the samples merged so far.
+          const std::size_t tenth = std::max<std::size_t>(1, chunks / 10);
+          if (merged % tenth == 0 || merged == chunks) {
+            options.progress(std::min(options.samples, merged * kChunkBatches * kLanes),
+                             options.samples);
+          }
         }
       }
-      merged_changed.notify_all();
+      pool_changed.notify_all();
     }
   };
   std::vector<std::thread> pool;
