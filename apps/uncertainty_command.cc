@@ -93,7 +93,8 @@ void Run(const UncertaintyArguments& a) {
     const double workers = std::min(a.threads > 0 ? static_cast<double>(a.threads) : hardware,
                                     static_cast<double>(a.samples));
     const double steps = static_cast<double>(setup.plan.steps());
-    CheckMemory(workers * steps * kBytesPerThreadStep,
+    // The Monte Carlo of #1/#2 keeps threads + 2 accumulators and the total (monte_carlo.cc).
+    CheckMemory((workers + 3.0) * steps * kBytesPerThreadStep,
                 "--threads " + std::to_string(a.threads) + " (" + FormatNumber(workers, 3) +
                     " workers) over " + FormatNumber(steps, 3) + " plan steps",
                 "use fewer threads or a larger --ds");
