@@ -178,6 +178,48 @@ TEST_P(FixedSize, RiccatiStepIsTheReferenceStep) {
   EXPECT_LT(BlockDifference(fixed, reference), kReferenceAgreement);
 }
 
+// The back end takes the truck's Euler stages (A = [1 h; 0 a], B and E zero in the row of s) in a
+// rank-one form (Sherman–Morrison on Q_uu) and any other stage, or an Euler stage whose
+// 1 + P_vv βᵀH_u⁻¹β exceeds 2, by the general block recursion. Stages made general by a small
+// entry where the Euler step has a zero, mixed with Euler stages, and input weights so small
+// that every stage fails the bound, must give the reference step to the same 1e-9.
+TEST_P(FixedSize, RiccatiStepIsTheReferenceStepOnGeneralStages) {
+  const Case& c = GetParam();
+  const MheWindow window = WindowFor(c);
+  const int np = static_cast<int>(c.estimated.size());
+  WindowQp qp = window.MakeQp();
+  window.Linearize(PerturbedGuess(window), &qp);
+  for (int k = 0; k < c.horizon; k += 3) {
+    StageLinearization& stage = qp.dynamics[k];
+    switch ((k / 3) % 4) {
+      case 0:
+        stage.A(1, 0) = 1e-3;
+        break;
+      case 1:
+        stage.A(0, 0) = 1.0 - 1e-3;
+        break;
+      case 2:
+        stage.B(0, 1) = 0.1 * stage.B(1, 1);
+        break;
+      default:
+        stage.E(0, np - 1) = 0.1 * stage.E(1, np - 1);
+        break;
+    }
+  }
+  WindowQp tiny_inputs = window.MakeQp();
+  window.Linearize(PerturbedGuess(window), &tiny_inputs);
+  tiny_inputs.input_weight *= 1e-6;
+  for (const WindowQp* q : {&qp, &tiny_inputs}) {
+    WindowStep fixed, reference;
+    fixed.Resize(c.horizon, np);
+    reference.Resize(c.horizon, np);
+    ASSERT_EQ(MakeKktSolver(KktBackend::kRiccati, c.horizon, np)->Solve(*q, &fixed),
+              KktStatus::kOk);
+    ASSERT_TRUE(ReferenceRiccati(c.horizon, np).Solve(*q, &reference));
+    EXPECT_LT(BlockDifference(fixed, reference), kReferenceAgreement);
+  }
+}
+
 // Linearize() (the model's closed-form partials since issue 14, before them a small Jet) gives the
 // Jacobians of automatic differentiation of the model's own Transition with every derivative
 // slot. Each entry is a product or quotient of at most ten rounded operations on either side,
