@@ -22,6 +22,8 @@
 
 #include <Eigen/Core>
 
+#include "models/slope_trig.h"
+
 namespace longhaul::models {
 
 // The truck's parameters (Table 6.1 defaults). C_d and A_f enter the model only through their
@@ -68,15 +70,31 @@ T EquivalentMass(const BasicTruckParams<T>& p) {
   return p.m + p.J_wheel / (p.r_wheel * p.r_wheel);
 }
 
+// F_r + F_a + m g sin θ of (2.1) with the slope given by cos θ and sin θ [N].
+template <typename T>
+T ResistanceForceOnSlope(const BasicTruckParams<T>& p, const T& v, const T& cos_theta,
+                         const T& sin_theta) {
+  const T relative_air_speed = v - p.W;
+  return p.C_roll * p.m * p.g * cos_theta +
+         T(0.5) * p.CdAf * p.rho_a * relative_air_speed * relative_air_speed +
+         p.m * p.g * sin_theta;
+}
+
 // F_r + F_a + m g sin θ of (2.1): every force that opposes the motion [N].
 template <typename T>
 T ResistanceForce(const BasicTruckParams<T>& p, const T& v, const T& theta) {
   using std::cos;
   using std::sin;
-  const T relative_air_speed = v - p.W;
-  return p.C_roll * p.m * p.g * cos(theta) +
-         T(0.5) * p.CdAf * p.rho_a * relative_air_speed * relative_air_speed +
-         p.m * p.g * sin(theta);
+  return ResistanceForceOnSlope(p, v, T(cos(theta)), T(sin(theta)));
+}
+
+// v̇ of (2.4) for wheel torque tau with the slope given by cos θ and sin θ [m/s²] (for callers
+// that have them: the MHE's defect at the slope's models::SlopeSinCos, issue 14).
+template <typename T>
+T TruckAccelerationOnSlope(const BasicTruckParams<T>& p, const T& v, const T& tau,
+                           const T& cos_theta, const T& sin_theta) {
+  return (tau / p.r_wheel - ResistanceForceOnSlope(p, v, cos_theta, sin_theta)) /
+         EquivalentMass(p);
 }
 
 // v̇ of (2.4) for wheel torque tau [m/s²].
@@ -101,8 +119,10 @@ TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x
 //   ∂v̇/∂v = −CdAf ρ_a (v − W) / M          ∂v̇/∂τ = 1 / (r_wheel M)
 //   ∂v̇/∂θ = m g (C_roll sin θ − cos θ) / M ∂v̇/∂C_roll = −m g cos θ / M
 //   ∂v̇/∂CdAf = −½ ρ_a (v − W)² / M         ∂v̇/∂W = CdAf ρ_a (v − W) / M
-// The value is TruckAcceleration's, the same operations in the same order. The derivatives are
-// checked against automatic differentiation of TruckAcceleration (tests/models/test_truck.cc).
+// The value is TruckAccelerationOnSlope's at SlopeSinCos(θ) (models/slope_trig.h: within one ulp
+// of the library's cos and sin, so the value is TruckAcceleration's to the rounding of the force
+// balance). The value and derivatives are checked against automatic differentiation of
+// TruckAcceleration (tests/models/test_truck.cc).
 template <typename T>
 struct TruckAccelerationPartials {
   T value;     // v̇ [m/s²]
@@ -117,14 +137,11 @@ struct TruckAccelerationPartials {
 template <typename T>
 TruckAccelerationPartials<T> TruckAccelerationWithPartials(const BasicTruckParams<T>& p, const T& v,
                                                            const T& tau, const T& theta) {
-  using std::cos;
-  using std::sin;
-  const T cos_theta = cos(theta);
-  const T sin_theta = sin(theta);
+  const SinCos<T> slope = SlopeSinCos(theta);
+  const T& cos_theta = slope.cos;
+  const T& sin_theta = slope.sin;
   const T relative_air_speed = v - p.W;
-  const T resistance = p.C_roll * p.m * p.g * cos_theta +
-                       T(0.5) * p.CdAf * p.rho_a * relative_air_speed * relative_air_speed +
-                       p.m * p.g * sin_theta;
+  const T resistance = ResistanceForceOnSlope(p, v, cos_theta, sin_theta);
   const T inverse_mass = T(1.0) / EquivalentMass(p);
   const T air = p.CdAf * p.rho_a * relative_air_speed * inverse_mass;
   TruckAccelerationPartials<T> out;

@@ -1,5 +1,6 @@
 #include "problems/mhe_window.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -107,8 +108,12 @@ double MheWindow::MaxDefect(const MheVariables& z) const {
   double worst = 0.0;
   const models::TruckParams truck = TruckWith<double>(z.rho.data());
   for (int k = 0; k < horizon_; ++k) {
-    const models::TruckState<double> next = Transition<double>(truck, z.x[k], z.u[k](0), z.u[k](1));
-    worst = std::max(worst, (next - z.x[k + 1]).cwiseAbs().maxCoeff());
+    // F of Transition (x + Δt·(v, v̇)) with the slope's sine and cosine of models::SlopeSinCos.
+    const double v = z.x[k](1);
+    const models::SinCos<double> slope = models::SlopeSinCos(z.u[k](1));
+    const double a = models::TruckAccelerationOnSlope(truck, v, z.u[k](0), slope.cos, slope.sin);
+    worst = std::max({worst, std::abs((z.x[k](0) + dt_ * v) - z.x[k + 1](0)),
+                      std::abs((v + dt_ * a) - z.x[k + 1](1))});
   }
   return worst;
 }

@@ -129,7 +129,9 @@ class MheWindow {
 
   // J(z) of (3.13), exactly as stated above (not halved).
   double Objective(const MheVariables& z) const;
-  // max_k ‖x_{k+1} − F(x_k, u_k, ρ)‖∞: how far z is from satisfying the dynamics.
+  // max_k ‖x_{k+1} − F(x_k, u_k, ρ)‖∞: how far z is from satisfying the dynamics. F as in
+  // Linearize(), with the slope's sine and cosine from models::SlopeSinCos (within an ulp of
+  // Transition's library calls).
   double MaxDefect(const MheVariables& z) const;
   // The subproblem at z into *qp (sized by MakeQp); allocates nothing.
   void Linearize(const MheVariables& z, WindowQp* qp) const;
