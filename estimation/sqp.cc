@@ -1,5 +1,6 @@
 #include "estimation/sqp.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -84,14 +85,18 @@ bool SqpSolver::ComputeStep(const MheWindow& window, const MheVariables& z,
 
 double SqpSolver::ScaledStepNorm(const MheWindow& window) const {
   const NoiseDeviations& sigma = window.sigma();
-  double norm = 0.0;
+  // max_k |a_k| / σ = (max_k |a_k|) / σ exactly (rounded division by σ > 0 is monotone), so the
+  // maxima are taken first and each divided once.
+  double s = 0.0, v = 0.0, tau = 0.0, theta = 0.0;
   for (int k = 0; k <= horizon_; ++k) {
-    norm = std::max({norm, std::abs(step_.dx[k](0)) / sigma.s, std::abs(step_.dx[k](1)) / sigma.v});
-    if (k < horizon_) {
-      norm = std::max({norm, std::abs(step_.du[k](0)) / sigma.tau,
-                       std::abs(step_.du[k](1)) / sigma.theta});
-    }
+    s = std::max(s, std::abs(step_.dx[k](0)));
+    v = std::max(v, std::abs(step_.dx[k](1)));
   }
+  for (int k = 0; k < horizon_; ++k) {
+    tau = std::max(tau, std::abs(step_.du[k](0)));
+    theta = std::max(theta, std::abs(step_.du[k](1)));
+  }
+  double norm = std::max({s / sigma.s, v / sigma.v, tau / sigma.tau, theta / sigma.theta});
   for (int j = 0; j < num_parameters_; ++j) {
     norm = std::max(norm, std::abs(step_.drho(j)) / ParameterScale(window.estimated()[j]));
   }
@@ -155,16 +160,16 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
       gradient_step += qp_.arrival_gradient.dot(dxi);
       curvature += dxi.dot(qp_.arrival_information * dxi);
       if (defect_norm > 0.0) {
-        merit_penalty_ = std::max(merit_penalty_,
-                                  (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
+        merit_penalty_ =
+            std::max(merit_penalty_, (gradient_step + 0.5 * curvature) / (0.5 * defect_norm) + 1.0);
       }
       const double derivative = gradient_step - merit_penalty_ * defect_norm;
       auto merit = [&](const MheVariables& v) {
         double defects = 0.0;
         for (int k = 0; k < horizon_; ++k) {
-          defects += (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) -
-                      v.x[k + 1])
-                         .lpNorm<1>();
+          defects +=
+              (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) - v.x[k + 1])
+                  .lpNorm<1>();
         }
         return 0.5 * window.Objective(v) + merit_penalty_ * defects;
       };

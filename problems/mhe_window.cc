@@ -125,8 +125,13 @@ void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
   qp->state_weight = state_weight();
   qp->input_weight = input_weight();
   const models::TruckParams truck = TruckWith<double>(z.rho.data());
-  TruckParameter estimated[Np];
-  for (int j = 0; j < Np; ++j) estimated[j] = estimated_[j];
+  // Which partial derivative of v̇ is column j of E: 0 C_roll, 1 CdAf, 2 W.
+  int partial[Np];
+  for (int j = 0; j < Np; ++j) {
+    partial[j] = estimated_[j] == TruckParameter::kRollingResistance ? 0
+                 : estimated_[j] == TruckParameter::kDragArea        ? 1
+                                                                     : 2;
+  }
   for (int k = 0; k < horizon_; ++k) {
     const double v = z.x[k](1);
     const models::TruckAccelerationPartials<double> a =
@@ -142,12 +147,10 @@ void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
     stage.B(1, 0) = dt_ * a.d_tau;
     stage.B(1, 1) = dt_ * a.d_theta;
     stage.E.resize(2, Np);
+    const double d_rho[3] = {a.d_C_roll, a.d_CdAf, a.d_W};
     for (int j = 0; j < Np; ++j) {
-      double d_rho = a.d_W;
-      if (estimated[j] == TruckParameter::kRollingResistance) d_rho = a.d_C_roll;
-      if (estimated[j] == TruckParameter::kDragArea) d_rho = a.d_CdAf;
       stage.E(0, j) = 0.0;
-      stage.E(1, j) = dt_ * d_rho;
+      stage.E(1, j) = dt_ * d_rho[partial[j]];
     }
     stage.defect(0) = (z.x[k](0) + dt_ * v) - z.x[k + 1](0);
     stage.defect(1) = (v + dt_ * a.value) - z.x[k + 1](1);
