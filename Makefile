@@ -38,16 +38,18 @@ clean:
 	rm -rf $(BUILD_DIR)
 
 # The whole suite under AddressSanitizer and UndefinedBehaviorSanitizer (docs/testing.md), in its own
-# build dir; any report stops the test that made it. SANITIZE_EXCLUDE (a ctest -E pattern) leaves
-# out the end-to-end demo test, the slowest (45 s of the suite's ~90 s in Release; everything it
-# runs is tested piece by piece), to keep CI within its time; `make test` runs it.
+# build dir; any report stops the test that made it; .ci/run runs it after `make test`.
+# SANITIZE_EXCLUDE (a ctest -E pattern) leaves out the end-to-end demo test, the slowest (45 s of
+# the suite's ~90 s in Release, 14 min under the sanitizers on a loaded machine; everything it runs
+# is tested piece by piece), to keep CI within its time; `make test` runs it. -g1 (line tables:
+# the reports keep file and line) compiles the heaviest translation units in half the time of -g.
 SANITIZE_DIR ?= build-sanitize
 SANITIZE_EXCLUDE ?= ^Cli\.DemoWritesTheReportAndItsFigures$$
 SANITIZE_FLAGS = -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer
 
 $(SANITIZE_DIR)/build.ninja: | deps
 	cmake -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release \
-	  -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g -DNDEBUG" -DCMAKE_CXX_FLAGS="$(SANITIZE_FLAGS)" \
+	  -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS="$(SANITIZE_FLAGS)" \
 	  -DCMAKE_EXE_LINKER_FLAGS="$(SANITIZE_FLAGS)" -DCMAKE_SHARED_LINKER_FLAGS="$(SANITIZE_FLAGS)" \
 	  -DLONGHAUL_BUILD_BENCHMARKS=OFF
 
@@ -56,10 +58,9 @@ test-sanitize: deps $(SANITIZE_DIR)/build.ninja
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	ctest --test-dir $(SANITIZE_DIR) --output-on-failure -j $(JOBS) -E '$(SANITIZE_EXCLUDE)'
 
-# What .ci/run runs: the sanitizer build of the models, the readers, the plant and the prediction
-# with their tests and every fuzz corpus replay but the study spec's (everything that links no
-# Ceres solver, Ipopt or MPI). The whole suite under the sanitizers (`make test-sanitize`) takes
-# about an hour to build on 2 cores, which with `make test` would not fit CI's 90 minutes.
+# A quicker part of test-sanitize for a developer's loop: the sanitizer build of the models, the
+# readers, the plant and the prediction with their tests and every fuzz corpus replay but the study
+# spec's (everything that links no Ceres solver, Ipopt or MPI).
 SANITIZE_CI_TARGETS = test_models test_formats test_constructed test_default_road \
   test_powertrain_file test_plant test_prediction test_drive_comparison test_uncertainty \
   test_driver3 test_hardening replay_measurement_log replay_road_csv replay_road_matrix \

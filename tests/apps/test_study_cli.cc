@@ -2,6 +2,7 @@
 // estimators, and specs with errors (one located error line, nothing written).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -158,11 +159,17 @@ TEST_F(StudyCli, MpiRunEqualsTheThreadedRun) {
                    Q(threaded) + " --threads 2")
                 .code,
             0);
+  // Under the sanitizers (make test-sanitize) the ranks' leak check is off: OpenMPI's components,
+  // loaded at MPI_Init and unloaded at MPI_Finalize, keep allocations until exit by design, and
+  // their stacks end in unloaded modules that no suppression can name. Every other check stays on,
+  // and the threaded run of the same study (here and above) checks the project's own code for
+  // leaks. A later ASAN_OPTIONS entry overrides an earlier one; without a sanitizer it is unused.
+  const char* asan_options = std::getenv("ASAN_OPTIONS");
   const std::string command =
-      std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 '") +
-      LONGHAUL_MPIEXEC + "' --oversubscribe -n 2 '" + LONGHAUL_CLI +
-      "' study --no-figures --spec " + Q(*folder_ / "spec.json") + " --out " + Q(mpi) +
-      " > /dev/null 2> " + Q(*folder_ / "mpi.err");
+      std::string("ASAN_OPTIONS='") + (asan_options ? asan_options : "") + ":detect_leaks=0' " +
+      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 '" + LONGHAUL_MPIEXEC +
+      "' --oversubscribe -n 2 '" + LONGHAUL_CLI + "' study --no-figures --spec " +
+      Q(*folder_ / "spec.json") + " --out " + Q(mpi) + " > /dev/null 2> " + Q(*folder_ / "mpi.err");
   ASSERT_EQ(std::system(command.c_str()), 0) << ReadWholeFile(*folder_ / "mpi.err");
   EXPECT_EQ(WithoutTimes(ReadWholeFile(mpi / "runs.csv")),
             WithoutTimes(ReadWholeFile(threaded / "runs.csv")));
