@@ -7,14 +7,6 @@
 namespace longhaul {
 namespace {
 
-void ResizeStep(const StageQp& qp, StageStep* step) {
-  if (static_cast<int>(step->dxi.size()) != qp.horizon + 1 ||
-      (qp.horizon > 0 && step->du[0].size() != qp.input_size) ||
-      step->dxi[0].size() != qp.state_size) {
-    step->Resize(qp);
-  }
-}
-
 // The backward pass by blocks (see the header), on plain arrays of compile-time size so that
 // every loop unrolls: with Y = P_{·x}G (the x columns of P times G: P_xxG on the x rows, P_ρxG on
 // the ρ rows), Q = H + GᵀY_x + (Y_ρ on the ρ rows and its transpose on the ρ columns) + P_ρρ, of
@@ -188,7 +180,7 @@ KktStatus DriverRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
 }
 
 KktStatus DriverRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {
-  ResizeStep(qp, step);
+  ResizeStepFor(qp, step);
   if (qp.input_size == kInputs && qp.horizon > 0) {
     switch (qp.state_size - kDynamicStates) {
       case 1:

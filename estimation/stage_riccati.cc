@@ -5,17 +5,6 @@
 #include <cstddef>
 
 namespace longhaul {
-namespace {
-
-void ResizeStep(const StageQp& qp, StageStep* step) {
-  if (static_cast<int>(step->dxi.size()) != qp.horizon + 1 ||
-      (qp.horizon > 0 && step->du[0].size() != qp.input_size) ||
-      step->dxi[0].size() != qp.state_size) {
-    step->Resize(qp);
-  }
-}
-
-}  // namespace
 
 KktStatus StageRiccatiSolver::Backward(const StageQp& qp) {
   const int nx = qp.state_size;
@@ -63,7 +52,7 @@ KktStatus StageRiccatiSolver::Backward(const StageQp& qp) {
 }
 
 KktStatus StageRiccatiSolver::SolveDynamic(const StageQp& qp, StageStep* step) {
-  ResizeStep(qp, step);
+  ResizeStepFor(qp, step);
   const KktStatus status = Backward(qp);
   if (status != KktStatus::kOk) return status;
   const Eigen::LLT<StageStateMatrix> llt(information_);
@@ -160,7 +149,7 @@ KktStatus StageRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
 }
 
 KktStatus StageRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {
-  ResizeStep(qp, step);
+  ResizeStepFor(qp, step);
   if (qp.input_size == 2 && qp.horizon > 0) {
     switch (qp.state_size) {
       case 4:

@@ -24,6 +24,15 @@
 
 namespace longhaul {
 
+// Sizes *step for qp's stages unless it already has their sizes (a solve then allocates nothing).
+inline void ResizeStepFor(const StageQp& qp, StageStep* step) {
+  if (static_cast<int>(step->dxi.size()) != qp.horizon + 1 ||
+      (qp.horizon > 0 && step->du[0].size() != qp.input_size) ||
+      step->dxi[0].size() != qp.state_size) {
+    step->Resize(qp);
+  }
+}
+
 class StageRiccatiSolver {
  public:
   StageRiccatiSolver() = default;

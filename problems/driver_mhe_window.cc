@@ -173,13 +173,9 @@ int DriverMheWindow::TerminalResiduals(const Eigen::Vector3d& x, double* r) cons
   return 3;
 }
 
-double DriverMheWindow::Objective(const DriverMheVariables& z) const {
-  double total = 0.0;
+double DriverMheWindow::TerminalAndArrivalCost(const DriverMheVariables& z) const {
   double r[kStageResiduals];
-  for (int k = 0; k < horizon_; ++k) {
-    StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
-    for (double value : r) total += value * value;
-  }
+  double total = 0.0;
   const int terminal = TerminalResiduals(z.x[horizon_], r);
   for (int i = 0; i < terminal; ++i) total += r[i] * r[i];
   StageStateVector xi(state_size());
@@ -187,6 +183,16 @@ double DriverMheWindow::Objective(const DriverMheVariables& z) const {
   const StageStateVector delta = xi - arrival_.mean;
   total += delta.dot(arrival_.information * delta);
   return total;
+}
+
+double DriverMheWindow::Objective(const DriverMheVariables& z) const {
+  double total = 0.0;
+  double r[kStageResiduals];
+  for (int k = 0; k < horizon_; ++k) {
+    StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
+    for (double value : r) total += value * value;
+  }
+  return total + TerminalAndArrivalCost(z);
 }
 
 double DriverMheWindow::MaxDefect(const DriverMheVariables& z) const {
@@ -228,14 +234,7 @@ void DriverMheWindow::ObjectiveAndMaxDefect(const DriverMheVariables& z, double*
     const double r4 = (theta - measured_theta_[k]) * inverse_sigma_theta;
     total += r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3 + r4 * r4;
   }
-  double r[kStageResiduals];
-  const int terminal = TerminalResiduals(z.x[horizon_], r);
-  for (int i = 0; i < terminal; ++i) total += r[i] * r[i];
-  StageStateVector xi(state_size());
-  xi << z.x[0], z.rho;
-  const StageStateVector delta = xi - arrival_.mean;
-  total += delta.dot(arrival_.information * delta);
-  *objective = total;
+  *objective = total + TerminalAndArrivalCost(z);
   *max_defect = worst;
 }
 

@@ -244,6 +244,9 @@ class DriverMheWindow {
   Eigen::Vector2d input_sigma() const { return {sigma_.vref, sigma_.theta}; }
 
  private:
+  // The terminal residuals' squares and the arrival cost ‖ξ_0 − ξ̄‖²_P of J(z).
+  double TerminalAndArrivalCost(const DriverMheVariables& z) const;
+
   models::TruckParams truck_;
   models::DriverParams nominal_;
   std::vector<DriverParameter> estimated_;
