@@ -3,159 +3,213 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
+
+// Every function with vectors in its signature is inlined into the passes below: no call passes
+// a vector, so the ABI difference that -Wpsabi warns of (vectors in ymm or in memory) never arises
+// (GCC warns at the end of the file, so the pragma holds for the whole file).
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace longhaul {
 namespace {
 
-// The backward pass by blocks (see the header), on plain arrays of compile-time size so that
-// every loop unrolls: with Y = P_{·x}G (the x columns of P times G: P_xxG on the x rows, P_ρxG on
-// the ρ rows), Q = H + GᵀY_x + (Y_ρ on the ρ rows and its transpose on the ρ columns) + P_ρρ, of
-// which only the upper triangle is formed; then the Schur complement on the inputs by the 2 × 2
-// inverse. The upper
-// triangle of P_k is formed and mirrored, so P_k is symmetric exactly. Leaves P_0 in P
-// (column-major) and p_0 in p.
+// Four doubles (a ymm register in the x86-64-v3 version, two xmm registers in the baseline's):
+// GCC's and clang's vector extension, so that one source serves both versions.
+typedef double V4 __attribute__((vector_size(32)));
+typedef long long V4i __attribute__((vector_size(32)));
+
+constexpr int Vectors(int rows) { return (rows + 3) / 4; }
+
+// Column `j` (`Rows` entries) of a column-major array of `Rows` × `Cols` into Vectors(Rows)
+// vectors, the lanes past Rows zero. A whole vector is loaded where it stays inside the array
+// (it then reaches into the next column, whose lanes are masked), the rest entry by entry: no
+// read outside the Rows × Cols entries.
+template <int Rows, int Cols>
+[[gnu::always_inline]] inline void LoadColumn(const double* data, int j, V4* out) {
+  for (int h = 0; h < Vectors(Rows); ++h) {
+    const int first = j * Rows + 4 * h;
+    if (first + 4 <= Rows * Cols) {
+      V4 v;
+      std::memcpy(&v, data + first, sizeof v);
+      V4i mask;
+      _Pragma("GCC unroll 4") for (int lane = 0; lane < 4; ++lane) {
+        mask[lane] = 4 * h + lane < Rows ? -1 : 0;
+      }
+      out[h] = (V4)((V4i)v & mask);
+    } else {
+      V4 v = {0.0, 0.0, 0.0, 0.0};
+      _Pragma("GCC unroll 4") for (int lane = 0; lane < 4; ++lane) {
+        if (4 * h + lane < Rows) v[lane] = data[first + lane];
+      }
+      out[h] = v;
+    }
+  }
+}
+
+[[gnu::always_inline]] inline V4 Broadcast(double value) { return V4{value, value, value, value}; }
+
+// The backward pass by blocks (see the header) on vectors of four doubles: the columns of P
+// (n_ξ rows), Y = P[A B] and Q (n_w rows, padded to whole vectors). With G = [A_x E B_x] (the 3
+// x rows of [A B]) and the ρ rows of [A B] the identity's,
+//   Y_j = Σ_{m<3} P_m G_mj + (P_j if j is a ρ column),      j = 0..n_w−1, and Y_{n_w} = Pc + p,
+//   Q_j = H_j + Σ_{m<3} (row m of G) Y_mj + (Y_j on the ρ rows), and Q_{n_w} = q,
+// every column a few multiply-adds of a column of P or a row of G (its three rows by a 4 × 4
+// transpose of the columns of A and B) by a broadcast entry; then, with a = q11 Q_ξu0 − q10 Q_ξu1
+// and b = q00 Q_ξu1 − q10 Q_ξu0 (adj(Q_uu) Q_uξ, before the one division by det Q_uu),
+//   K = −[a; b]/det,  k = −(a_q, b_q)/det,  P_j ← Q_j − (Q_ξu0 a_j + Q_ξu1 b_j)/det,
+// which is P = Q_ξξ + Q_ξuK with the division last on the path from P_{k+1} to P_k. Every column
+// is formed whole, so P is symmetric to rounding; P_0 leaves by its upper triangle (symmetric
+// exactly) in P_out (column-major) and p_0 in p_out. Gains: stage by stage, K's two rows then k,
+// each padded to whole vectors (kStageGain).
+template <int Np>
+struct Sizes {
+  static constexpr int kNx = DriverRiccatiSolver::kDynamicStates;
+  static constexpr int kNxi = kNx + Np;
+  static constexpr int kNu = DriverRiccatiSolver::kInputs;
+  static constexpr int kNw = kNxi + kNu;
+  static constexpr int kVxi = Vectors(kNxi);
+  static constexpr int kVw = Vectors(kNw);
+  static constexpr std::size_t kStageGain = 4 * (2 * kVxi + 1);
+};
+
 template <int Np>
 [[gnu::always_inline]] inline KktStatus BackwardPass(const StageQp& qp, double* gains,
                                                      double* P_out, double* p_out) {
-  constexpr int Nx = DriverRiccatiSolver::kDynamicStates;
-  constexpr int Nxi = Nx + Np;
-  constexpr int Nu = DriverRiccatiSolver::kInputs;
-  constexpr int Nw = Nxi + Nu;
-  constexpr std::size_t kStageGain = Nu * Nxi + Nu;
+  using S = Sizes<Np>;
+  constexpr int Nx = S::kNx, Nxi = S::kNxi, Nw = S::kNw, Vxi = S::kVxi, Vw = S::kVw;
   const int horizon = qp.horizon;
-  double P[Nxi][Nxi];  // P[i][j], symmetric
-  double p[Nxi];
-  _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
-    p[j] = qp.terminal_gradient(j);
-    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) P[i][j] = qp.terminal_hessian(i, j);
+  // The ρ rows (Nx..Nxi−1) of each vector of a column.
+  V4i rho_mask[Vxi];
+  _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+    _Pragma("GCC unroll 4") for (int lane = 0; lane < 4; ++lane) {
+      const int i = 4 * h + lane;
+      rho_mask[h][lane] = i >= Nx && i < Nxi ? -1 : 0;
+    }
   }
+  V4 P[Nxi][Vxi];
+  V4 p[Vxi];
+  _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
+    LoadColumn<Nxi, Nxi>(qp.terminal_hessian.data(), j, P[j]);
+  }
+  LoadColumn<Nxi, 1>(qp.terminal_gradient.data(), 0, p);
   for (int k = horizon - 1; k >= 0; --k) {
     const double* H = qp.hessian[k].data();  // column-major, leading dimension Nw
-    const double* g = qp.gradient[k].data();
-    const double* A = qp.A[k].data();  // column-major, leading dimension Nxi
+    const double* A = qp.A[k].data();        // column-major, leading dimension Nxi
     const double* B = qp.B[k].data();
     const double* c = qp.c[k].data();
-    // G = [A_x E B_x]: the x rows of [A B].
-    double G[Nx][Nw];
-    _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) {
-      _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) G[m][j] = A[j * Nxi + m];
-      _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) G[m][Nxi + l] = B[l * Nxi + m];
-    }
-    // r = Pc + p and Y = P_{·x}G.
-    double r[Nxi];
-    double Y[Nxi][Nw];
-    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
-      r[i] = p[i] + P[i][0] * c[0] + P[i][1] * c[1] + P[i][2] * c[2];
-      _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
-        Y[i][j] = P[i][0] * G[0][j] + P[i][1] * G[1][j] + P[i][2] * G[2][j];
+    // The rows of G: the columns of A and B (rows 0..3: Nxi ≥ 4) transposed by blocks of 4.
+    V4 G[4 * Vw];
+    _Pragma("GCC unroll 8") for (int j = 0; j < 4 * Vw; ++j) {
+      if (j < Nw) {
+        std::memcpy(&G[j], j < Nxi ? A + j * Nxi : B + (j - Nxi) * Nxi, sizeof(V4));
+      } else {
+        G[j] = V4{};
       }
     }
-    // Q = H + [A B]ᵀP[A B] (upper triangle) and q = g + [A B]ᵀr.
-    double Q[Nw][Nw];
-    double q[Nw];
-    _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
-      q[j] = g[j] + G[0][j] * r[0] + G[1][j] * r[1] + G[2][j] * r[2];
-      if (j >= Nx && j < Nxi) q[j] += r[j];
-      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
-        double value = H[j * Nw + i] + G[0][i] * Y[0][j] + G[1][i] * Y[1][j] + G[2][i] * Y[2][j];
-        if (i >= Nx && i < Nxi) value += Y[i][j];
-        if (j >= Nx && j < Nxi) value += Y[j][i];
-        if (i >= Nx && j < Nxi) value += P[i][j];
-        Q[i][j] = value;
+    V4 G_row[Nx][Vw];
+    _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
+      const V4 t0 = __builtin_shufflevector(G[4 * h], G[4 * h + 1], 0, 4, 2, 6);
+      const V4 t1 = __builtin_shufflevector(G[4 * h], G[4 * h + 1], 1, 5, 3, 7);
+      const V4 t2 = __builtin_shufflevector(G[4 * h + 2], G[4 * h + 3], 0, 4, 2, 6);
+      const V4 t3 = __builtin_shufflevector(G[4 * h + 2], G[4 * h + 3], 1, 5, 3, 7);
+      G_row[0][h] = __builtin_shufflevector(t0, t2, 0, 1, 4, 5);
+      G_row[1][h] = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
+      G_row[2][h] = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+    }
+    // Q_j, j = 0..Nw (the last: q).
+    V4 Q[Nw + 1][Vw];
+    _Pragma("GCC unroll 16") for (int j = 0; j <= Nw; ++j) {
+      const double* column = j < Nxi ? A + j * Nxi : j < Nw ? B + (j - Nxi) * Nxi : c;
+      V4 Y[Vxi];
+      _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+        V4 value = j == Nw ? p[h] : (j >= Nx && j < Nxi ? P[j][h] : V4{});
+        value += P[0][h] * Broadcast(column[0]);
+        value += P[1][h] * Broadcast(column[1]);
+        value += P[2][h] * Broadcast(column[2]);
+        Y[h] = value;
+      }
+      if (j < Nw) {
+        LoadColumn<Nw, Nw>(H, j, Q[j]);
+      } else {
+        LoadColumn<Nw, 1>(qp.gradient[k].data(), 0, Q[j]);
+      }
+      const V4 y0 = Broadcast(Y[0][0]), y1 = Broadcast(Y[0][1]), y2 = Broadcast(Y[0][2]);
+      _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
+        V4 value = Q[j][h];
+        if (h < Vxi) value += (V4)((V4i)Y[h] & rho_mask[h]);
+        value += G_row[0][h] * y0;
+        value += G_row[1][h] * y1;
+        value += G_row[2][h] * y2;
+        Q[j][h] = value;
       }
     }
-    // Q_uu⁻¹ = [q11 −q10; −q10 q00]/det: one division on the path from P_{k+1} to P_k, where
-    // a Cholesky factor puts two square roots and two divisions in series. Q_uu is positive
-    // definite iff q00 > 0 and det > 0.
-    const double q00 = Q[Nxi][Nxi];
-    const double q10 = Q[Nxi][Nxi + 1];
-    const double q11 = Q[Nxi + 1][Nxi + 1];
+    // Q_uu and its adjugate; positive definite iff q00 > 0 and det > 0.
+    constexpr int u0 = Nxi, u1 = Nxi + 1;
+    const double q00 = Q[u0][u0 / 4][u0 % 4];
+    const double q10 = Q[u1][u0 / 4][u0 % 4];
+    const double q11 = Q[u1][u1 / 4][u1 % 4];
     const double det = q00 * q11 - q10 * q10;
     if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
     if (!(det > 0.0)) return det == det ? KktStatus::kSingular : KktStatus::kNonFinite;
-    const double inverse_det = 1.0 / det;
-    const double i00 = q11 * inverse_det, i10 = -q10 * inverse_det, i11 = q00 * inverse_det;
-    // Z = Q_uu⁻¹Q_uξ, z = Q_uu⁻¹q_u; K = −Z, k = −z.
-    double Z0[Nxi], Z1[Nxi];
-    double* gain = gains + k * kStageGain;  // K column-major (Nu × Nxi), then k
-    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
-      Z0[i] = i00 * Q[i][Nxi] + i10 * Q[i][Nxi + 1];
-      Z1[i] = i10 * Q[i][Nxi] + i11 * Q[i][Nxi + 1];
-      gain[i * Nu] = -Z0[i];
-      gain[i * Nu + 1] = -Z1[i];
+    const V4 v00 = Broadcast(q00), v10 = Broadcast(q10), v11 = Broadcast(q11);
+    V4 a[Vxi], b[Vxi];
+    _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+      a[h] = v11 * Q[u0][h] - v10 * Q[u1][h];
+      b[h] = v00 * Q[u1][h] - v10 * Q[u0][h];
     }
-    const double z0 = i00 * q[Nxi] + i10 * q[Nxi + 1];
-    const double z1 = i10 * q[Nxi] + i11 * q[Nxi + 1];
-    gain[Nu * Nxi] = -z0;
-    gain[Nu * Nxi + 1] = -z1;
-    // P_k = Q_ξξ − Q_ξuZ, p_k = q_ξ − Q_ξuz (upper triangle, mirrored).
-    _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
-      p[j] = q[j] - Q[j][Nxi] * z0 - Q[j][Nxi + 1] * z1;
-      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
-        const double value = Q[i][j] - Q[i][Nxi] * Z0[j] - Q[i][Nxi + 1] * Z1[j];
-        P[i][j] = value;
-        P[j][i] = value;
+    const double qu0 = Q[Nw][u0 / 4][u0 % 4], qu1 = Q[Nw][u1 / 4][u1 % 4];
+    const double a_q = q11 * qu0 - q10 * qu1, b_q = q00 * qu1 - q10 * qu0;
+    const double inverse_det = 1.0 / det;
+    const V4 minus_inverse = Broadcast(-inverse_det);
+    double* gain = gains + k * S::kStageGain;
+    _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+      const V4 k0 = minus_inverse * a[h], k1 = minus_inverse * b[h];
+      std::memcpy(gain + 4 * h, &k0, sizeof k0);
+      std::memcpy(gain + 4 * (Vxi + h), &k1, sizeof k1);
+    }
+    gain[8 * Vxi] = -inverse_det * a_q;
+    gain[8 * Vxi + 1] = -inverse_det * b_q;
+    // P_j ← Q_j − (Q_ξu0 a_j + Q_ξu1 b_j)/det, p ← q_ξ − (Q_ξu0 a_q + Q_ξu1 b_q)/det.
+    _Pragma("GCC unroll 8") for (int j = 0; j <= Nxi; ++j) {
+      const V4 aj = Broadcast(j < Nxi ? a[j / 4][j % 4] : a_q);
+      const V4 bj = Broadcast(j < Nxi ? b[j / 4][j % 4] : b_q);
+      const V4* source = j < Nxi ? Q[j] : Q[Nw];
+      V4* target = j < Nxi ? P[j] : p;
+      _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+        const V4 t = Q[u0][h] * aj + Q[u1][h] * bj;
+        target[h] = source[h] + minus_inverse * t;
       }
     }
   }
   for (int j = 0; j < Nxi; ++j) {
-    p_out[j] = p[j];
-    for (int i = 0; i < Nxi; ++i) P_out[j * Nxi + i] = P[i][j];
+    p_out[j] = p[j / 4][j % 4];
+    for (int i = 0; i < Nxi; ++i) {
+      P_out[j * Nxi + i] = i <= j ? P[j][i / 4][i % 4] : P[i][j / 4][j % 4];
+    }
   }
   return KktStatus::kOk;
 }
 
-// The backward pass compiled for the baseline and for x86-64-v3 (AVX2 + FMA), chosen at run time
-// (target_clones, as the Monte Carlo's batch functions): FMA fuses each of its ≈ 270
-// multiply-adds per stage.
-#define LONGHAUL_DRIVER_BACKWARD_CLONE(NAME, NP)                              \
-  __attribute__((target_clones("arch=x86-64-v3", "default"))) KktStatus NAME( \
-      const StageQp& qp, double* gains, double* P, double* p) {               \
-    return BackwardPass<NP>(qp, gains, P, p);                                 \
-  }
-LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass1, 1)
-LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass2, 2)
-LONGHAUL_DRIVER_BACKWARD_CLONE(BackwardPass3, 3)
-#undef LONGHAUL_DRIVER_BACKWARD_CLONE
-
-}  // namespace
-
+// Forward: Δu_k = K_kΔξ_k + k_k, Δx_{k+1} = A_xΔx_k + EΔρ + B_xΔu_k + c_k, Δρ constant.
+// kNonFinite if the last Δx is not finite.
 template <int Np>
-KktStatus DriverRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
-  constexpr int Nx = kDynamicStates;
-  constexpr int Nxi = Nx + Np;
-  constexpr int Nu = kInputs;
-  using Xi = Eigen::Matrix<double, Nxi, 1>;
-  using XiMatrix = Eigen::Matrix<double, Nxi, Nxi>;
+[[gnu::always_inline]] inline KktStatus ForwardPass(const StageQp& qp, const double* gains,
+                                                    const double* dxi0, StageStep* step) {
+  using S = Sizes<Np>;
+  constexpr int Nx = S::kNx, Nxi = S::kNxi, Nu = S::kNu, Vxi = S::kVxi;
   const int horizon = qp.horizon;
-  constexpr std::size_t kStageGain = Nu * Nxi + Nu;
-  if (gains_.size() != static_cast<std::size_t>(horizon) * kStageGain) {
-    gains_.assign(static_cast<std::size_t>(horizon) * kStageGain, 0.0);
-  }
-  XiMatrix information;
-  Xi linear;
-  const KktStatus backward =
-      Np == 1   ? BackwardPass1(qp, gains_.data(), information.data(), linear.data())
-      : Np == 2 ? BackwardPass2(qp, gains_.data(), information.data(), linear.data())
-                : BackwardPass3(qp, gains_.data(), information.data(), linear.data());
-  if (backward != KktStatus::kOk) return backward;
-  information_ = information;
-  if (!information.allFinite() || !linear.allFinite()) return KktStatus::kNonFinite;
-  const Eigen::LLT<XiMatrix> llt(information);
-  if (llt.info() != Eigen::Success) return KktStatus::kSingular;
-  const Xi dxi0 = -llt.solve(linear);
-  if (!dxi0.allFinite()) return KktStatus::kNonFinite;
-  // Forward: Δu_k = K_kΔξ_k + k_k, Δx_{k+1} = A_xΔx_k + EΔρ + B_xΔu_k + c_k, Δρ constant.
   double dxi[Nxi];
-  _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) dxi[i] = dxi0(i);
+  _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) dxi[i] = dxi0[i];
   for (int k = 0; k < horizon; ++k) {
     double* out = step->dxi[k].data();
     _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) out[i] = dxi[i];
-    const double* gain = gains_.data() + k * kStageGain;
+    const double* gain = gains + k * S::kStageGain;
     double du[Nu];
     _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) {
-      double value = gain[Nu * Nxi + l];
-      _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) value += gain[i * Nu + l] * dxi[i];
+      double value = gain[8 * Vxi + l];
+      _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
+        value += gain[4 * Vxi * l + i] * dxi[i];
+      }
       du[l] = value;
       step->du[k](l) = value;
     }
@@ -177,6 +231,78 @@ KktStatus DriverRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
     if (!std::isfinite(dxi[i])) return KktStatus::kNonFinite;
   }
   return KktStatus::kOk;
+}
+
+// Each pass compiled twice: for x86-64-v3's AVX2 and FMA (a·b + c fused) and for the baseline,
+// chosen at run time as the Monte Carlo's batches are (DriverRiccatiSolver(true): the baseline).
+#define LONGHAUL_DRIVER_PASSES(NP)                                                              \
+  __attribute__((target("avx2,fma")))                                                           \
+  KktStatus BackwardPassAvx2Fma##NP(const StageQp& qp, double* gains, double* P, double* p) {   \
+    return BackwardPass<NP>(qp, gains, P, p);                                                   \
+  }                                                                                             \
+  KktStatus BackwardPassBaseline##NP(const StageQp& qp, double* gains, double* P, double* p) {  \
+    return BackwardPass<NP>(qp, gains, P, p);                                                   \
+  }                                                                                             \
+  __attribute__((target("avx2,fma"))) KktStatus ForwardPassAvx2Fma##NP(                         \
+      const StageQp& qp, const double* gains, const double* dxi0, StageStep* step) {            \
+    return ForwardPass<NP>(qp, gains, dxi0, step);                                              \
+  }                                                                                             \
+  KktStatus ForwardPassBaseline##NP(const StageQp& qp, const double* gains, const double* dxi0, \
+                                    StageStep* step) {                                          \
+    return ForwardPass<NP>(qp, gains, dxi0, step);                                              \
+  }
+LONGHAUL_DRIVER_PASSES(1)
+LONGHAUL_DRIVER_PASSES(2)
+LONGHAUL_DRIVER_PASSES(3)
+#undef LONGHAUL_DRIVER_PASSES
+
+bool MachineHasAvx2Fma() {
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  }();
+  return has;
+}
+
+}  // namespace
+
+DriverRiccatiSolver::DriverRiccatiSolver(bool baseline_version)
+    : avx2_fma_(!baseline_version && MachineHasAvx2Fma()) {}
+
+template <int Np>
+KktStatus DriverRiccatiSolver::SolveFixed(const StageQp& qp, StageStep* step) {
+  using S = Sizes<Np>;
+  constexpr int Nxi = S::kNxi;
+  using Xi = Eigen::Matrix<double, Nxi, 1>;
+  using XiMatrix = Eigen::Matrix<double, Nxi, Nxi>;
+  const int horizon = qp.horizon;
+  if (gains_.size() != static_cast<std::size_t>(horizon) * S::kStageGain) {
+    gains_.assign(static_cast<std::size_t>(horizon) * S::kStageGain, 0.0);
+  }
+  XiMatrix information;
+  Xi linear;
+  constexpr auto kBackward = Np == 1   ? BackwardPassAvx2Fma1
+                             : Np == 2 ? BackwardPassAvx2Fma2
+                                       : BackwardPassAvx2Fma3;
+  constexpr auto kBackwardBaseline = Np == 1   ? BackwardPassBaseline1
+                                     : Np == 2 ? BackwardPassBaseline2
+                                               : BackwardPassBaseline3;
+  const KktStatus backward = (avx2_fma_ ? kBackward : kBackwardBaseline)(
+      qp, gains_.data(), information.data(), linear.data());
+  if (backward != KktStatus::kOk) return backward;
+  information_ = information;
+  if (!information.allFinite() || !linear.allFinite()) return KktStatus::kNonFinite;
+  const Eigen::LLT<XiMatrix> llt(information);
+  if (llt.info() != Eigen::Success) return KktStatus::kSingular;
+  const Xi dxi0 = -llt.solve(linear);
+  if (!dxi0.allFinite()) return KktStatus::kNonFinite;
+  constexpr auto kForward = Np == 1   ? ForwardPassAvx2Fma1
+                            : Np == 2 ? ForwardPassAvx2Fma2
+                                      : ForwardPassAvx2Fma3;
+  constexpr auto kForwardBaseline = Np == 1   ? ForwardPassBaseline1
+                                    : Np == 2 ? ForwardPassBaseline2
+                                              : ForwardPassBaseline3;
+  return (avx2_fma_ ? kForward : kForwardBaseline)(qp, gains_.data(), dxi0.data(), step);
 }
 
 KktStatus DriverRiccatiSolver::Solve(const StageQp& qp, StageStep* step) {

@@ -10,15 +10,23 @@
 //   [A B]ᵀ(Pc + p) = Gᵀ(P_xx c_x + p_x) + (P_ρx c_x + p_ρ on the ρ rows),
 // so one stage costs the products with the 3 × n_w block G instead of the dense (3 + n_ρ) × n_w
 // one: Q = H + [A B]ᵀP[A B], q = g + [A B]ᵀ(Pc + p), then with the 2 × 2 inverse written out,
-// Q_uu⁻¹ = [q_11 −q_10; −q_10 q_00]/(q_00 q_11 − q_10²) (one division on the path from P_{k+1} to
-// P_k, where a Cholesky factor puts two square roots and two divisions in series),
+// Q_uu⁻¹ = adj(Q_uu)/det, adj(Q_uu) = [q_11 −q_10; −q_10 q_00], det = q_00 q_11 − q_10²,
 //   K_k = −Q_uu⁻¹Q_uξ,  k_k = −Q_uu⁻¹q_u,  P_k = Q_ξξ + Q_uξᵀK_k,  p_k = q_ξ + Q_uξᵀk_k,
-// StageRiccatiSolver's formulas. Only upper triangles of the symmetric Q and P_k are formed (P_k
-// mirrored: symmetric exactly). The forward pass and P_0 (the information on ξ_0, for the
-// covariance) are StageRiccatiSolver's. Blocks of compile-time size for each n_ρ on plain arrays;
-// the backward pass is compiled for the baseline and for x86-64-v3 (AVX2 + FMA) and chosen at
-// run time (target_clones). Nothing allocated after the first solve of a size; O(N). Other
-// shapes (not 3 + n_ρ states and 2 inputs) go to StageRiccatiSolver.
+// StageRiccatiSolver's formulas, evaluated as P_k = Q_ξξ − Q_ξu(adj(Q_uu)Q_uξ)/det: one division
+// and one multiply-add after it on the path from P_{k+1} to P_k (a Cholesky factor puts two
+// square roots and two divisions in series).
+//
+// Issue 14 (the speed of the RTI step): the recursion runs on vectors of four doubles (the
+// columns of P, Y = P[A B] and Q, padded to whole vectors; G's three rows by a 4 × 4 transpose of
+// A's and B's columns), every product a multiply-add of a column by a broadcast entry: ≈ 150
+// vector operations per stage for n_ρ = 2 instead of ≈ 600 scalar ones. Every column of Q and P
+// is formed whole, so they are symmetric to rounding (P_0 leaves by its upper triangle: symmetric
+// exactly). The forward pass and P_0 (the information on ξ_0, for the covariance) are
+// StageRiccatiSolver's. Both passes are compiled twice, for AVX2 + FMA (x86-64-v3; 256-bit
+// registers, a·b + c fused) and for the baseline (the same source on SSE2 pairs), and the first
+// is chosen at run time where the CPU has both (DriverRiccatiSolver(true): the baseline, for
+// tests). Nothing allocated after the first solve of a size; O(N). Other shapes (not 3 + n_ρ
+// states and 2 inputs) go to StageRiccatiSolver.
 #pragma once
 
 #include <vector>
@@ -29,6 +37,9 @@ namespace longhaul {
 
 class DriverRiccatiSolver {
  public:
+  // baseline_version: the baseline version of the passes even where the CPU has AVX2 and FMA.
+  explicit DriverRiccatiSolver(bool baseline_version = false);
+
   static constexpr int kDynamicStates = 3;
   static constexpr int kInputs = 2;
 
@@ -39,13 +50,17 @@ class DriverRiccatiSolver {
   // After a successful Solve: P_0, the information on ξ_0.
   const StageStateMatrix& initial_information() const { return information_; }
 
+  // The version of the passes that Solve runs: "avx2, fma" or "baseline".
+  const char* instruction_set() const { return avx2_fma_ ? "avx2, fma" : "baseline"; }
+
  private:
   template <int Np>
   KktStatus SolveFixed(const StageQp& qp, StageStep* step);
 
   StageRiccatiSolver general_;  // other shapes
-  std::vector<double> gains_;   // K_k, k_k, stage by stage
+  std::vector<double> gains_;   // K_k by rows, k_k, stage by stage (padded to vectors)
   StageStateMatrix information_;
+  bool avx2_fma_;  // the AVX2 + FMA version of the passes
 };
 
 }  // namespace longhaul

@@ -248,15 +248,23 @@ double Condition(const StageStateMatrix& information) {
 // FMA where the machine has them) is the run-time sized recursion of StageRiccatiSolver with the
 // products of the zero and identity blocks left out and the sums in another order: the bound of
 // FixedSizePathIsTheRunTimeSizedPath, 16 n_w N eps κ(P_0) of the step's size, for the step and
-// for P_0 (relative to its largest entry).
-TEST(DriverRiccati, IsTheRunTimeSizedRecursion) {
+// for P_0 (relative to its largest entry). For the version that Solve chooses on this machine
+// (AVX2 + FMA where the CPU has them) and for the baseline version (GetParam), which the
+// dispatcher never chooses here.
+class DriverRiccatiVersions : public ::testing::TestWithParam<bool> {};
+
+TEST_P(DriverRiccatiVersions, IsTheRunTimeSizedRecursion) {
+  const bool baseline_version = GetParam();
+  if (baseline_version) {
+    EXPECT_STREQ(DriverRiccatiSolver(true).instruction_set(), "baseline");
+  }
   std::mt19937_64 rng(13);
   const double eps = std::numeric_limits<double>::epsilon();
   for (int num_parameters : {1, 2, 3}) {
     for (int horizon : {1, 7, 50}) {
       const StageQp qp = RandomParameterQp(horizon, num_parameters, rng);
       StageStep fast, reference;
-      DriverRiccatiSolver solver;
+      DriverRiccatiSolver solver(baseline_version);
       StageRiccatiSolver reference_solver;
       ASSERT_EQ(solver.Solve(qp, &fast), KktStatus::kOk);
       ASSERT_EQ(reference_solver.SolveDynamic(qp, &reference), KktStatus::kOk);
@@ -274,13 +282,53 @@ TEST(DriverRiccati, IsTheRunTimeSizedRecursion) {
   // Other shapes go to StageRiccatiSolver.
   const StageQp other = RandomQp(5, 2, 2, rng);
   StageStep fast, reference;
-  DriverRiccatiSolver solver;
+  DriverRiccatiSolver solver(baseline_version);
   ASSERT_EQ(solver.Solve(other, &fast), KktStatus::kOk);
   ASSERT_EQ(StageRiccatiSolver().Solve(other, &reference), KktStatus::kOk);
   double worst, scale;
   StepDifference(fast, reference, &worst, &scale);
   EXPECT_EQ(worst, 0.0);
 }
+// Both versions: a Q_uu that is not positive definite is kSingular, a NaN or an infinity in H, g
+// or c kNonFinite, whichever stage holds it; and a second solve of the same sizes allocates
+// nothing.
+TEST_P(DriverRiccatiVersions, ReportsSingularAndNonFiniteAndAllocatesNothing) {
+  std::mt19937_64 rng(14);
+  for (int num_parameters : {1, 2, 3}) {
+    const StageQp qp = RandomParameterQp(9, num_parameters, rng);
+    const int nxi = 3 + num_parameters;
+    StageStep step;
+    DriverRiccatiSolver solver(GetParam());
+    ASSERT_EQ(solver.Solve(qp, &step), KktStatus::kOk);
+    const std::size_t before = testing::AllocationCount();
+    EXPECT_EQ(solver.Solve(qp, &step), KktStatus::kOk);
+    EXPECT_EQ(testing::AllocationCount(), before) << "n_rho " << num_parameters;
+    for (int stage : {0, 4, 8}) {
+      StageQp bad = qp;
+      // Q_uu = H_uu + B_xᵀP_xxB_x indefinite: H_uu far below −|B_xᵀP_xxB_x|.
+      bad.hessian[stage].bottomRightCorner(2, 2) = -1e8 * Eigen::Matrix2d::Identity();
+      EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kSingular) << "stage " << stage;
+      bad = qp;
+      bad.hessian[stage](nxi, nxi) = std::nan("");
+      EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kNonFinite) << "stage " << stage;
+      bad = qp;
+      bad.gradient[stage](nxi - 1) = std::nan("");
+      EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kNonFinite) << "stage " << stage;
+      bad = qp;
+      bad.c[stage](2) = std::nan("");
+      EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kNonFinite) << "stage " << stage;
+    }
+    // An infinity in stage 0's H_xx reaches P_0 and nothing else (an infinity in a later stage
+    // may meet another of either sign: ∞ − ∞, or a Q_uu of −∞, kSingular).
+    StageQp bad = qp;
+    bad.hessian[0](0, 0) = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(solver.Solve(bad, &step), KktStatus::kNonFinite);
+  }
+}
+INSTANTIATE_TEST_SUITE_P(DriverRiccati, DriverRiccatiVersions, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& info) {
+                           return info.param ? "Baseline" : "Dispatched";
+                         });
 
 // On the driver window's own QP (the Fig. 6.19 data, all three gains, the thesis and the augmented
 // method) the three back ends agree: DriverRiccatiSolver, StageRiccatiSolver's run-time sized
