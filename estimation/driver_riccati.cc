@@ -21,12 +21,12 @@ typedef long long V4i __attribute__((vector_size(32)));
 constexpr int Vectors(int rows) { return (rows + 3) / 4; }
 
 // Column `j` (`Rows` entries) of a column-major array of `Rows` × `Cols` into Vectors(Rows)
-// vectors, the lanes past Rows zero. A whole vector is loaded where it stays inside the array
-// (it then reaches into the next column, whose lanes are masked), the rest entry by entry: no
-// read outside the Rows × Cols entries.
-template <int Rows, int Cols>
+// vectors (the first `Count` of them), the lanes past Rows zero. A whole vector is loaded where it
+// stays inside the array (it then reaches into the next column, whose lanes are masked), the rest
+// entry by entry: no read outside the Rows × Cols entries.
+template <int Rows, int Cols, int Count = Vectors(Rows)>
 [[gnu::always_inline]] inline void LoadColumn(const double* data, int j, V4* out) {
-  for (int h = 0; h < Vectors(Rows); ++h) {
+  for (int h = 0; h < Count; ++h) {
     const int first = j * Rows + 4 * h;
     if (first + 4 <= Rows * Cols) {
       V4 v;
@@ -116,48 +116,58 @@ template <int Np>
       G_row[1][h] = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
       G_row[2][h] = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
     }
-    // Q_j, j = 0..Nw (the last: q).
-    V4 Q[Nw + 1][Vw];
-    _Pragma("GCC unroll 16") for (int j = 0; j <= Nw; ++j) {
+    // Column j of Q (j = Nw: q) into `out`: of Q_ξξ's columns the ξ rows only (Vxi vectors, P_k's
+    // rows), of Q_uξ's, Q_uu's and q all (Vw vectors).
+    auto form_column = [&](int j, V4* out) __attribute__((always_inline)) {
       const double* column = j < Nxi ? A + j * Nxi : j < Nw ? B + (j - Nxi) * Nxi : c;
       V4 Y[Vxi];
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-        V4 value = j == Nw ? p[h] : (j >= Nx && j < Nxi ? P[j][h] : V4{});
-        value += P[0][h] * Broadcast(column[0]);
+        V4 value = P[0][h] * Broadcast(column[0]);
+        if (j == Nw) value += p[h];
+        if (j >= Nx && j < Nxi) value += P[j][h];
         value += P[1][h] * Broadcast(column[1]);
         value += P[2][h] * Broadcast(column[2]);
         Y[h] = value;
       }
-      if (j < Nw) {
-        LoadColumn<Nw, Nw>(H, j, Q[j]);
+      if (j < Nxi) {
+        LoadColumn<Nw, Nw, Vxi>(H, j, out);
+      } else if (j < Nw) {
+        LoadColumn<Nw, Nw, Vw>(H, j, out);
       } else {
-        LoadColumn<Nw, 1>(qp.gradient[k].data(), 0, Q[j]);
+        LoadColumn<Nw, 1, Vw>(qp.gradient[k].data(), 0, out);
       }
       const V4 y0 = Broadcast(Y[0][0]), y1 = Broadcast(Y[0][1]), y2 = Broadcast(Y[0][2]);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
-        V4 value = Q[j][h];
+        if (j < Nxi && h >= Vxi) continue;
+        V4 value = out[h];
         if (h < Vxi) value += (V4)((V4i)Y[h] & rho_mask[h]);
         value += G_row[0][h] * y0;
         value += G_row[1][h] * y1;
         value += G_row[2][h] * y2;
-        Q[j][h] = value;
+        out[h] = value;
       }
-    }
-    // Q_uu and its adjugate; positive definite iff q00 > 0 and det > 0.
+    };
+    // The inputs' columns and q first: Q_uu, its adjugate and the one division; then each column
+    // of Q_ξξ, formed and turned into P_k's at once.
     constexpr int u0 = Nxi, u1 = Nxi + 1;
-    const double q00 = Q[u0][u0 / 4][u0 % 4];
-    const double q10 = Q[u1][u0 / 4][u0 % 4];
-    const double q11 = Q[u1][u1 / 4][u1 % 4];
+    V4 s0[Vw], s1[Vw], q[Vw];  // Q_·u0, Q_·u1, q
+    form_column(u0, s0);
+    form_column(u1, s1);
+    form_column(Nw, q);
+    // Q_uu and its adjugate; positive definite iff q00 > 0 and det > 0.
+    const double q00 = s0[u0 / 4][u0 % 4];
+    const double q10 = s1[u0 / 4][u0 % 4];
+    const double q11 = s1[u1 / 4][u1 % 4];
     const double det = q00 * q11 - q10 * q10;
     if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
     if (!(det > 0.0)) return det == det ? KktStatus::kSingular : KktStatus::kNonFinite;
     const V4 v00 = Broadcast(q00), v10 = Broadcast(q10), v11 = Broadcast(q11);
     V4 a[Vxi], b[Vxi];
     _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-      a[h] = v11 * Q[u0][h] - v10 * Q[u1][h];
-      b[h] = v00 * Q[u1][h] - v10 * Q[u0][h];
+      a[h] = v11 * s0[h] - v10 * s1[h];
+      b[h] = v00 * s1[h] - v10 * s0[h];
     }
-    const double qu0 = Q[Nw][u0 / 4][u0 % 4], qu1 = Q[Nw][u1 / 4][u1 % 4];
+    const double qu0 = q[u0 / 4][u0 % 4], qu1 = q[u1 / 4][u1 % 4];
     const double a_q = q11 * qu0 - q10 * qu1, b_q = q00 * qu1 - q10 * qu0;
     const double inverse_det = 1.0 / det;
     const V4 minus_inverse = Broadcast(-inverse_det);
@@ -170,16 +180,20 @@ template <int Np>
     gain[8 * Vxi] = -inverse_det * a_q;
     gain[8 * Vxi + 1] = -inverse_det * b_q;
     // P_j ← Q_j − (Q_ξu0 a_j + Q_ξu1 b_j)/det, p ← q_ξ − (Q_ξu0 a_q + Q_ξu1 b_q)/det.
-    _Pragma("GCC unroll 8") for (int j = 0; j <= Nxi; ++j) {
-      const V4 aj = Broadcast(j < Nxi ? a[j / 4][j % 4] : a_q);
-      const V4 bj = Broadcast(j < Nxi ? b[j / 4][j % 4] : b_q);
-      const V4* source = j < Nxi ? Q[j] : Q[Nw];
-      V4* target = j < Nxi ? P[j] : p;
+    V4 P_next[Nxi][Vxi];
+    _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
+      V4 column[Vw];
+      form_column(j, column);
+      const V4 aj = Broadcast(a[j / 4][j % 4]), bj = Broadcast(b[j / 4][j % 4]);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-        const V4 t = Q[u0][h] * aj + Q[u1][h] * bj;
-        target[h] = source[h] + minus_inverse * t;
+        P_next[j][h] = column[h] + minus_inverse * (s0[h] * aj + s1[h] * bj);
       }
     }
+    const V4 aq = Broadcast(a_q), bq = Broadcast(b_q);
+    _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
+      p[h] = q[h] + minus_inverse * (s0[h] * aq + s1[h] * bq);
+    }
+    std::memcpy(P, P_next, sizeof P);
   }
   for (int j = 0; j < Nxi; ++j) {
     p_out[j] = p[j / 4][j % 4];
