@@ -48,6 +48,20 @@ template <int Rows, int Cols, int Count = Vectors(Rows)>
 
 [[gnu::always_inline]] inline V4 Broadcast(double value) { return V4{value, value, value, value}; }
 
+// *entry in every lane, by a broadcast load (vbroadcastsd m64: a load, no shuffle) in the AVX2
+// version: GCC otherwise takes the entry from a vector it has loaded from the same place, by a
+// shuffle (vpermpd), and shuffles are what this recursion has too many of on Zen 3.
+template <bool Avx>
+[[gnu::always_inline]] inline V4 BroadcastLoad(const double* entry) {
+  if constexpr (Avx) {
+    V4 value;
+    asm("vbroadcastsd %1, %0" : "=x"(value) : "m"(*entry));
+    return value;
+  } else {
+    return Broadcast(*entry);
+  }
+}
+
 // The backward pass by blocks (see the header) on vectors of four doubles: the columns of P
 // (n_ξ rows), Y = P[A B] and Q (n_w rows, padded to whole vectors). With G = [A_x E B_x] (the 3
 // x rows of [A B]) and the ρ rows of [A B] the identity's,
@@ -72,7 +86,7 @@ struct Sizes {
   static constexpr std::size_t kStageGain = 4 * (2 * kVxi + 1);
 };
 
-template <int Np>
+template <int Np, bool Avx>
 [[gnu::always_inline]] inline KktStatus BackwardPass(const StageQp& qp, double* gains,
                                                      double* P_out, double* p_out) {
   using S = Sizes<Np>;
@@ -122,11 +136,11 @@ template <int Np>
       const double* column = j < Nxi ? A + j * Nxi : j < Nw ? B + (j - Nxi) * Nxi : c;
       V4 Y[Vxi];
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-        V4 value = P[0][h] * Broadcast(column[0]);
+        V4 value = P[0][h] * BroadcastLoad<Avx>(column + 0);
         if (j == Nw) value += p[h];
         if (j >= Nx && j < Nxi) value += P[j][h];
-        value += P[1][h] * Broadcast(column[1]);
-        value += P[2][h] * Broadcast(column[2]);
+        value += P[1][h] * BroadcastLoad<Avx>(column + 1);
+        value += P[2][h] * BroadcastLoad<Avx>(column + 2);
         Y[h] = value;
       }
       if (j < Nxi) {
@@ -136,7 +150,10 @@ template <int Np>
       } else {
         LoadColumn<Nw, 1, Vw>(qp.gradient[k].data(), 0, out);
       }
-      const V4 y0 = Broadcast(Y[0][0]), y1 = Broadcast(Y[0][1]), y2 = Broadcast(Y[0][2]);
+      alignas(32) double y[4];  // Y's x rows, broadcast from memory
+      std::memcpy(y, &Y[0], sizeof y);
+      const V4 y0 = BroadcastLoad<Avx>(y), y1 = BroadcastLoad<Avx>(y + 1),
+               y2 = BroadcastLoad<Avx>(y + 2);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
         if (j < Nxi && h >= Vxi) continue;
         V4 value = out[h];
@@ -180,11 +197,14 @@ template <int Np>
     gain[8 * Vxi] = -inverse_det * a_q;
     gain[8 * Vxi + 1] = -inverse_det * b_q;
     // P_j ← Q_j − (Q_ξu0 a_j + Q_ξu1 b_j)/det, p ← q_ξ − (Q_ξu0 a_q + Q_ξu1 b_q)/det.
+    alignas(32) double a_entries[4 * Vxi], b_entries[4 * Vxi];  // broadcast from memory
+    std::memcpy(a_entries, a, sizeof a_entries);
+    std::memcpy(b_entries, b, sizeof b_entries);
     V4 P_next[Nxi][Vxi];
     _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
       V4 column[Vw];
       form_column(j, column);
-      const V4 aj = Broadcast(a[j / 4][j % 4]), bj = Broadcast(b[j / 4][j % 4]);
+      const V4 aj = BroadcastLoad<Avx>(a_entries + j), bj = BroadcastLoad<Avx>(b_entries + j);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
         P_next[j][h] = column[h] + minus_inverse * (s0[h] * aj + s1[h] * bj);
       }
@@ -218,22 +238,25 @@ template <int Np>
     double* out = step->dxi[k].data();
     _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) out[i] = dxi[i];
     const double* gain = gains + k * S::kStageGain;
-    double du[Nu];
-    _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) {
-      double value = gain[8 * Vxi + l];
-      _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
-        value += gain[4 * Vxi * l + i] * dxi[i];
-      }
-      du[l] = value;
-      step->du[k](l) = value;
-    }
     const double* A = qp.A[k].data();
     const double* B = qp.B[k].data();
     const double* c = qp.c[k].data();
+    // The terms in Δρ (the same Δρ at every stage) first and the three in Δx by pairs, so that
+    // the path from Δx_k to Δx_{k+1} is two multiply-adds and an add to Δu, two more to Δx.
+    double du[Nu];
+    _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) {
+      const double* K = gain + 4 * Vxi * l;
+      double base = gain[8 * Vxi + l];
+      _Pragma("GCC unroll 16") for (int i = Nx; i < Nxi; ++i) base += K[i] * dxi[i];
+      const double value = (base + K[2] * dxi[2]) + (K[0] * dxi[0] + K[1] * dxi[1]);
+      du[l] = value;
+      step->du[k](l) = value;
+    }
     double next[Nx];
     _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) {
-      double value = c[m];
-      _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) value += A[j * Nxi + m] * dxi[j];
+      double base = c[m];
+      _Pragma("GCC unroll 16") for (int j = Nx; j < Nxi; ++j) base += A[j * Nxi + m] * dxi[j];
+      double value = (base + A[2 * Nxi + m] * dxi[2]) + (A[m] * dxi[0] + A[Nxi + m] * dxi[1]);
       _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) value += B[l * Nxi + m] * du[l];
       next[m] = value;
     }
@@ -252,10 +275,10 @@ template <int Np>
 #define LONGHAUL_DRIVER_PASSES(NP)                                                              \
   __attribute__((target("avx2,fma")))                                                           \
   KktStatus BackwardPassAvx2Fma##NP(const StageQp& qp, double* gains, double* P, double* p) {   \
-    return BackwardPass<NP>(qp, gains, P, p);                                                   \
+    return BackwardPass<NP, true>(qp, gains, P, p);                                             \
   }                                                                                             \
   KktStatus BackwardPassBaseline##NP(const StageQp& qp, double* gains, double* P, double* p) {  \
-    return BackwardPass<NP>(qp, gains, P, p);                                                   \
+    return BackwardPass<NP, false>(qp, gains, P, p);                                            \
   }                                                                                             \
   __attribute__((target("avx2,fma"))) KktStatus ForwardPassAvx2Fma##NP(                         \
       const StageQp& qp, const double* gains, const double* dxi0, StageStep* step) {            \
