@@ -100,12 +100,20 @@ template <int Np, bool Avx>
       rho_mask[h][lane] = i >= Nx && i < Nxi ? -1 : 0;
     }
   }
-  V4 P[Nxi][Vxi];
-  V4 p[Vxi];
+  // P_{k+1} and p_{k+1} by columns padded to whole vectors, in memory: their entries are
+  // broadcast from here.
+  alignas(32) double P[Nxi][4 * Vxi];
+  alignas(32) double p[4 * Vxi];
   _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
-    LoadColumn<Nxi, Nxi>(qp.terminal_hessian.data(), j, P[j]);
+    V4 column[Vxi];
+    LoadColumn<Nxi, Nxi>(qp.terminal_hessian.data(), j, column);
+    std::memcpy(P[j], column, sizeof column);
   }
-  LoadColumn<Nxi, 1>(qp.terminal_gradient.data(), 0, p);
+  {
+    V4 column[Vxi];
+    LoadColumn<Nxi, 1>(qp.terminal_gradient.data(), 0, column);
+    std::memcpy(p, column, sizeof column);
+  }
   for (int k = horizon - 1; k >= 0; --k) {
     const double* H = qp.hessian[k].data();  // column-major, leading dimension Nw
     const double* A = qp.A[k].data();        // column-major, leading dimension Nxi
@@ -130,19 +138,30 @@ template <int Np, bool Avx>
       G_row[1][h] = __builtin_shufflevector(t1, t3, 0, 1, 4, 5);
       G_row[2][h] = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
     }
-    // Column j of Q (j = Nw: q) into `out`: of Q_ξξ's columns the ξ rows only (Vxi vectors, P_k's
-    // rows), of Q_uξ's, Q_uu's and q all (Vw vectors).
+    // W_i = [A B]ᵀP_i (the columns of [A B]ᵀP) = Σ_{m<3} (row m of G) P_mi + (P_i on the ρ rows),
+    // and [A B]ᵀp the same way.
+    auto transposed_product = [&](const double* column, V4* out) __attribute__((always_inline)) {
+      const V4 c0 = BroadcastLoad<Avx>(column), c1 = BroadcastLoad<Avx>(column + 1),
+               c2 = BroadcastLoad<Avx>(column + 2);
+      _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
+        V4 value = G_row[0][h] * c0;
+        if (h < Vxi) {
+          V4 entries;
+          std::memcpy(&entries, column + 4 * h, sizeof entries);
+          value += (V4)((V4i)entries & rho_mask[h]);
+        }
+        value += G_row[1][h] * c1;
+        value += G_row[2][h] * c2;
+        out[h] = value;
+      }
+    };
+    V4 W[Nxi][Vw];
+    _Pragma("GCC unroll 8") for (int i = 0; i < Nxi; ++i) transposed_product(P[i], W[i]);
+    // Column j of Q = H + W[A B] (j = Nw: q = g + W c + [A B]ᵀp) into `out`:
+    //   Q_j = H_j + Σ_{n<3} W_n G_nj + (W_j if j is a ρ column);
+    // of Q_ξξ's columns the ξ rows only (Vxi vectors, P_k's rows), of Q_uξ's, Q_uu's and q all.
     auto form_column = [&](int j, V4* out) __attribute__((always_inline)) {
       const double* column = j < Nxi ? A + j * Nxi : j < Nw ? B + (j - Nxi) * Nxi : c;
-      V4 Y[Vxi];
-      _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-        V4 value = P[0][h] * BroadcastLoad<Avx>(column + 0);
-        if (j == Nw) value += p[h];
-        if (j >= Nx && j < Nxi) value += P[j][h];
-        value += P[1][h] * BroadcastLoad<Avx>(column + 1);
-        value += P[2][h] * BroadcastLoad<Avx>(column + 2);
-        Y[h] = value;
-      }
       if (j < Nxi) {
         LoadColumn<Nw, Nw, Vxi>(H, j, out);
       } else if (j < Nw) {
@@ -150,17 +169,18 @@ template <int Np, bool Avx>
       } else {
         LoadColumn<Nw, 1, Vw>(qp.gradient[k].data(), 0, out);
       }
-      alignas(32) double y[4];  // Y's x rows, broadcast from memory
-      std::memcpy(y, &Y[0], sizeof y);
-      const V4 y0 = BroadcastLoad<Avx>(y), y1 = BroadcastLoad<Avx>(y + 1),
-               y2 = BroadcastLoad<Avx>(y + 2);
+      V4 Mp[Vw];
+      if (j == Nw) transposed_product(p, Mp);
+      const V4 g0 = BroadcastLoad<Avx>(column), g1 = BroadcastLoad<Avx>(column + 1),
+               g2 = BroadcastLoad<Avx>(column + 2);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
         if (j < Nxi && h >= Vxi) continue;
         V4 value = out[h];
-        if (h < Vxi) value += (V4)((V4i)Y[h] & rho_mask[h]);
-        value += G_row[0][h] * y0;
-        value += G_row[1][h] * y1;
-        value += G_row[2][h] * y2;
+        if (j >= Nx && j < Nxi) value += W[j][h];
+        if (j == Nw) value += Mp[h];
+        value += W[0][h] * g0;
+        value += W[1][h] * g1;
+        value += W[2][h] * g2;
         out[h] = value;
       }
     };
@@ -200,26 +220,25 @@ template <int Np, bool Avx>
     alignas(32) double a_entries[4 * Vxi], b_entries[4 * Vxi];  // broadcast from memory
     std::memcpy(a_entries, a, sizeof a_entries);
     std::memcpy(b_entries, b, sizeof b_entries);
-    V4 P_next[Nxi][Vxi];
+    // W holds all that the columns need of P_{k+1}: P_k overwrites it.
     _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
       V4 column[Vw];
       form_column(j, column);
       const V4 aj = BroadcastLoad<Avx>(a_entries + j), bj = BroadcastLoad<Avx>(b_entries + j);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-        P_next[j][h] = column[h] + minus_inverse * (s0[h] * aj + s1[h] * bj);
+        const V4 value = column[h] + minus_inverse * (s0[h] * aj + s1[h] * bj);
+        std::memcpy(P[j] + 4 * h, &value, sizeof value);
       }
     }
     const V4 aq = Broadcast(a_q), bq = Broadcast(b_q);
     _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
-      p[h] = q[h] + minus_inverse * (s0[h] * aq + s1[h] * bq);
+      const V4 value = q[h] + minus_inverse * (s0[h] * aq + s1[h] * bq);
+      std::memcpy(p + 4 * h, &value, sizeof value);
     }
-    std::memcpy(P, P_next, sizeof P);
   }
   for (int j = 0; j < Nxi; ++j) {
-    p_out[j] = p[j / 4][j % 4];
-    for (int i = 0; i < Nxi; ++i) {
-      P_out[j * Nxi + i] = i <= j ? P[j][i / 4][i % 4] : P[i][j / 4][j % 4];
-    }
+    p_out[j] = p[j];
+    for (int i = 0; i < Nxi; ++i) P_out[j * Nxi + i] = i <= j ? P[j][i] : P[i][j];
   }
   return KktStatus::kOk;
 }
