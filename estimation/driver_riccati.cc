@@ -62,19 +62,22 @@ template <bool Avx>
   }
 }
 
-// The backward pass by blocks (see the header) on vectors of four doubles: the columns of P
-// (n_ξ rows), Y = P[A B] and Q (n_w rows, padded to whole vectors). With G = [A_x E B_x] (the 3
-// x rows of [A B]) and the ρ rows of [A B] the identity's,
-//   Y_j = Σ_{m<3} P_m G_mj + (P_j if j is a ρ column),      j = 0..n_w−1, and Y_{n_w} = Pc + p,
-//   Q_j = H_j + Σ_{m<3} (row m of G) Y_mj + (Y_j on the ρ rows), and Q_{n_w} = q,
-// every column a few multiply-adds of a column of P or a row of G (its three rows by a 4 × 4
-// transpose of the columns of A and B) by a broadcast entry; then, with a = q11 Q_ξu0 − q10 Q_ξu1
-// and b = q00 Q_ξu1 − q10 Q_ξu0 (adj(Q_uu) Q_uξ, before the one division by det Q_uu),
+// The backward pass of the AVX2 version by blocks (see the header) on vectors of four doubles:
+// the columns of P (n_ξ rows), W = [A B]ᵀP and Q (n_w rows), padded to whole vectors. With
+// G = [A_x E B_x] (the 3 x rows of [A B]) and the ρ rows of [A B] the identity's,
+//   W_i = Σ_{m<3} (row m of G) P_mi + (P_i on the ρ rows),   i = 0..n_ξ−1,
+//   Q_j = H_j + Σ_{n<3} W_n G_nj + (W_j if j is a ρ column),  j = 0..n_w−1,
+//   q = g + Σ_{n<3} W_n c_n + [A B]ᵀp,
+// every column a few multiply-adds of a row of G (its three rows by a 4 × 4 transpose of the
+// columns of A and B) or a column of W by an entry broadcast from memory; then, with
+// a = q11 Q_ξu0 − q10 Q_ξu1 and b = q00 Q_ξu1 − q10 Q_ξu0 (adj(Q_uu) Q_uξ, before the one
+// division by det Q_uu),
 //   K = −[a; b]/det,  k = −(a_q, b_q)/det,  P_j ← Q_j − (Q_ξu0 a_j + Q_ξu1 b_j)/det,
-// which is P = Q_ξξ + Q_ξuK with the division last on the path from P_{k+1} to P_k. Every column
-// is formed whole, so P is symmetric to rounding; P_0 leaves by its upper triangle (symmetric
-// exactly) in P_out (column-major) and p_0 in p_out. Gains: stage by stage, K's two rows then k,
-// each padded to whole vectors (kStageGain).
+// which is P = Q_ξξ + Q_ξuK with the division last on the path from P_{k+1} to P_k. Q = H + W[A B]
+// = H + [A B]ᵀP[A B] assumes no symmetry of P; every column is formed whole, so P is symmetric to
+// rounding; P_0 leaves by its upper triangle (symmetric exactly) in P_out (column-major) and p_0
+// in p_out. Gains: stage by stage, K's two rows then k, each padded to whole vectors
+// (kStageGain).
 template <int Np>
 struct Sizes {
   static constexpr int kNx = DriverRiccatiSolver::kDynamicStates;
@@ -243,6 +246,105 @@ template <int Np, bool Avx>
   return KktStatus::kOk;
 }
 
+// The baseline version's backward pass (the scalar one of before the vectors, issue 14: on SSE2
+// the vectors' shuffles cost more than they save: 8.2 against 4.6 µs a solve at N = 50), by blocks
+// on plain arrays of compile-time size so that every loop unrolls: with Y = P_{·x}G (the x columns
+// of P times G: P_xxG on the x rows, P_ρxG on the ρ rows), Q = H + GᵀY_x + (Y_ρ on the ρ rows and
+// its transpose on the ρ columns) + P_ρρ, of which only the upper triangle is formed; then the
+// Schur complement on the inputs by the 2 × 2 inverse. The upper triangle of P_k is formed and
+// mirrored, so P_k is symmetric exactly. Leaves P_0 in P (column-major) and p_0 in p; the gains as
+// BackwardPass's.
+template <int Np>
+[[gnu::always_inline]] inline KktStatus ScalarBackwardPass(const StageQp& qp, double* gains,
+                                                           double* P_out, double* p_out) {
+  constexpr int Nx = DriverRiccatiSolver::kDynamicStates;
+  constexpr int Nxi = Nx + Np;
+  constexpr int Nu = DriverRiccatiSolver::kInputs;
+  constexpr int Nw = Nxi + Nu;
+  constexpr int Vxi = Sizes<Np>::kVxi;
+  const int horizon = qp.horizon;
+  double P[Nxi][Nxi];  // P[i][j], symmetric
+  double p[Nxi];
+  _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
+    p[j] = qp.terminal_gradient(j);
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) P[i][j] = qp.terminal_hessian(i, j);
+  }
+  for (int k = horizon - 1; k >= 0; --k) {
+    const double* H = qp.hessian[k].data();  // column-major, leading dimension Nw
+    const double* g = qp.gradient[k].data();
+    const double* A = qp.A[k].data();  // column-major, leading dimension Nxi
+    const double* B = qp.B[k].data();
+    const double* c = qp.c[k].data();
+    // G = [A_x E B_x]: the x rows of [A B].
+    double G[Nx][Nw];
+    _Pragma("GCC unroll 16") for (int m = 0; m < Nx; ++m) {
+      _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) G[m][j] = A[j * Nxi + m];
+      _Pragma("GCC unroll 16") for (int l = 0; l < Nu; ++l) G[m][Nxi + l] = B[l * Nxi + m];
+    }
+    // r = Pc + p and Y = P_{·x}G.
+    double r[Nxi];
+    double Y[Nxi][Nw];
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
+      r[i] = p[i] + P[i][0] * c[0] + P[i][1] * c[1] + P[i][2] * c[2];
+      _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
+        Y[i][j] = P[i][0] * G[0][j] + P[i][1] * G[1][j] + P[i][2] * G[2][j];
+      }
+    }
+    // Q = H + [A B]ᵀP[A B] (upper triangle) and q = g + [A B]ᵀr.
+    double Q[Nw][Nw];
+    double q[Nw];
+    _Pragma("GCC unroll 16") for (int j = 0; j < Nw; ++j) {
+      q[j] = g[j] + G[0][j] * r[0] + G[1][j] * r[1] + G[2][j] * r[2];
+      if (j >= Nx && j < Nxi) q[j] += r[j];
+      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
+        double value = H[j * Nw + i] + G[0][i] * Y[0][j] + G[1][i] * Y[1][j] + G[2][i] * Y[2][j];
+        if (i >= Nx && i < Nxi) value += Y[i][j];
+        if (j >= Nx && j < Nxi) value += Y[j][i];
+        if (i >= Nx && j < Nxi) value += P[i][j];
+        Q[i][j] = value;
+      }
+    }
+    // Q_uu⁻¹ = [q11 −q10; −q10 q00]/det: one division on the path from P_{k+1} to P_k, where
+    // a Cholesky factor puts two square roots and two divisions in series. Q_uu is positive
+    // definite iff q00 > 0 and det > 0.
+    const double q00 = Q[Nxi][Nxi];
+    const double q10 = Q[Nxi][Nxi + 1];
+    const double q11 = Q[Nxi + 1][Nxi + 1];
+    const double det = q00 * q11 - q10 * q10;
+    if (!(q00 > 0.0)) return q00 == q00 ? KktStatus::kSingular : KktStatus::kNonFinite;
+    if (!(det > 0.0)) return det == det ? KktStatus::kSingular : KktStatus::kNonFinite;
+    const double inverse_det = 1.0 / det;
+    const double i00 = q11 * inverse_det, i10 = -q10 * inverse_det, i11 = q00 * inverse_det;
+    // Z = Q_uu⁻¹Q_uξ, z = Q_uu⁻¹q_u; K = −Z, k = −z.
+    double Z0[Nxi], Z1[Nxi];
+    double* gain = gains + k * Sizes<Np>::kStageGain;
+    _Pragma("GCC unroll 16") for (int i = 0; i < Nxi; ++i) {
+      Z0[i] = i00 * Q[i][Nxi] + i10 * Q[i][Nxi + 1];
+      Z1[i] = i10 * Q[i][Nxi] + i11 * Q[i][Nxi + 1];
+      gain[i] = -Z0[i];
+      gain[4 * Vxi + i] = -Z1[i];
+    }
+    const double z0 = i00 * q[Nxi] + i10 * q[Nxi + 1];
+    const double z1 = i10 * q[Nxi] + i11 * q[Nxi + 1];
+    gain[8 * Vxi] = -z0;
+    gain[8 * Vxi + 1] = -z1;
+    // P_k = Q_ξξ − Q_ξuZ, p_k = q_ξ − Q_ξuz (upper triangle, mirrored).
+    _Pragma("GCC unroll 16") for (int j = 0; j < Nxi; ++j) {
+      p[j] = q[j] - Q[j][Nxi] * z0 - Q[j][Nxi + 1] * z1;
+      _Pragma("GCC unroll 16") for (int i = 0; i <= j; ++i) {
+        const double value = Q[i][j] - Q[i][Nxi] * Z0[j] - Q[i][Nxi + 1] * Z1[j];
+        P[i][j] = value;
+        P[j][i] = value;
+      }
+    }
+  }
+  for (int j = 0; j < Nxi; ++j) {
+    p_out[j] = p[j];
+    for (int i = 0; i < Nxi; ++i) P_out[j * Nxi + i] = P[i][j];
+  }
+  return KktStatus::kOk;
+}
+
 // Forward: Δu_k = K_kΔξ_k + k_k, Δx_{k+1} = A_xΔx_k + EΔρ + B_xΔu_k + c_k, Δρ constant.
 // kNonFinite if the last Δx is not finite.
 template <int Np>
@@ -289,15 +391,16 @@ template <int Np>
   return KktStatus::kOk;
 }
 
-// Each pass compiled twice: for x86-64-v3's AVX2 and FMA (a·b + c fused) and for the baseline,
-// chosen at run time as the Monte Carlo's batches are (DriverRiccatiSolver(true): the baseline).
+// Each pass compiled twice: for x86-64-v3's AVX2 and FMA (a·b + c fused; the vector backward
+// pass) and for the baseline (the scalar backward pass), chosen at run time as the Monte Carlo's
+// batches are (DriverRiccatiSolver(true): the baseline).
 #define LONGHAUL_DRIVER_PASSES(NP)                                                              \
   __attribute__((target("avx2,fma")))                                                           \
   KktStatus BackwardPassAvx2Fma##NP(const StageQp& qp, double* gains, double* P, double* p) {   \
     return BackwardPass<NP, true>(qp, gains, P, p);                                             \
   }                                                                                             \
   KktStatus BackwardPassBaseline##NP(const StageQp& qp, double* gains, double* P, double* p) {  \
-    return BackwardPass<NP, false>(qp, gains, P, p);                                            \
+    return ScalarBackwardPass<NP>(qp, gains, P, p);                                             \
   }                                                                                             \
   __attribute__((target("avx2,fma"))) KktStatus ForwardPassAvx2Fma##NP(                         \
       const StageQp& qp, const double* gains, const double* dxi0, StageStep* step) {            \

@@ -12,21 +12,24 @@
 // one: Q = H + [A B]ᵀP[A B], q = g + [A B]ᵀ(Pc + p), then with the 2 × 2 inverse written out,
 // Q_uu⁻¹ = adj(Q_uu)/det, adj(Q_uu) = [q_11 −q_10; −q_10 q_00], det = q_00 q_11 − q_10²,
 //   K_k = −Q_uu⁻¹Q_uξ,  k_k = −Q_uu⁻¹q_u,  P_k = Q_ξξ + Q_uξᵀK_k,  p_k = q_ξ + Q_uξᵀk_k,
-// StageRiccatiSolver's formulas, evaluated as P_k = Q_ξξ − Q_ξu(adj(Q_uu)Q_uξ)/det: one division
-// and one multiply-add after it on the path from P_{k+1} to P_k (a Cholesky factor puts two
-// square roots and two divisions in series).
+// StageRiccatiSolver's formulas, with one division on the path from P_{k+1} to P_k (a Cholesky
+// factor puts two square roots and two divisions in series).
 //
-// Issue 14 (the speed of the RTI step): the recursion runs on vectors of four doubles (the
-// columns of P, Y = P[A B] and Q, padded to whole vectors; G's three rows by a 4 × 4 transpose of
-// A's and B's columns), every product a multiply-add of a column by a broadcast entry: ≈ 150
-// vector operations per stage for n_ρ = 2 instead of ≈ 600 scalar ones. Every column of Q and P
-// is formed whole, so they are symmetric to rounding (P_0 leaves by its upper triangle: symmetric
-// exactly). The forward pass and P_0 (the information on ξ_0, for the covariance) are
-// StageRiccatiSolver's. Both passes are compiled twice, for AVX2 + FMA (x86-64-v3; 256-bit
-// registers, a·b + c fused) and for the baseline (the same source on SSE2 pairs), and the first
-// is chosen at run time where the CPU has both (DriverRiccatiSolver(true): the baseline, for
-// tests). Nothing allocated after the first solve of a size; O(N). Other shapes (not 3 + n_ρ
-// states and 2 inputs) go to StageRiccatiSolver.
+// Issue 14 (the speed of the RTI step): in the AVX2 + FMA version the recursion runs on vectors
+// of four doubles (the columns of P, W = [A B]ᵀP and Q, padded to whole vectors; G's three rows
+// by a 4 × 4 transpose of A's and B's columns), every product a multiply-add of a column by an
+// entry broadcast from memory (loads, not shuffles: the shuffles were Zen 3's bottleneck):
+// Q = H + W[A B], q = g + Wc + [A B]ᵀp, then P_k = Q_ξξ − Q_ξu(adj(Q_uu)Q_uξ)/det column by
+// column (the division last on the path). Every column of Q and P is formed whole, so they are
+// symmetric to rounding (P_0 leaves by its upper triangle: symmetric exactly). The baseline
+// version (any x86-64) is the scalar recursion of before, by the products above on upper
+// triangles (P_k mirrored: symmetric exactly; on SSE2 the vectors' shuffles cost more than they
+// save). The forward pass is StageRiccatiSolver's, its Δρ terms (the same at every stage) off
+// the path from Δx_k to Δx_{k+1}; P_0 (the information on ξ_0, for the covariance) is
+// StageRiccatiSolver's. Both passes are compiled for AVX2 + FMA (x86-64-v3) and for the baseline,
+// and the first is chosen at run time where the CPU has both (DriverRiccatiSolver(true): the
+// baseline, for tests). Nothing allocated after the first solve of a size; O(N). Other shapes
+// (not 3 + n_ρ states and 2 inputs) go to StageRiccatiSolver.
 #pragma once
 
 #include <vector>
