@@ -53,6 +53,9 @@ template <int Rows, int Cols, int Count = Vectors(Rows)>
 // shuffle (vpermpd), and shuffles are what this recursion has too many of on Zen 3.
 template <bool Avx>
 [[gnu::always_inline]] inline V4 BroadcastLoad(const double* entry) {
+#if defined(__clang__)  // (the fuzz build's; clang checks the asm before the target is known)
+  return Broadcast(*entry);
+#else
   if constexpr (Avx) {
     V4 value;
     asm("vbroadcastsd %1, %0" : "=x"(value) : "m"(*entry));
@@ -60,6 +63,7 @@ template <bool Avx>
   } else {
     return Broadcast(*entry);
   }
+#endif
 }
 
 // The backward pass of the AVX2 version by blocks (see the header) on vectors of four doubles:
