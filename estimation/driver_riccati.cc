@@ -48,21 +48,16 @@ template <int Rows, int Cols, int Count = Vectors(Rows)>
 
 [[gnu::always_inline]] inline V4 Broadcast(double value) { return V4{value, value, value, value}; }
 
-// *entry in every lane, by a broadcast load (vbroadcastsd m64: a load, no shuffle) in the AVX2
-// version: GCC otherwise takes the entry from a vector it has loaded from the same place, by a
-// shuffle (vpermpd), and shuffles are what this recursion has too many of on Zen 3.
-template <bool Avx>
+// *entry in every lane, by a broadcast load (vbroadcastsd m64: a load, no shuffle; for the AVX2
+// version only): GCC otherwise takes the entry from a vector it has loaded from the same place,
+// by a shuffle (vpermpd), and shuffles are what this recursion has too many of on Zen 3.
 [[gnu::always_inline]] inline V4 BroadcastLoad(const double* entry) {
 #if defined(__clang__)  // (the fuzz build's; clang checks the asm before the target is known)
   return Broadcast(*entry);
 #else
-  if constexpr (Avx) {
-    V4 value;
-    asm("vbroadcastsd %1, %0" : "=x"(value) : "m"(*entry));
-    return value;
-  } else {
-    return Broadcast(*entry);
-  }
+  V4 value;
+  asm("vbroadcastsd %1, %0" : "=x"(value) : "m"(*entry));
+  return value;
 #endif
 }
 
@@ -93,7 +88,7 @@ struct Sizes {
   static constexpr std::size_t kStageGain = 4 * (2 * kVxi + 1);
 };
 
-template <int Np, bool Avx>
+template <int Np>
 [[gnu::always_inline]] inline KktStatus BackwardPass(const StageQp& qp, double* gains,
                                                      double* P_out, double* p_out) {
   using S = Sizes<Np>;
@@ -148,8 +143,8 @@ template <int Np, bool Avx>
     // W_i = [A B]ᵀP_i (the columns of [A B]ᵀP) = Σ_{m<3} (row m of G) P_mi + (P_i on the ρ rows),
     // and [A B]ᵀp the same way.
     auto transposed_product = [&](const double* column, V4* out) __attribute__((always_inline)) {
-      const V4 c0 = BroadcastLoad<Avx>(column), c1 = BroadcastLoad<Avx>(column + 1),
-               c2 = BroadcastLoad<Avx>(column + 2);
+      const V4 c0 = BroadcastLoad(column), c1 = BroadcastLoad(column + 1),
+               c2 = BroadcastLoad(column + 2);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
         V4 value = G_row[0][h] * c0;
         if (h < Vxi) {
@@ -178,8 +173,8 @@ template <int Np, bool Avx>
       }
       V4 Mp[Vw];
       if (j == Nw) transposed_product(p, Mp);
-      const V4 g0 = BroadcastLoad<Avx>(column), g1 = BroadcastLoad<Avx>(column + 1),
-               g2 = BroadcastLoad<Avx>(column + 2);
+      const V4 g0 = BroadcastLoad(column), g1 = BroadcastLoad(column + 1),
+               g2 = BroadcastLoad(column + 2);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vw; ++h) {
         if (j < Nxi && h >= Vxi) continue;
         V4 value = out[h];
@@ -231,7 +226,7 @@ template <int Np, bool Avx>
     _Pragma("GCC unroll 8") for (int j = 0; j < Nxi; ++j) {
       V4 column[Vw];
       form_column(j, column);
-      const V4 aj = BroadcastLoad<Avx>(a_entries + j), bj = BroadcastLoad<Avx>(b_entries + j);
+      const V4 aj = BroadcastLoad(a_entries + j), bj = BroadcastLoad(b_entries + j);
       _Pragma("GCC unroll 4") for (int h = 0; h < Vxi; ++h) {
         const V4 value = column[h] + minus_inverse * (s0[h] * aj + s1[h] * bj);
         std::memcpy(P[j] + 4 * h, &value, sizeof value);
@@ -401,7 +396,7 @@ template <int Np>
 #define LONGHAUL_DRIVER_PASSES(NP)                                                              \
   __attribute__((target("avx2,fma")))                                                           \
   KktStatus BackwardPassAvx2Fma##NP(const StageQp& qp, double* gains, double* P, double* p) {   \
-    return BackwardPass<NP, true>(qp, gains, P, p);                                             \
+    return BackwardPass<NP>(qp, gains, P, p);                                                   \
   }                                                                                             \
   KktStatus BackwardPassBaseline##NP(const StageQp& qp, double* gains, double* P, double* p) {  \
     return ScalarBackwardPass<NP>(qp, gains, P, p);                                             \
