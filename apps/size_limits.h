@@ -19,9 +19,7 @@ namespace longhaul::apps {
 inline constexpr double kBytesPerPlanStep = 8.0 * (4 + 12) + 25.0 * 12;
 // Bytes per Monte Carlo sample: the final v and tau, and their row in --finals.
 inline constexpr double kBytesPerSample = 8.0 * 2 + 25.0 * 2;
-// Bytes per road plan step and Monte Carlo worker thread: the thread's row sums (5 columns) and,
-// for closed loop #3, its own copy of the plan (4) and its prediction (at most 12 columns).
-inline constexpr double kBytesPerThreadStep = 8.0 * (5 + 4 + 12);
+// (The Monte Carlo's worker threads: prediction::MonteCarloFootprint, uncertainty.h.)
 // Bytes per logged time step of `construct` and `simulate`: at most 16 columns and their text.
 inline constexpr double kBytesPerLogRow = 8.0 * 16 + 25.0 * 16;
 

@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "apps/commands.h"
@@ -21,6 +20,7 @@
 #include "estimation/study.h"
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
+#include "problems/worker_threads.h"
 
 namespace longhaul::apps {
 namespace {
@@ -279,9 +279,7 @@ void RunStudyCommand(const StudyArguments& a) {
   const bool root = StudyMpiIsRoot();
   // --threads 0 (the default): one per core, as `uncertainty`; the runs.csv is the same for any
   // count (the runs are independent and written in their order).
-  const int threads = a.threads > 0
-                          ? a.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = WorkerThreads(a.threads);
   const fs::path scratch =
       fs::temp_directory_path() / ("longhaul-study-" + std::to_string(::getpid()));
   fs::create_directories(scratch);

@@ -8,7 +8,6 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "apps/commands.h"
@@ -86,22 +85,27 @@ void Run(const UncertaintyArguments& a) {
         "--method linear propagates closed loop #2 (5.6), as Section 5.4.2; add --driver 2 (or "
         "use --method mc)");
   }
+  const bool three = setup.driver == 3;
+  prediction::MonteCarloOptions options;
   if (!linear) {
-    // Each worker thread holds its own sums per plan step (and, for #3, a plan and a prediction):
-    // with many threads on a long plan these, not the samples, are what fills the memory.
-    const double hardware = std::max(1u, std::thread::hardware_concurrency());
-    const double workers = std::min(a.threads > 0 ? static_cast<double>(a.threads) : hardware,
-                                    static_cast<double>(a.samples));
-    const double steps = static_cast<double>(setup.plan.steps());
-    // The Monte Carlo of #1/#2 keeps threads + 2 accumulators and the total (monte_carlo.cc).
-    CheckMemory((workers + 3.0) * steps * kBytesPerThreadStep,
-                "--threads " + std::to_string(a.threads) + " (" + FormatNumber(workers, 3) +
-                    " workers) over " + FormatNumber(steps, 3) + " plan steps",
+    options.samples = a.samples;
+    options.seed = a.seed;
+    options.threads = a.threads;
+    options.saturation =
+        saturation == "smooth" ? models::Saturation::kSmooth : models::Saturation::kHard;
+    options.speed_floor = a.prediction.speed_floor;
+    // The state of the worker threads, as the run will build it (uncertainty.h).
+    const prediction::MonteCarloFootprint footprint =
+        three ? prediction::MonteCarloDriver3Footprint(setup.plan, setup.loop3, options)
+              : prediction::MonteCarloRunFootprint(setup.plan, options);
+    CheckMemory(footprint.bytes,
+                "--threads " + std::to_string(a.threads) + " (" + std::to_string(footprint.threads) +
+                    " workers) over " + FormatNumber(static_cast<double>(setup.plan.steps()), 3) +
+                    " plan steps",
                 "use fewer threads or a larger --ds");
   }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1
 
-  const bool three = setup.driver == 3;
   nlohmann::json summary = {{"method", a.method},
                             {"saturation", three ? "gear limits" : saturation},
                             {"driver", setup.driver},
@@ -123,13 +127,6 @@ void Run(const UncertaintyArguments& a) {
     summary["time_s"] = r.seconds;
     bands = std::move(r.bands);
   } else {
-    prediction::MonteCarloOptions options;
-    options.samples = a.samples;
-    options.seed = a.seed;
-    options.threads = a.threads;
-    options.saturation =
-        saturation == "smooth" ? models::Saturation::kSmooth : models::Saturation::kHard;
-    options.speed_floor = a.prediction.speed_floor;
     options.progress = [](std::size_t done, std::size_t total) {
       Progress("uncertainty", "Monte Carlo: " + std::to_string(done) + " of " +
                                   std::to_string(total) + " predictions");

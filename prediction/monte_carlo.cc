@@ -22,6 +22,7 @@
 #include "prediction/number_text.h"
 #include "prediction/thesis_integrator.h"
 #include "prediction/uncertainty.h"
+#include "problems/worker_threads.h"
 
 namespace longhaul::prediction {
 namespace {
@@ -476,6 +477,12 @@ BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturati
   }
 }
 
+// The batches of kLanes samples and the chunks of kChunkBatches batches of a run.
+std::size_t BatchCount(std::size_t samples) { return (samples + kLanes - 1) / kLanes; }
+std::size_t ChunkCount(std::size_t samples) {
+  return (BatchCount(samples) + kChunkBatches - 1) / kChunkBatches;
+}
+
 MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
   result.status = status;
   result.message = std::move(message);
@@ -498,6 +505,23 @@ bool MonteCarloOptions::IsValid(std::string* why) const {
     return fail("the speed floor " + NumberText(speed_floor) + " m/s must be positive");
   }
   return true;
+}
+
+MonteCarloFootprint MonteCarloRunFootprint(const RoadPlan& plan, const MonteCarloOptions& options) {
+  MonteCarloFootprint footprint;
+  footprint.threads = WorkerThreads(options.threads, ChunkCount(options.samples));
+  const double threads = footprint.threads;
+  // The total and a pool of threads + 2 (RunMonteCarlo says why).
+  footprint.row_sums = static_cast<std::size_t>(footprint.threads) + 3;
+  const double rows = static_cast<double>(plan.s.size());
+  // Each row sums' columns, its place in the pool's vector and in its free list; each worker's
+  // scratch and thread.
+  footprint.bytes =
+      static_cast<double>(footprint.row_sums) *
+          (rows * static_cast<double>(MonteCarloRowSums::kColumns * sizeof(double)) +
+           static_cast<double>(sizeof(MonteCarloRowSums) + sizeof(std::size_t))) +
+      threads * (static_cast<double>(sizeof(BatchScratch)) + internal::kMonteCarloThreadBytes);
+  return footprint;
 }
 
 void SampleParameters(const models::TruckParams& truck, const InitialState& initial,
@@ -651,12 +675,11 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   kernel.v_nominal = result.nominal.v.data();
   kernel.tau_nominal = result.nominal.tau.data();
 
-  const std::size_t batches = (options.samples + kLanes - 1) / kLanes;
-  const std::size_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
+  const std::size_t batches = BatchCount(options.samples);
+  const std::size_t chunks = ChunkCount(options.samples);
   const std::size_t padded = batches * kLanes;
-  int threads =
-      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(chunks, 1)));
+  const MonteCarloFootprint footprint = MonteCarloRunFootprint(plan, options);
+  const int threads = footprint.threads;
   result.threads = threads;
   result.samples = options.samples;
 
@@ -670,7 +693,7 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   std::vector<double> final_v(padded), final_tau(padded), v_min(padded);
   Accumulator total;
   total.Resize(rows);
-  const std::size_t pool_size = static_cast<std::size_t>(threads) + 2;
+  const std::size_t pool_size = footprint.row_sums - 1;  // beside `total`
   std::vector<Accumulator> accumulators(pool_size);
   for (Accumulator& a : accumulators) a.Resize(rows);
   std::vector<std::size_t> free_accumulators(pool_size);
@@ -723,6 +746,7 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
       pool_changed.notify_all();
     }
   };
+  static_assert(internal::kFitsThreadBytes<decltype(work)>, "the footprint's thread bytes");
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, static_cast<std::size_t>(t));
   work(0);

@@ -11,6 +11,7 @@
 
 #include "prediction/counter_normal.h"
 #include "prediction/number_text.h"
+#include "problems/worker_threads.h"
 
 namespace longhaul::prediction {
 namespace {
@@ -45,6 +46,38 @@ MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::st
   return result;
 }
 
+std::size_t ChunkCount(std::size_t samples) {
+  return (samples + kMonteCarlo3ChunkSamples - 1) / kMonteCarlo3ChunkSamples;
+}
+
+// The heap of a copy of `loop` [bytes]: its engine's and shift polygon's tables and its gears.
+double HeapBytes(const Driver3Loop& loop) {
+  const models::EngineParams& engine = loop.powertrain.engine;
+  const models::ShiftPolygon& polygon = loop.shift.polygon;
+  std::size_t values = 0;
+  for (const std::vector<double>* table :
+       {&engine.speed, &engine.full_torque, &engine.drag_torque, &polygon.torque,
+        &polygon.down_speed, &polygon.up_speed}) {
+    values += table->size();
+  }
+  return static_cast<double>(values * sizeof(double) +
+                             loop.powertrain.gears.size() * sizeof(models::Gear));
+}
+
+// The heap of a copy of `plan` [bytes]: its columns, segments and source text.
+double HeapBytes(const RoadPlan& plan) {
+  return static_cast<double>(
+      (plan.s.size() + plan.vlim.size() + plan.alt.size() + plan.theta.size()) * sizeof(double) +
+      plan.segments.size() * sizeof(RoadSegment) + plan.source.size() + 1);
+}
+
+// A worker's prediction (Prediction's 6 columns) and trace (Driver3Trace's 3) per plan row.
+constexpr std::size_t kWorkerColumnsPerRow = 6 + 3;
+static_assert(sizeof(Prediction) == 6 * sizeof(std::vector<double>) + sizeof(PredictionSummary));
+static_assert(sizeof(Driver3Trace) == 3 * sizeof(std::vector<double>) + sizeof(std::size_t));
+// Room for a worker's failure message (PredictionSummary::message) [bytes].
+constexpr double kMessageBytes = 256.0;
+
 UncertaintyStatus FromPrediction(PredictionStatus s) {
   return s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
          : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
@@ -59,6 +92,26 @@ void SampleDriver3Loop(const Driver3Loop& loop, const InitialState& initial,
                        InitialState* sample_initial) {
   *sample_loop = loop;
   ApplyDraws(loop, initial, deviations, seed, sample, sample_loop, sample_initial);
+}
+
+MonteCarloFootprint MonteCarloDriver3Footprint(const RoadPlan& plan, const Driver3Loop& loop,
+                                               const MonteCarloOptions& options) {
+  MonteCarloFootprint footprint;
+  footprint.threads = WorkerThreads(options.threads, ChunkCount(options.samples));
+  footprint.row_sums = static_cast<std::size_t>(footprint.threads) + 1;  // the total and one each
+  const double rows = static_cast<double>(plan.s.size());
+  // The integrator's set-speed drops: a drop needs a segment boundary between two grid points, so
+  // at most one per segment; its vector grows by doubling, so its allocations add up to less than
+  // 4 entries per drop (a drop is two doubles).
+  const double drops = 4.0 * 2.0 * sizeof(double) * static_cast<double>(plan.segments.size());
+  const double worker = static_cast<double>(sizeof(Worker)) + HeapBytes(plan) + HeapBytes(loop) +
+                        rows * static_cast<double>(kWorkerColumnsPerRow * sizeof(double)) + drops +
+                        kMessageBytes + internal::kMonteCarloThreadBytes;
+  footprint.bytes =
+      static_cast<double>(footprint.row_sums) * rows *
+          static_cast<double>(MonteCarloRowSums::kColumns * sizeof(double)) +
+      footprint.threads * worker;
+  return footprint;
 }
 
 MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& loop,
@@ -87,10 +140,8 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
   }
   const std::size_t rows = plan.steps() + 1;
   const std::size_t samples = options.samples;
-  const std::size_t chunks = (samples + kMonteCarlo3ChunkSamples - 1) / kMonteCarlo3ChunkSamples;
-  int threads =
-      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(chunks, 1)));
+  const std::size_t chunks = ChunkCount(samples);
+  const int threads = MonteCarloDriver3Footprint(plan, loop, options).threads;
   result.threads = threads;
   result.samples = samples;
 
@@ -159,6 +210,7 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
       merged_changed.notify_all();
     }
   };
+  static_assert(internal::kFitsThreadBytes<decltype(work)>, "the footprint's thread bytes");
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, static_cast<std::size_t>(t));
   work(0);

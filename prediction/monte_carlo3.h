@@ -30,6 +30,11 @@ namespace longhaul::prediction {
 
 inline constexpr std::size_t kMonteCarlo3ChunkSamples = 64;
 
+// The footprint (uncertainty.h) of RunMonteCarloDriver3 over `plan` for `loop` with `options`:
+// each worker holds a copy of both.
+MonteCarloFootprint MonteCarloDriver3Footprint(const RoadPlan& plan, const Driver3Loop& loop,
+                                               const MonteCarloOptions& options);
+
 MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& loop,
                                       const InitialState& initial, int start_gear,
                                       const UncertaintyDeviations& deviations = {},

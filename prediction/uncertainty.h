@@ -108,7 +108,9 @@ struct UncertaintyBands {
 struct MonteCarloOptions {
   std::size_t samples = 10000;  // N, the number of predictions (≥ 2)
   std::uint64_t seed = 1;       // the result depends on it alone
-  // Worker threads; 0: std::thread::hardware_concurrency(). The result does not depend on it.
+  // Worker threads; 0: one per core (WorkerThreads, problems/worker_threads.h). The run starts
+  // at most one per chunk of samples (MonteCarloFootprint::threads). The result does not depend on
+  // it.
   int threads = 0;
   // kHard: Function 1 as `longhaul predict`; kSmooth: (4.17), the model of the first-order
   // propagation (slower: its atan is not vectorized).
@@ -146,16 +148,54 @@ struct MonteCarloResult {
 // and #2, in a shift for #3), per grid point. Sums of deviations keep the one-pass variance free
 // of cancellation. For the Monte Carlo runners.
 struct MonteCarloRowSums {
+  static constexpr std::size_t kColumns = 5;  // the columns below
   std::vector<double> dv, dv2, dtau, dtau2, flagged;
   void Resize(std::size_t rows);
   void Zero();
   void Add(const MonteCarloRowSums& other);  // row by row, in a fixed order
 };
+static_assert(sizeof(MonteCarloRowSums) ==
+                  MonteCarloRowSums::kColumns * sizeof(std::vector<double>),
+              "kColumns counts MonteCarloRowSums' columns");
+
+// What a Monte Carlo run holds for its worker threads, said before it starts: the threads it
+// starts, its row sums and their bytes. The run builds what this says (RunMonteCarlo's pool of
+// row sums, RunMonteCarloDriver3's workers), and a command checks `bytes` against the memory
+// before the run (apps/uncertainty_command.cc): with many threads on a long plan this state, not
+// the samples, is what fills the memory.
+struct MonteCarloFootprint {
+  // WorkerThreads(options.threads), at most one per chunk of samples (a thread more would have no
+  // work), at least 1.
+  int threads = 0;
+  // The MonteCarloRowSums over every row of the plan, the run's total included: #1/#2 the total
+  // and a pool of threads + 2 (monte_carlo.cc); #3 the total and one per worker.
+  std::size_t row_sums = 0;
+  // The heap those hold [bytes], an upper bound: the row sums, and per worker its scratch (#1/#2)
+  // or its own plan, closed loop, prediction and trace (#3), with its thread's bookkeeping. Not
+  // counted: what does not grow with the threads (the samples' finals, the nominal prediction,
+  // the bands) and the threads' stacks (not heap).
+  double bytes = 0.0;
+};
+
+namespace internal {
+// What the runners count per worker thread for its bookkeeping in MonteCarloFootprint::bytes: the
+// std::thread's state (in libstdc++ a vtable pointer, a copy of the worker's closure, a reference
+// to each of the run's variables it uses, and the worker's index) and the thread's slots in the
+// vector of threads (8 bytes each; the vector grows by doubling, so at most 2 slots a thread in
+// all its allocations). Each runner checks at compile time that its closure fits.
+inline constexpr double kMonteCarloThreadBytes = 512.0;
+template <typename Closure>
+inline constexpr bool kFitsThreadBytes =
+    sizeof(Closure) + 4 * sizeof(void*) <= static_cast<std::size_t>(kMonteCarloThreadBytes);
+}  // namespace internal
 
 // The bands and the per-row flagged share of result->nominal's plan `s` from the sums over
 // `count` samples.
 void BandsFromDeviationSums(const std::vector<double>& s, double count,
                             const MonteCarloRowSums& sums, MonteCarloResult* result);
+
+// The footprint of RunMonteCarlo over `plan` with `options` (its samples and threads).
+MonteCarloFootprint MonteCarloRunFootprint(const RoadPlan& plan, const MonteCarloOptions& options);
 
 MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
                                const InitialState& initial,

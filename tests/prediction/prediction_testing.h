@@ -96,5 +96,6 @@ inline std::string Describe(const Deviation& d) {
 
 // Heap allocations made by this process so far (tests/support/allocation_counter.h).
 using longhaul::testing::AllocationCount;
+using longhaul::testing::AllocatedBytes;
 
 }  // namespace longhaul::prediction::testing

@@ -141,6 +141,38 @@ TEST(MonteCarloDriver3, TheSampleLoopAllocatesNothing) {
   EXPECT_EQ(allocations(64), allocations(640));
 }
 
+// MonteCarloDriver3Footprint bounds what the workers allocate: the heap a run asks for, in all,
+// grows from 1 to 4 threads by the footprint's growth at most, and by at least 98 % of it. What
+// the footprint allows for beyond the workers' exact columns, tables and row sums (each thread's
+// 512 bytes of bookkeeping, 256 for a failure message, the set-speed drops' bound of 4 entries a
+// segment) is under 1.2 kB a worker here, against the worker's 18 columns of 1201 rows (173 kB):
+// 0.7 %.
+TEST(MonteCarloDriver3, FootprintBoundsWhatTheWorkersAllocate) {
+  const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan = Stretch();
+  MonteCarloOptions options;
+  options.samples = 4 * kMonteCarlo3ChunkSamples;  // work for 4 threads
+  double footprint[5] = {}, allocated[5] = {};
+  for (int threads : {1, 4}) {
+    options.threads = threads;
+    const MonteCarloFootprint f = MonteCarloDriver3Footprint(plan, loop, options);
+    EXPECT_EQ(f.threads, threads);
+    EXPECT_EQ(f.row_sums, static_cast<std::size_t>(threads) + 1);
+    const std::size_t before = testing::AllocatedBytes();
+    const MonteCarloResult r = RunMonteCarloDriver3(plan, loop, kStart, 0, {}, options);
+    allocated[threads] = static_cast<double>(testing::AllocatedBytes() - before);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.threads, f.threads);
+    footprint[threads] = f.bytes;
+  }
+  const double grown = allocated[4] - allocated[1];
+  const double said = footprint[4] - footprint[1];
+  EXPECT_LE(grown, said);
+  EXPECT_GE(grown, 0.98 * said);
+  options.threads = 9;  // no more threads than chunks
+  EXPECT_EQ(MonteCarloDriver3Footprint(plan, loop, options).threads, 4);
+}
+
 // On the flat from 21 m/s towards a 22 m/s limit the nominal's lowest speed is its start; a floor
 // 0.5 m/s under it passes the nominal, and the samples whose v0 is drawn ~1σ low (σ_v0 = 0.47
 // m/s; 14 % of them) start below it: the run reports the first such sample, as a status.

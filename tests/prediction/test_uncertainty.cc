@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <thread>
 #include <vector>
 
 #include "models/closed_loop.h"
@@ -352,6 +353,50 @@ TEST(MonteCarlo, AllocatesNothingPerSample) {
     ASSERT_TRUE(r.ok()) << r.message;
   }
   EXPECT_EQ(counts[0], counts[1]);
+}
+
+// MonteCarloRunFootprint says what the run builds for its threads: the threads it starts, and
+// bytes that bound what the threads' state allocates. The heap a run asks for, in all, grows from
+// 1 to 4 threads by the footprint's growth at most, and by no less than that growth less the
+// footprint's one allowance, kMonteCarloThreadBytes a thread (the row sums' columns, the pool's
+// vectors and the scratch are counted exactly); and the footprint is not more than the whole run
+// allocates (it counts nothing the run does not build).
+TEST(MonteCarlo, FootprintIsWhatTheThreadsAllocate) {
+  const RoadPlan plan = MakeRoadPlan(DefaultRoad(), {20000.0, 2000.0, 1.0});
+  ClosedLoop loop;
+  InitialState start;
+  start.v = plan.vlim.front();
+  MonteCarloOptions options;
+  options.samples = 16 * kMonteCarloLanes;  // 4 chunks of 4 batches: work for 4 threads
+  double footprint[5] = {}, allocated[5] = {};
+  for (int threads : {1, 4}) {
+    options.threads = threads;
+    const MonteCarloFootprint f = MonteCarloRunFootprint(plan, options);
+    EXPECT_EQ(f.threads, threads);
+    EXPECT_EQ(f.row_sums, static_cast<std::size_t>(threads) + 3);
+    const std::size_t before = testing::AllocatedBytes();
+    const MonteCarloResult r = RunMonteCarlo(plan, loop, start, {}, options);
+    allocated[threads] = static_cast<double>(testing::AllocatedBytes() - before);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.threads, f.threads);
+    footprint[threads] = f.bytes;
+    EXPECT_LE(f.bytes, allocated[threads]) << threads << " threads";
+  }
+  const double grown = allocated[4] - allocated[1];
+  const double said = footprint[4] - footprint[1];
+  EXPECT_LE(grown, said);
+  EXPECT_GE(grown, said - 3 * internal::kMonteCarloThreadBytes);
+
+  // No more threads than chunks; 0: one per core.
+  options.samples = 2 * 4 * kMonteCarloLanes;
+  options.threads = 5;
+  EXPECT_EQ(MonteCarloRunFootprint(plan, options).threads, 2);
+  const MonteCarloResult two = RunMonteCarlo(plan, loop, start, {}, options);
+  ASSERT_TRUE(two.ok()) << two.message;
+  EXPECT_EQ(two.threads, 2);
+  options.threads = 0;
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  EXPECT_EQ(MonteCarloRunFootprint(plan, options).threads, std::min(cores, 2));
 }
 
 // ---- against the closed form on a constant slope -----------------------------------------------

@@ -18,10 +18,12 @@
 namespace {
 
 std::atomic<std::size_t> allocations{0};
+std::atomic<std::size_t> allocated_bytes{0};
 
 // Plain allocation; nullptr on failure.
 void* Allocate(std::size_t size) noexcept {
   allocations.fetch_add(1, std::memory_order_relaxed);
+  allocated_bytes.fetch_add(size, std::memory_order_relaxed);
   return std::malloc(size == 0 ? 1 : size);
 }
 
@@ -29,6 +31,7 @@ void* Allocate(std::size_t size) noexcept {
 // of the alignment (a power of two by the standard's precondition on std::align_val_t).
 void* AllocateAligned(std::size_t size, std::align_val_t alignment) noexcept {
   allocations.fetch_add(1, std::memory_order_relaxed);
+  allocated_bytes.fetch_add(size, std::memory_order_relaxed);
   const std::size_t align = static_cast<std::size_t>(alignment);
   if (size == 0) size = 1;
   const std::size_t rounded = (size + align - 1) / align * align;
@@ -90,5 +93,6 @@ void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcep
 namespace longhaul::testing {
 
 std::size_t AllocationCount() { return allocations.load(std::memory_order_relaxed); }
+std::size_t AllocatedBytes() { return allocated_bytes.load(std::memory_order_relaxed); }
 
 }  // namespace longhaul::testing

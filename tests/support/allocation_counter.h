@@ -10,5 +10,8 @@ namespace longhaul::testing {
 
 // Heap allocations made by this process so far.
 std::size_t AllocationCount();
+// The bytes those asked for, in all (what was freed since is not subtracted): an upper bound of
+// the heap a piece of code held at any one time while it ran.
+std::size_t AllocatedBytes();
 
 }  // namespace longhaul::testing
