@@ -99,9 +99,9 @@ void Run(const UncertaintyArguments& a) {
         three ? prediction::MonteCarloDriver3Footprint(setup.plan, setup.loop3, options)
               : prediction::MonteCarloRunFootprint(setup.plan, options);
     CheckMemory(footprint.bytes,
-                "--threads " + std::to_string(a.threads) + " (" + std::to_string(footprint.threads) +
-                    " workers) over " + FormatNumber(static_cast<double>(setup.plan.steps()), 3) +
-                    " plan steps",
+                "--threads " + std::to_string(a.threads) + " (" +
+                    std::to_string(footprint.threads) + " workers) over " +
+                    FormatNumber(static_cast<double>(setup.plan.steps()), 3) + " plan steps",
                 "use fewer threads or a larger --ds");
   }
   const prediction::UncertaintyDeviations deviations;  // Table 5.1

@@ -107,10 +107,9 @@ MonteCarloFootprint MonteCarloDriver3Footprint(const RoadPlan& plan, const Drive
   const double worker = static_cast<double>(sizeof(Worker)) + HeapBytes(plan) + HeapBytes(loop) +
                         rows * static_cast<double>(kWorkerColumnsPerRow * sizeof(double)) + drops +
                         kMessageBytes + internal::kMonteCarloThreadBytes;
-  footprint.bytes =
-      static_cast<double>(footprint.row_sums) * rows *
-          static_cast<double>(MonteCarloRowSums::kColumns * sizeof(double)) +
-      footprint.threads * worker;
+  footprint.bytes = static_cast<double>(footprint.row_sums) * rows *
+                        static_cast<double>(MonteCarloRowSums::kColumns * sizeof(double)) +
+                    footprint.threads * worker;
   return footprint;
 }
 
