@@ -39,11 +39,8 @@ bool BatchOptions::IsValid(std::string* why) const {
     if (why != nullptr) *why = reason;
     return false;
   };
+  if (!EstimatedAndInitialAreValid(estimated, initial, why)) return false;
   const int np = static_cast<int>(estimated.size());
-  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
-  if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
-    return fail("one finite initial value per estimated parameter");
-  }
   if (arrival_weight.size() != 0 &&
       (arrival_weight.size() != np || !(arrival_weight.array() >= 0.0).all() ||
        !arrival_weight.allFinite())) {

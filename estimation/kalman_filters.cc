@@ -142,11 +142,8 @@ bool CheckKalman(const KalmanOptions& o, std::string* why) {
     if (why != nullptr) *why = reason;
     return false;
   };
+  if (!EstimatedAndInitialAreValid(o.estimated, o.initial, why)) return false;
   const int np = static_cast<int>(o.estimated.size());
-  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
-  if (o.initial.size() != 0 && (o.initial.size() != np || !o.initial.allFinite())) {
-    return fail("one finite initial value per estimated parameter");
-  }
   if (o.prior_weight.size() != 0 &&
       (o.prior_weight.size() != np || !(o.prior_weight.array() > 0.0).all() ||
        !o.prior_weight.allFinite())) {

@@ -26,13 +26,27 @@ void Shift(const MheWindow& window, const MeasurementLog& log, std::size_t new_l
 
 }  // namespace
 
-bool MheOptions::IsValid(std::string* why) const {
+bool EstimatedAndInitialAreValid(const std::vector<TruckParameter>& estimated,
+                                 const ParameterVector& initial, std::string* why) {
   auto fail = [why](const std::string& reason) {
     if (why != nullptr) *why = reason;
     return false;
   };
   const int np = static_cast<int>(estimated.size());
   if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
+  if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
+    return fail("one finite initial value per estimated parameter");
+  }
+  return true;
+}
+
+bool MheOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& reason) {
+    if (why != nullptr) *why = reason;
+    return false;
+  };
+  if (!EstimatedAndInitialAreValid(estimated, initial, why)) return false;
+  const int np = static_cast<int>(estimated.size());
   if (horizon < 1) return fail("the horizon must be at least 1");
   if (iterations < 1) return fail("--iterations must be at least 1");
   if (arrival_weight.size() != 0 && arrival_weight.size() != np) {
@@ -41,9 +55,6 @@ bool MheOptions::IsValid(std::string* why) const {
   if (arrival_weight.size() != 0 && ((arrival_weight.array() < 0.0).any() ||
                                      !arrival_weight.allFinite())) {
     return fail("arrival weights must be finite and non-negative");
-  }
-  if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
-    return fail("one finite initial value per estimated parameter");
   }
   if (random_walk.size() != 0 &&
       (random_walk.size() != np || !random_walk.allFinite() || (random_walk.array() < 0.0).any())) {

@@ -96,6 +96,12 @@ struct ErrorStatistics {
 };
 ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth);
 
+// The checks every estimator's options start with (MheOptions, KalmanOptions, RlsOptions,
+// BatchOptions): 1 to kMaxEstimated parameters estimated, and no initial values or one finite
+// value for each. False with the reason in *why (if not null) otherwise.
+bool EstimatedAndInitialAreValid(const std::vector<TruckParameter>& estimated,
+                                 const ParameterVector& initial, std::string* why);
+
 // q_A, ρ̄ and σ resolved from the options (defaults filled in) for `truck`.
 ParameterVector ResolvedArrivalWeights(const MheOptions& options);
 ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck);

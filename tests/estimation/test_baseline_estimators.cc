@@ -150,6 +150,44 @@ TEST(BaselineEstimators, DefaultOptionsAreValid) {
   EXPECT_THROW(ParseEstimatorMethod("kalman"), OptionError);
 }
 
+// The four estimators' options share their first checks (EstimatedAndInitialAreValid): each
+// refuses no estimated parameter, four, and initial values of the wrong count or not finite, with
+// the same reason.
+template <typename Options>
+void ExpectTheSharedChecks() {
+  const std::vector<TruckParameter> all = {TruckParameter::kRollingResistance,
+                                           TruckParameter::kDragArea, TruckParameter::kWind};
+  std::string why;
+  Options none;
+  none.estimated.clear();
+  EXPECT_FALSE(none.IsValid(&why));
+  EXPECT_NE(why.find("estimate between 1 and 3"), std::string::npos) << why;
+  Options four;
+  four.estimated = all;
+  four.estimated.push_back(TruckParameter::kWind);
+  EXPECT_FALSE(four.IsValid(&why));
+  EXPECT_NE(why.find("estimate between 1 and 3"), std::string::npos) << why;
+  for (const ParameterVector& initial :
+       {ParameterVector(ParameterVector::Constant(2, 0.005)),
+        ParameterVector(ParameterVector::Constant(1, std::nan("")))}) {
+    Options wrong;
+    wrong.initial = initial;
+    why.clear();
+    EXPECT_FALSE(wrong.IsValid(&why));
+    EXPECT_NE(why.find("one finite initial value"), std::string::npos) << why;
+  }
+  Options right;
+  right.initial = ParameterVector::Constant(1, 0.005);
+  EXPECT_TRUE(right.IsValid(&why)) << why;
+}
+
+TEST(BaselineEstimators, TheEstimatorsShareTheirFirstChecks) {
+  ExpectTheSharedChecks<MheOptions>();
+  ExpectTheSharedChecks<KalmanOptions>();
+  ExpectTheSharedChecks<RlsOptions>();
+  ExpectTheSharedChecks<BatchOptions>();
+}
+
 TEST(BaselineEstimators, EkfEqualsTheClosedFormKalmanFilterOnTheLinearCase) {
   const MeasurementLog log = LinearLog(600, 11);
   const MheResult ekf = RunEkf(log, LinearTruck(), LinearOptions());
