@@ -483,13 +483,20 @@ std::size_t ChunkCount(std::size_t samples) {
   return (BatchCount(samples) + kChunkBatches - 1) / kChunkBatches;
 }
 
-MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
+}  // namespace
+
+MonteCarloResult FailedMonteCarlo(MonteCarloResult result, UncertaintyStatus status,
+                                  std::string message) {
   result.status = status;
   result.message = std::move(message);
   return result;
 }
 
-}  // namespace
+UncertaintyStatus UncertaintyStatusOf(PredictionStatus status) {
+  return status == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
+         : status == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
+                                                      : UncertaintyStatus::kInvalidInput;
+}
 
 const char* MonteCarloInstructionSet() { return VersionName(ChooseVersion()); }
 
@@ -617,23 +624,16 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   const auto start_time = std::chrono::steady_clock::now();
   MonteCarloResult result;
   std::string why;
-  if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
-  }
-  if (plan.s.empty()) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+  if (!MonteCarloInputIsValid(plan, loop, deviations, options, &why)) {
+    return FailedMonteCarlo(std::move(result), UncertaintyStatus::kInvalidInput, why);
   }
   ThesisIntegratorOptions nominal_options;
   nominal_options.speed_floor = options.speed_floor;
   nominal_options.saturation = options.saturation;
   PredictThesisForm(plan, loop, initial, &result.nominal, nominal_options);
   if (!result.nominal.summary.ok()) {
-    const PredictionStatus s = result.nominal.summary.status;
-    return Fail(std::move(result),
-                s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
-                : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
-                                                        : UncertaintyStatus::kInvalidInput,
-                "the nominal prediction failed: " + result.nominal.summary.message);
+    return FailedMonteCarlo(std::move(result), UncertaintyStatusOf(result.nominal.summary.status),
+                            "the nominal prediction failed: " + result.nominal.summary.message);
   }
 
   const std::size_t n = plan.steps();
@@ -754,15 +754,17 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
 
   for (std::size_t sample = 0; sample < options.samples; ++sample) {
     if (!std::isfinite(final_v[sample]) || !std::isfinite(final_tau[sample])) {
-      return Fail(std::move(result), UncertaintyStatus::kNonFinite,
-                  "sample " + NumberText(static_cast<double>(sample)) +
-                      " became non-finite (its perturbed parameters are far out of range)");
+      return FailedMonteCarlo(
+          std::move(result), UncertaintyStatus::kNonFinite,
+          "sample " + NumberText(static_cast<double>(sample)) +
+              " became non-finite (its perturbed parameters are far out of range)");
     }
     if (!(v_min[sample] >= options.speed_floor)) {
-      return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
-                  "the speed of sample " + NumberText(static_cast<double>(sample)) + " fell to " +
-                      NumberText(v_min[sample]) + " m/s, below the floor " +
-                      NumberText(options.speed_floor) + " m/s");
+      return FailedMonteCarlo(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
+                              "the speed of sample " + NumberText(static_cast<double>(sample)) +
+                                  " fell to " + NumberText(v_min[sample]) +
+                                  " m/s, below the floor " + NumberText(options.speed_floor) +
+                                  " m/s");
     }
   }
 

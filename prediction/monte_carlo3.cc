@@ -40,12 +40,6 @@ void ApplyDraws(const Driver3Loop& nominal, const InitialState& initial,
                    sample, &loop->truck, start);
 }
 
-MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
-  result.status = status;
-  result.message = std::move(message);
-  return result;
-}
-
 std::size_t ChunkCount(std::size_t samples) {
   return (samples + kMonteCarlo3ChunkSamples - 1) / kMonteCarlo3ChunkSamples;
 }
@@ -77,12 +71,6 @@ static_assert(sizeof(Prediction) == 6 * sizeof(std::vector<double>) + sizeof(Pre
 static_assert(sizeof(Driver3Trace) == 3 * sizeof(std::vector<double>) + sizeof(std::size_t));
 // Room for a worker's failure message (PredictionSummary::message) [bytes].
 constexpr double kMessageBytes = 256.0;
-
-UncertaintyStatus FromPrediction(PredictionStatus s) {
-  return s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
-         : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
-                                                 : UncertaintyStatus::kInvalidInput;
-}
 
 }  // namespace
 
@@ -120,11 +108,8 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
   const auto start_time = std::chrono::steady_clock::now();
   MonteCarloResult result;
   std::string why;
-  if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
-  }
-  if (plan.s.empty()) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+  if (!MonteCarloInputIsValid(plan, loop, deviations, options, &why)) {
+    return FailedMonteCarlo(std::move(result), UncertaintyStatus::kInvalidInput, why);
   }
   Driver3Options integrator_options;
   integrator_options.speed_floor = options.speed_floor;
@@ -134,8 +119,8 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
     nominal.Predict(plan, loop, initial, &result.nominal);
   }
   if (!result.nominal.summary.ok()) {
-    return Fail(std::move(result), FromPrediction(result.nominal.summary.status),
-                "the nominal prediction failed: " + result.nominal.summary.message);
+    return FailedMonteCarlo(std::move(result), UncertaintyStatusOf(result.nominal.summary.status),
+                            "the nominal prediction failed: " + result.nominal.summary.message);
   }
   const std::size_t rows = plan.steps() + 1;
   const std::size_t samples = options.samples;
@@ -217,8 +202,8 @@ MonteCarloResult RunMonteCarloDriver3(const RoadPlan& plan, const Driver3Loop& l
 
   for (std::size_t k = 0; k < samples; ++k) {
     if (status[k] == PredictionStatus::kSuccess) continue;
-    return Fail(
-        std::move(result), FromPrediction(status[k]),
+    return FailedMonteCarlo(
+        std::move(result), UncertaintyStatusOf(status[k]),
         "sample " + NumberText(static_cast<double>(k)) +
             " stopped at s = " + NumberText(stop_position[k]) + " m (" +
             (status[k] == PredictionStatus::kSpeedBelowFloor

@@ -185,9 +185,29 @@ namespace internal {
 // all its allocations). Each runner checks at compile time that its closure fits.
 inline constexpr double kMonteCarloThreadBytes = 512.0;
 template <typename Closure>
-inline constexpr bool kFitsThreadBytes =
-    sizeof(Closure) + 4 * sizeof(void*) <= static_cast<std::size_t>(kMonteCarloThreadBytes);
+inline constexpr bool kFitsThreadBytes = sizeof(Closure) + 4 * sizeof(void*) <=
+                                         static_cast<std::size_t>(kMonteCarloThreadBytes);
 }  // namespace internal
+
+// The start both Monte Carlo runners share: `options`, `deviations` and `loop` (a ClosedLoop or
+// a Driver3Loop) valid by their IsValid, and a plan that is not empty; false with the reason in
+// *why otherwise.
+template <typename Loop>
+bool MonteCarloInputIsValid(const RoadPlan& plan, const Loop& loop,
+                            const UncertaintyDeviations& deviations,
+                            const MonteCarloOptions& options, std::string* why) {
+  if (!options.IsValid(why) || !deviations.IsValid(why) || !loop.IsValid(why)) return false;
+  if (plan.s.empty()) {
+    *why = "the road plan is empty";
+    return false;
+  }
+  return true;
+}
+// `result` with `status` and `message`: a runner's early return.
+MonteCarloResult FailedMonteCarlo(MonteCarloResult result, UncertaintyStatus status,
+                                  std::string message);
+// The status of a run whose nominal prediction or sample stopped with `status`.
+UncertaintyStatus UncertaintyStatusOf(PredictionStatus status);
 
 // The bands and the per-row flagged share of result->nominal's plan `s` from the sums over
 // `count` samples.
