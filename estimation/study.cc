@@ -209,21 +209,12 @@ StudyEstimator ParseEstimator(const SpecReader& r, const json& e, const StudySpe
 
 StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& source) {
   const SpecReader r(text, source);
-  json_text::CheckJsonDepth(text, source.string(), "a study spec needs a few");
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& error) {
-    // nlohmann reports the byte; turn it into line and column.
-    const std::size_t byte =
-        std::min<std::size_t>(error.byte > 0 ? error.byte - 1 : 0, text.size());
-    const std::size_t line =
-        1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
-    const std::size_t start = text.rfind('\n', byte == 0 ? 0 : byte - 1);
-    const std::size_t column = byte - (start == std::string::npos ? 0 : start + 1) + 1;
-    throw InputError(source.string(), line, column, "not valid JSON");
-  }
-  if (!root.is_object()) throw InputError(source.string(), 1, 1, "the spec must be one object");
+  json root = json_text::ParseJsonObject(
+      text, source.string(),
+      {"study spec", "a study spec needs a few",
+       "{\"estimate\": [\"C_roll\"], \"data\": {\"logs\": [\"log.csv\"]}, "
+       "\"estimators\": [{\"name\": \"ekf\", \"method\": \"ekf\"}]}",
+       ""});
   r.AllowOnly(root, {"description", "estimate", "init", "truck", "sigma", "data", "estimators"},
               "the spec");
   StudySpec spec;

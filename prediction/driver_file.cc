@@ -79,29 +79,9 @@ bool SetDriverParameter(DriverFile* file, const std::string& key, double value) 
 }
 
 DriverFile ParseDriverFile(std::string_view file_text, const std::string& source) {
-  const std::string_view body = text::StripByteOrderMark(file_text);
-  if (body.find_first_not_of(" \t\r\n") == std::string_view::npos) {
-    throw InputError(source, 0, 0,
-                     "the file is empty (a driver file is a JSON object such as {\"driver\": 3, "
-                     "\"Kp\": 758320})");
-  }
-  json_text::CheckJsonDepth(file_text, source, "a driver file is one flat object");
-  json document;
-  try {
-    document = json::parse(file_text);
-  } catch (const json::parse_error& error) {
-    const Position at = PositionOf(file_text, error.byte == 0 ? 0 : error.byte - 1);
-    throw InputError(source, at.line, at.column,
-                     "malformed JSON: " + json_text::ParseErrorText(error.what()) +
-                         " (a driver file is one JSON object such as {\"driver\": 3})");
-  } catch (const json::out_of_range&) {
-    throw InputError(source, 0, 0, "a value is not finite (it overflows a double)");
-  }
-  if (!document.is_object()) {
-    throw InputError(
-        source, 1, 1,
-        "a driver file must be a JSON object ({...}), not " + json_text::Describe(document));
-  }
+  json document = json_text::ParseJsonObject(
+      file_text, source,
+      {"driver file", "a driver file is one flat object", "{\"driver\": 3, \"Kp\": 758320}", ""});
   const std::vector<json_text::KeyAt> keys = json_text::TopLevelKeys(file_text);
   const auto fail_at = [&](const std::string& key, const std::string& message) {
     for (const json_text::KeyAt& at : keys) {

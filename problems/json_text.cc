@@ -73,6 +73,50 @@ void CheckJsonDepth(std::string_view text, const std::string& source, const std:
                        " levels deep here (" + needs + "); remove the extra brackets");
 }
 
+nlohmann::json ParseJsonObject(std::string_view text, const std::string& source,
+                               const JsonFileKind& kind) {
+  const std::string_view body = text::StripByteOrderMark(text);
+  const std::size_t first = body.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) {
+    throw InputError(source, 0, 0,
+                     "the file is empty (a " + kind.name + " is a JSON object such as " +
+                         kind.example + kind.empty_note + ")");
+  }
+  CheckJsonDepth(text, source, kind.needs);
+  nlohmann::json document;
+  try {
+    document = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& error) {
+    // error.byte counts the characters read, the offending one included.
+    const Position at = PositionOf(text, error.byte == 0 ? 0 : error.byte - 1);
+    throw InputError(source, at.line, at.column,
+                     "malformed JSON: " + ParseErrorText(error.what()) + " (a " + kind.name +
+                         " is one JSON object such as " + kind.example + ")");
+  } catch (const nlohmann::json::out_of_range& error) {
+    // A number too large for a double ("number overflow parsing '1e999'"): no offset is given,
+    // so the number's text, quoted in the message, is looked up in the file.
+    const std::string what = error.what();
+    const std::size_t open = what.find('\'');
+    const std::size_t close = open == std::string::npos ? open : what.find('\'', open + 1);
+    const std::string number =
+        close == std::string::npos ? "" : what.substr(open + 1, close - open - 1);
+    const std::size_t offset = number.empty() ? std::string_view::npos : text.find(number);
+    const Position at =
+        offset == std::string_view::npos ? Position{0, 0} : PositionOf(text, offset);
+    throw InputError(
+        source, at.line, at.column,
+        "value is not finite (" + number + " overflows a double); write a finite number");
+  }
+  if (!document.is_object()) {
+    const Position at =
+        PositionOf(text, static_cast<std::size_t>(body.data() + first - text.data()));
+    throw InputError(source, at.line, at.column,
+                     "the " + kind.name + " must be a JSON object ({...}), not " +
+                         Describe(document) + "; e.g. " + kind.example);
+  }
+  return document;
+}
+
 std::vector<KeyAt> TopLevelKeys(std::string_view text) {
   std::vector<KeyAt> keys;
   int depth = 0;

@@ -44,6 +44,27 @@ inline constexpr std::size_t kMaxJsonDepth = 64;
 // says how deep the file's kind nests (e.g. "a truck file needs at most 5").
 void CheckJsonDepth(std::string_view text, const std::string& source, const std::string& needs);
 
+// What a reader says of its kind of file in the errors ParseJsonObject throws.
+struct JsonFileKind {
+  std::string name;        // e.g. "truck file"
+  std::string needs;       // how deep the kind nests, for CheckJsonDepth
+  std::string example;     // a small valid file, e.g. {"m": 35737}
+  std::string empty_note;  // appended to the empty file's message (may be empty)
+};
+
+// The start every JSON reader shares (truck files, driver files, study specs): `text` parsed into
+// its top-level object, or InputError at
+//   an empty text (or only white space and a byte order mark): 0:0, "the file is empty (...)";
+//   a nesting deeper than kMaxJsonDepth: CheckJsonDepth;
+//   malformed JSON: the offending character, "malformed JSON: <what> (a NAME is one JSON
+//     object such as EXAMPLE)";
+//   a number that overflows a double (nlohmann gives no offset): the number's text,
+//     "value is not finite (1e999 overflows a double); write a finite number";
+//   a value other than an object: its first character, "the NAME must be a JSON object ({...}),
+//     not <type>; e.g. EXAMPLE".
+nlohmann::json ParseJsonObject(std::string_view text, const std::string& source,
+                               const JsonFileKind& kind);
+
 // The JSON type of a value, for messages.
 std::string Describe(const nlohmann::json& value);
 

@@ -24,7 +24,6 @@ namespace {
 using json_text::Describe;
 using json_text::KeyAt;
 using json_text::LooksLike;
-using json_text::ParseErrorText;
 using json_text::Position;
 using json_text::PositionOf;
 using json_text::TopLevelKeys;
@@ -62,46 +61,10 @@ std::string AllowedKeys() {
 TruckFile DefaultTruck() { return TruckFile{}; }
 
 TruckFile ParseTruck(std::string_view file_text, const std::string& source) {
-  const std::string_view body = text::StripByteOrderMark(file_text);
-  const std::size_t first = body.find_first_not_of(" \t\r\n");
-  if (first == std::string_view::npos) {
-    throw InputError(source, 0, 0,
-                     "the file is empty (write a JSON object such as {\"m\": 40000}; {} gives the "
-                     "Table 6.1 truck)");
-  }
-  json_text::CheckJsonDepth(file_text, source, "a truck file needs at most 5");
-  json document;
-  try {
-    document = json::parse(file_text);
-  } catch (const json::parse_error& error) {
-    // error.byte counts the characters read, the offending one included.
-    const Position at = PositionOf(file_text, error.byte == 0 ? 0 : error.byte - 1);
-    throw InputError(source, at.line, at.column,
-                     "malformed JSON: " + ParseErrorText(error.what()) +
-                         " (a truck file is one JSON object such as {\"m\": 35737, \"C_roll\": "
-                         "0.0048})");
-  } catch (const json::out_of_range& error) {
-    // A number too large for a double ("number overflow parsing '1e999'"): no offset is given,
-    // so the number's text, quoted in the message, is looked up in the file.
-    const std::string what = error.what();
-    const std::size_t open = what.find('\'');
-    const std::size_t close = open == std::string::npos ? open : what.find('\'', open + 1);
-    const std::string number =
-        close == std::string::npos ? "" : what.substr(open + 1, close - open - 1);
-    const std::size_t offset = number.empty() ? std::string_view::npos : file_text.find(number);
-    const Position at =
-        offset == std::string_view::npos ? Position{0, 0} : PositionOf(file_text, offset);
-    throw InputError(
-        source, at.line, at.column,
-        "value is not finite (" + number + " overflows a double); write a finite number");
-  }
-  if (!document.is_object()) {
-    const Position at =
-        PositionOf(file_text, static_cast<std::size_t>(body.data() + first - file_text.data()));
-    throw InputError(source, at.line, at.column,
-                     std::string("the truck file must be a JSON object ({...}), not ") +
-                         Describe(document) + "; e.g. {\"m\": 35737}");
-  }
+  json document = json_text::ParseJsonObject(
+      file_text, source,
+      {"truck file", "a truck file needs at most 5", "{\"m\": 35737, \"C_roll\": 0.0048}",
+       "; {} gives the Table 6.1 truck"});
 
   const std::vector<KeyAt> keys = TopLevelKeys(file_text);
   const auto first_offset = [&keys](const std::string& key) {

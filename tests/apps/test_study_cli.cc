@@ -142,6 +142,15 @@ TEST_F(StudyCli, BadSpecsGetOneLocatedErrorAndWriteNothing) {
           R"(, "estimators": [{"name": "e", "method": "mhe", "arrival": "fixed",
           "random_walk": {"C_roll": 1e-5}}]})");
   ExpectOneErrorLine(r, "a random walk of the parameters needs the updated arrival");
+  // The JSON readers' shared start (json_text::ParseJsonObject): a number beyond a double was an
+  // unlocated nlohmann exception here.
+  r = run("{\"estimate\": 1e999}");
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "bad.json:1:14: value is not finite (1e999 overflows a double)");
+  r = run("{\"estimate\": }");
+  ExpectOneErrorLine(r, "bad.json:1:14: malformed JSON");
+  r = run("[1]");
+  ExpectOneErrorLine(r, "bad.json:1:1: the study spec must be a JSON object ({...}), not array");
   EXPECT_FALSE(fs::exists(out));
   // A missing output folder is found before any run.
   r = RunCli("study --spec " + Q(*folder_ / "spec.json") + " --out " + Q(*folder_ / "no" / "dir"));

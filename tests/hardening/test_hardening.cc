@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "prediction/driver_file.h"
 #include "prediction/road_plan.h"
 #include "problems/atomic_file.h"
 #include "problems/measurement_log.h"
@@ -122,6 +123,29 @@ TEST(HardenedTruckFile, BracketsInsideStringsDoNotCount) {
   const TruckFile truck = ParseTruck(text, "strings.json");
   EXPECT_EQ(truck.params.m, 30000.0);
   EXPECT_EQ(truck.description.size(), 2001u);
+}
+
+// --- The JSON readers' shared start (json_text::ParseJsonObject). -----------------------------
+
+// The truck and driver readers refuse an empty file, malformed JSON, a number beyond a double and
+// a value that is not an object alike, each located (the driver file's overflow was not).
+TEST(HardenedJsonReaders, TruckAndDriverFilesRefuseTheSameWay) {
+  const auto truck = [](const std::string& text) { return [text] { ParseTruck(text, "t.json"); }; };
+  const auto driver = [](const std::string& text) {
+    return [text] { prediction::ParseDriverFile(text, "d.json"); };
+  };
+  EXPECT_TRUE(ThrowsInputError(truck(" \n"), "t.json", 0, 0, "the file is empty"));
+  EXPECT_TRUE(ThrowsInputError(driver(" \n"), "d.json", 0, 0, "the file is empty"));
+  EXPECT_TRUE(ThrowsInputError(truck("{\"m\": }"), "t.json", 1, 7, "malformed JSON"));
+  EXPECT_TRUE(ThrowsInputError(driver("{\"Kp\": }"), "d.json", 1, 8, "malformed JSON"));
+  EXPECT_TRUE(ThrowsInputError(truck("{\"m\": 1e999}"), "t.json", 1, 7,
+                               "value is not finite (1e999 overflows a double)"));
+  EXPECT_TRUE(ThrowsInputError(driver("{\n \"Kp\": 1e999}"), "d.json", 2, 8,
+                               "value is not finite (1e999 overflows a double)"));
+  EXPECT_TRUE(ThrowsInputError(truck("\n [1]"), "t.json", 2, 2,
+                               "the truck file must be a JSON object ({...}), not array"));
+  EXPECT_TRUE(ThrowsInputError(driver("\n [1]"), "d.json", 2, 2,
+                               "the driver file must be a JSON object ({...}), not array"));
 }
 
 // --- Every writer's output reads back to the same values. -------------------------------------
