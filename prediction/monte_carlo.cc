@@ -22,6 +22,7 @@
 #include "prediction/number_text.h"
 #include "prediction/thesis_integrator.h"
 #include "prediction/uncertainty.h"
+#include "problems/worker_threads.h"
 
 namespace longhaul::prediction {
 namespace {
@@ -476,13 +477,26 @@ BatchFunction ChooseBatch(models::DriverModel model, models::Saturation saturati
   }
 }
 
-MonteCarloResult Fail(MonteCarloResult result, UncertaintyStatus status, std::string message) {
+// The batches of kLanes samples and the chunks of kChunkBatches batches of a run.
+std::size_t BatchCount(std::size_t samples) { return (samples + kLanes - 1) / kLanes; }
+std::size_t ChunkCount(std::size_t samples) {
+  return (BatchCount(samples) + kChunkBatches - 1) / kChunkBatches;
+}
+
+}  // namespace
+
+MonteCarloResult FailedMonteCarlo(MonteCarloResult result, UncertaintyStatus status,
+                                  std::string message) {
   result.status = status;
   result.message = std::move(message);
   return result;
 }
 
-}  // namespace
+UncertaintyStatus UncertaintyStatusOf(PredictionStatus status) {
+  return status == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
+         : status == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
+                                                      : UncertaintyStatus::kInvalidInput;
+}
 
 const char* MonteCarloInstructionSet() { return VersionName(ChooseVersion()); }
 
@@ -498,6 +512,23 @@ bool MonteCarloOptions::IsValid(std::string* why) const {
     return fail("the speed floor " + NumberText(speed_floor) + " m/s must be positive");
   }
   return true;
+}
+
+MonteCarloFootprint MonteCarloRunFootprint(const RoadPlan& plan, const MonteCarloOptions& options) {
+  MonteCarloFootprint footprint;
+  footprint.threads = WorkerThreads(options.threads, ChunkCount(options.samples));
+  const double threads = footprint.threads;
+  // The total and a pool of threads + 2 (RunMonteCarlo says why).
+  footprint.row_sums = static_cast<std::size_t>(footprint.threads) + 3;
+  const double rows = static_cast<double>(plan.s.size());
+  // Each row sums' columns, its place in the pool's vector and in its free list; each worker's
+  // scratch and thread.
+  footprint.bytes =
+      static_cast<double>(footprint.row_sums) *
+          (rows * static_cast<double>(MonteCarloRowSums::kColumns * sizeof(double)) +
+           static_cast<double>(sizeof(MonteCarloRowSums) + sizeof(std::size_t))) +
+      threads * (static_cast<double>(sizeof(BatchScratch)) + internal::kMonteCarloThreadBytes);
+  return footprint;
 }
 
 void SampleParameters(const models::TruckParams& truck, const InitialState& initial,
@@ -593,23 +624,16 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   const auto start_time = std::chrono::steady_clock::now();
   MonteCarloResult result;
   std::string why;
-  if (!options.IsValid(&why) || !deviations.IsValid(&why) || !loop.IsValid(&why)) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, why);
-  }
-  if (plan.s.empty()) {
-    return Fail(std::move(result), UncertaintyStatus::kInvalidInput, "the road plan is empty");
+  if (!MonteCarloInputIsValid(plan, loop, deviations, options, &why)) {
+    return FailedMonteCarlo(std::move(result), UncertaintyStatus::kInvalidInput, why);
   }
   ThesisIntegratorOptions nominal_options;
   nominal_options.speed_floor = options.speed_floor;
   nominal_options.saturation = options.saturation;
   PredictThesisForm(plan, loop, initial, &result.nominal, nominal_options);
   if (!result.nominal.summary.ok()) {
-    const PredictionStatus s = result.nominal.summary.status;
-    return Fail(std::move(result),
-                s == PredictionStatus::kSpeedBelowFloor ? UncertaintyStatus::kSpeedBelowFloor
-                : s == PredictionStatus::kNonFinite     ? UncertaintyStatus::kNonFinite
-                                                        : UncertaintyStatus::kInvalidInput,
-                "the nominal prediction failed: " + result.nominal.summary.message);
+    return FailedMonteCarlo(std::move(result), UncertaintyStatusOf(result.nominal.summary.status),
+                            "the nominal prediction failed: " + result.nominal.summary.message);
   }
 
   const std::size_t n = plan.steps();
@@ -651,12 +675,11 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   kernel.v_nominal = result.nominal.v.data();
   kernel.tau_nominal = result.nominal.tau.data();
 
-  const std::size_t batches = (options.samples + kLanes - 1) / kLanes;
-  const std::size_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
+  const std::size_t batches = BatchCount(options.samples);
+  const std::size_t chunks = ChunkCount(options.samples);
   const std::size_t padded = batches * kLanes;
-  int threads =
-      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(chunks, 1)));
+  const MonteCarloFootprint footprint = MonteCarloRunFootprint(plan, options);
+  const int threads = footprint.threads;
   result.threads = threads;
   result.samples = options.samples;
 
@@ -670,7 +693,7 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
   std::vector<double> final_v(padded), final_tau(padded), v_min(padded);
   Accumulator total;
   total.Resize(rows);
-  const std::size_t pool_size = static_cast<std::size_t>(threads) + 2;
+  const std::size_t pool_size = footprint.row_sums - 1;  // beside `total`
   std::vector<Accumulator> accumulators(pool_size);
   for (Accumulator& a : accumulators) a.Resize(rows);
   std::vector<std::size_t> free_accumulators(pool_size);
@@ -723,6 +746,7 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
       pool_changed.notify_all();
     }
   };
+  static_assert(internal::kFitsThreadBytes<decltype(work)>, "the footprint's thread bytes");
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, static_cast<std::size_t>(t));
   work(0);
@@ -730,15 +754,17 @@ MonteCarloResult RunMonteCarlo(const RoadPlan& plan, const ClosedLoop& loop,
 
   for (std::size_t sample = 0; sample < options.samples; ++sample) {
     if (!std::isfinite(final_v[sample]) || !std::isfinite(final_tau[sample])) {
-      return Fail(std::move(result), UncertaintyStatus::kNonFinite,
-                  "sample " + NumberText(static_cast<double>(sample)) +
-                      " became non-finite (its perturbed parameters are far out of range)");
+      return FailedMonteCarlo(
+          std::move(result), UncertaintyStatus::kNonFinite,
+          "sample " + NumberText(static_cast<double>(sample)) +
+              " became non-finite (its perturbed parameters are far out of range)");
     }
     if (!(v_min[sample] >= options.speed_floor)) {
-      return Fail(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
-                  "the speed of sample " + NumberText(static_cast<double>(sample)) + " fell to " +
-                      NumberText(v_min[sample]) + " m/s, below the floor " +
-                      NumberText(options.speed_floor) + " m/s");
+      return FailedMonteCarlo(std::move(result), UncertaintyStatus::kSpeedBelowFloor,
+                              "the speed of sample " + NumberText(static_cast<double>(sample)) +
+                                  " fell to " + NumberText(v_min[sample]) +
+                                  " m/s, below the floor " + NumberText(options.speed_floor) +
+                                  " m/s");
     }
   }
 
