@@ -40,7 +40,8 @@ bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMhe
   }
   const auto linearize_start = Clock::now();
   const double objective =
-      options_.reference_path ? window.LinearizeGeneric(z, &qp_) : window.Linearize(z, &qp_);
+      options_.reference_path ? window.LinearizeGeneric(z, &qp_)
+                              : window.Linearize(z, &qp_, &saturation_memo_);
   if (cost != nullptr) *cost = objective;
   const auto kkt_start = Clock::now();
   summary->linearize_us +=
@@ -120,7 +121,8 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
     summary.final_cost = window.Objective(*z);
     summary.max_defect = window.MaxDefect(*z);
   } else {
-    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect);
+    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect,
+                                 &saturation_memo_);
   }
   summary.time_us = MicrosecondsSince(start);
   return summary;
@@ -195,7 +197,7 @@ KktStatus DriverSqpSolver::Covariance(const DriverMheWindow& window, const Drive
     window.LinearizeGeneric(z, &qp_);
     status = reference_riccati_.SolveDynamic(qp_, &step_);
   } else {
-    window.Linearize(z, &qp_);
+    window.Linearize(z, &qp_, &saturation_memo_);
     status = riccati_.Solve(qp_, &step_);
   }
   if (status != KktStatus::kOk) return status;

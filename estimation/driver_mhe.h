@@ -76,6 +76,9 @@ class DriverSqpSolver {
   StageQp qp_;
   StageStep step_;
   DriverMheVariables trial_;
+  // The saturations of the last end-of-step evaluation (Iterate), for the next linearization at
+  // the same or the shifted iterate (the next step, Covariance); unused by the reference path.
+  DriverSaturationMemo saturation_memo_;
 };
 
 // The thesis's fixed arrival: mean (x_1, ρ) of z, information diag(1/σ_x², weights).

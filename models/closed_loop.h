@@ -15,6 +15,7 @@
 
 #include "models/driver.h"
 #include "models/saturation.h"
+#include "models/slope_trig.h"
 #include "models/truck.h"
 
 namespace longhaul::models {
@@ -55,20 +56,58 @@ DriverOutput<T> EvaluateDriver(const BasicDriverParams<T>& d, DriverModel model,
   return out;
 }
 
+// EvaluateDriver for driver #2 with the smooth saturation (4.17) of its power p = K_p e + I given
+// (saturated_power = sat_a(p), from a caller that evaluates the saturations of many stages first
+// or keeps them: the driver MHE's window, issue 14); the same operations.
+template <typename T>
+DriverOutput<T> EvaluateDriver2(const BasicDriverParams<T>& d, const T& error, const T& integral,
+                                const T& saturated_power) {
+  DriverOutput<T> out;
+  out.power = Driver2Power(d, error, integral);
+  out.saturated_power = saturated_power;
+  out.integrator_rate = Driver2IntegratorRate(d, error, out.power, out.saturated_power);
+  return out;
+}
+
 // (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I); also the driver's output
 // at x into `drive` (the power a residual needs, without evaluating the driver twice).
+// (4.18)'s d/dt of (s, v, I) with the driver's output at x given (from EvaluateDriver): the part
+// after the driver, for callers that evaluate the driver (its saturation's atan) of many stages
+// first, so that their dependency chains overlap (the driver MHE's window, issue 14).
+template <typename T>
+TimeLoopState<T> ClosedLoopTimeRate(const BasicTruckParams<T>& truck, const TimeLoopState<T>& x,
+                                    const SinCos<T>& slope, const DriverOutput<T>& drive) {
+  const T& v = x(1);
+  TimeLoopState<T> xdot;
+  xdot(0) = v;
+  xdot(1) = TruckAccelerationFromPowerOnSlope(truck, v, drive.saturated_power, slope.cos,
+                                              slope.sin);
+  xdot(2) = drive.integrator_rate;
+  return xdot;
+}
+
+// The same with the slope given by sin θ and cos θ (for callers that have them: the driver MHE's
+// window at the slope's models::SlopeSinCos, issue 14); ClosedLoopTimeDynamics is this at the
+// library's sin θ and cos θ.
+template <typename T>
+TimeLoopState<T> ClosedLoopTimeDynamicsOnSlope(const BasicTruckParams<T>& truck,
+                                               const BasicDriverParams<T>& driver,
+                                               DriverModel model, Saturation saturation,
+                                               const TimeLoopState<T>& x, const T& v_ref,
+                                               const SinCos<T>& slope, DriverOutput<T>* drive) {
+  *drive = EvaluateDriver(driver, model, saturation, T(v_ref - x(1)), x(2));
+  return ClosedLoopTimeRate(truck, x, slope, *drive);
+}
+
 template <typename T>
 TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
                                         const BasicDriverParams<T>& driver, DriverModel model,
                                         Saturation saturation, const TimeLoopState<T>& x,
                                         const T& v_ref, const T& theta, DriverOutput<T>* drive) {
-  const T& v = x(1);
-  *drive = EvaluateDriver(driver, model, saturation, T(v_ref - v), x(2));
-  TimeLoopState<T> xdot;
-  xdot(0) = v;
-  xdot(1) = TruckAccelerationFromPower(truck, v, drive->saturated_power, theta);
-  xdot(2) = drive->integrator_rate;
-  return xdot;
+  using std::cos;
+  using std::sin;
+  const SinCos<T> slope{T(sin(theta)), T(cos(theta))};
+  return ClosedLoopTimeDynamicsOnSlope(truck, driver, model, saturation, x, v_ref, slope, drive);
 }
 
 // (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I).
@@ -92,9 +131,11 @@ TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
 //   İ:  ∂/∂v = −K_i − K_p ι,   ∂/∂I = ι,   ∂/∂v_ref = K_i + K_p ι,
 //       ∂/∂K_p = e ι,   ∂/∂K_i = e,   ∂/∂K_b = −(p_sat − p)/K_b²
 //   p_sat: ∂/∂v = −σ'K_p,   ∂/∂I = σ',   ∂/∂v_ref = σ'K_p,   ∂/∂K_p = σ'e
-// (every other partial zero). The values are ClosedLoopTimeDynamics' with DriverModel::kModel2
-// and Saturation::kSmooth, the same operations in the same order; the partials are checked
-// against automatic differentiation of it (tests/models/test_closed_loop.cc).
+// (every other partial zero). The values are ClosedLoopTimeDynamicsOnSlope's with
+// DriverModel::kModel2, Saturation::kSmooth and the slope at SlopeSinCos(θ) (slope_trig.h: within
+// one ulp of the library's sin and cos), the same operations in the same order; the partials are
+// checked against automatic differentiation of ClosedLoopTimeDynamics
+// (tests/models/test_closed_loop.cc).
 template <typename T>
 struct ClosedLoopTimePartials {
   TimeLoopState<T> rate;            // (ṡ, v̇, İ)
@@ -106,30 +147,36 @@ struct ClosedLoopTimePartials {
   Eigen::Matrix<T, 4, 1> d_saturated_power;
 };
 
+// The driver's saturated power p_sat = sat_a(p) and its slope σ' at x (p = K_p e + I of (4.16)):
+// the part of ClosedLoopTimeDynamicsWithPartials that a caller may evaluate for many stages
+// first, so that their atan's dependency chains overlap (the driver MHE's window, issue 14).
 template <typename T>
-ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(const BasicTruckParams<T>& truck,
-                                                             const BasicDriverParams<T>& driver,
-                                                             const TimeLoopState<T>& x,
-                                                             const T& v_ref, const T& theta) {
-  using std::cos;
-  using std::sin;
+SaturationWithSlope<T> ClosedLoopSaturation(const BasicDriverParams<T>& driver,
+                                            const TimeLoopState<T>& x, const T& v_ref) {
+  return SmoothSaturationWithSlope(Driver2Power(driver, T(v_ref - x(1)), x(2)), driver.pmax,
+                                   driver.smoothness);
+}
+
+// ClosedLoopTimeDynamicsWithPartials with `saturation` = ClosedLoopSaturation(driver, x, v_ref).
+template <typename T>
+ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(
+    const BasicTruckParams<T>& truck, const BasicDriverParams<T>& driver,
+    const TimeLoopState<T>& x, const T& v_ref, const T& theta,
+    const SaturationWithSlope<T>& saturation) {
   const T& v = x(1);
   const T error = v_ref - v;
   ClosedLoopTimePartials<T> out;
   // The driver, (4.15)–(4.16) with (4.17): EvaluateDriver's operations.
   out.drive.power = Driver2Power(driver, error, x(2));
-  const SaturationWithSlope<T> saturation =
-      SmoothSaturationWithSlope(out.drive.power, driver.pmax, driver.smoothness);
   out.drive.saturated_power = saturation.value;
   const T excess = out.drive.saturated_power - out.drive.power;
   out.drive.integrator_rate = driver.Ki * error + excess / driver.Kb;
-  // The truck, (4.2): TruckAccelerationFromPower's and ResistanceForce's operations.
-  const T cos_theta = cos(theta);
-  const T sin_theta = sin(theta);
+  // The truck, (4.2): TruckAccelerationFromPowerOnSlope's operations at SlopeSinCos(θ).
+  const SinCos<T> slope_trig = SlopeSinCos(theta);
+  const T& cos_theta = slope_trig.cos;
+  const T& sin_theta = slope_trig.sin;
   const T relative_air_speed = v - truck.W;
-  const T resistance = truck.C_roll * truck.m * truck.g * cos_theta +
-                       T(0.5) * truck.CdAf * truck.rho_a * relative_air_speed * relative_air_speed +
-                       truck.m * truck.g * sin_theta;
+  const T resistance = ResistanceForceOnSlope(truck, v, cos_theta, sin_theta);
   const T mass = EquivalentMass(truck);
   const T power_per_speed = out.drive.saturated_power / v;
   out.rate(0) = v;
@@ -157,6 +204,15 @@ ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(const BasicTruckPar
       power_to_acceleration * error, T(0.0), T(0.0),  //
       error * windup, error, -excess * inverse_gain * inverse_gain;
   return out;
+}
+
+template <typename T>
+ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(const BasicTruckParams<T>& truck,
+                                                             const BasicDriverParams<T>& driver,
+                                                             const TimeLoopState<T>& x,
+                                                             const T& v_ref, const T& theta) {
+  return ClosedLoopTimeDynamicsWithPartials(truck, driver, x, v_ref, theta,
+                                            ClosedLoopSaturation(driver, x, v_ref));
 }
 
 // (5.3) for driver #1 and (5.6) for driver #2: d/ds of (v, I, t); also the driver's output at y

@@ -155,11 +155,21 @@ TruckAccelerationPartials<T> TruckAccelerationWithPartials(const BasicTruckParam
   return out;
 }
 
+// v̇ of (4.2) for wheel power [W] with the slope given by cos θ and sin θ (for callers that have
+// them: the driver MHE's closed loop at the slope's models::SlopeSinCos, issue 14).
+template <typename T>
+T TruckAccelerationFromPowerOnSlope(const BasicTruckParams<T>& p, const T& v, const T& power,
+                                    const T& cos_theta, const T& sin_theta) {
+  return (power / v - ResistanceForceOnSlope(p, v, cos_theta, sin_theta)) / EquivalentMass(p);
+}
+
 // v̇ of (4.2) for wheel power [W]; undefined at v = 0 (callers keep v above a floor).
 template <typename T>
 T TruckAccelerationFromPower(const BasicTruckParams<T>& p, const T& v, const T& power,
                              const T& theta) {
-  return (power / v - ResistanceForce(p, v, theta)) / EquivalentMass(p);
+  using std::cos;
+  using std::sin;
+  return TruckAccelerationFromPowerOnSlope(p, v, power, T(cos(theta)), T(sin(theta)));
 }
 
 // (4.1): wheel torque from wheel power, τ = p r_wheel / v [Nm].

@@ -16,6 +16,11 @@ using Jet = ceres::Jet<double, kJetSize>;
 
 bool Positive(double x) { return x > 0.0 && std::isfinite(x); }
 
+// The stages whose drivers (the saturation's atan) are evaluated together (ObjectiveAndMaxDefect,
+// LinearizeFixed): enough for the processor's reorder window to hold several independent chains,
+// few enough for the block's outputs to stay in registers and the first level of cache.
+constexpr int kStageBlock = 16;
+
 }  // namespace
 
 const char* DriverMheMethodName(DriverMheMethod method) {
@@ -204,23 +209,65 @@ double DriverMheWindow::MaxDefect(const DriverMheVariables& z) const {
   return worst;
 }
 
+models::SaturationWithSlope<double> DriverMheWindow::StageSaturation(
+    const DriverSaturationMemo* memo, int k, double power) const {
+  if (memo != nullptr && memo->p_max == nominal_.pmax && memo->smoothness == nominal_.smoothness) {
+    const std::size_t size = memo->power.size();
+    const std::size_t entry = static_cast<std::size_t>(k);
+    if (entry < size && memo->power[entry] == power) return memo->saturation[entry];
+    if (entry + 1 < size && memo->power[entry + 1] == power) return memo->saturation[entry + 1];
+  }
+  return models::SmoothSaturationWithSlope(power, nominal_.pmax, nominal_.smoothness);
+}
+
 void DriverMheWindow::ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective,
-                                            double* max_defect) const {
+                                            double* max_defect,
+                                            DriverSaturationMemo* memo) const {
   const models::DriverParams driver = Driver(z.rho.data());
   const bool augmented = method_ == DriverMheMethod::kAugmented;
   const double inverse_sigma_s = 1.0 / sigma_.s, inverse_sigma_v = 1.0 / sigma_.v;
   const double inverse_sigma_vref = 1.0 / sigma_.vref, inverse_sigma_theta = 1.0 / sigma_.theta;
   const double inverse_sigma_power = 1.0 / (augmented ? sigma_.p : sigma_.I);
   double total = 0.0, worst = 0.0;
+  // Transition's operations (ClosedLoopTimeDynamicsOnSlope's: the driver, then the rate), with the
+  // driver's output kept for the power residual. The drivers of a block of stages come first: each
+  // is a chain of two atan and their divisions, independent from stage to stage, which the
+  // processor then runs side by side (one stage's chain after another's, as ClosedLoopTimeDynamics
+  // would run them, left most of the step's time waiting on them).
+  models::DriverOutput<double> drives[kStageBlock];
+  const bool keep = memo != nullptr;
+  if (keep) {
+    memo->p_max = driver.pmax;
+    memo->smoothness = driver.smoothness;
+    memo->power.resize(horizon_);
+    memo->saturation.resize(horizon_);
+  }
   for (int k = 0; k < horizon_; ++k) {
+    const int in_block = k % kStageBlock;
+    if (in_block == 0) {
+      const int end = std::min(horizon_, k + kStageBlock);
+      for (int j = k; j < end; ++j) {
+        const double error = z.u[j](0) - z.x[j](1);
+        const double integral = z.x[j](2) * kPowerScale;
+        const double power = models::Driver2Power(driver, error, integral);
+        // SmoothSaturationWithSlope's value is SmoothSaturation's (the same operations).
+        const models::SaturationWithSlope<double> saturation =
+            keep ? models::SmoothSaturationWithSlope(power, driver.pmax, driver.smoothness)
+                 : models::SaturationWithSlope<double>{
+                       models::SmoothSaturation(power, driver.pmax, driver.smoothness), 0.0};
+        if (keep) {
+          memo->power[j] = power;
+          memo->saturation[j] = saturation;
+        }
+        drives[j - k] = models::EvaluateDriver2(driver, error, integral, saturation.value);
+      }
+    }
+    const models::DriverOutput<double>& drive = drives[in_block];
     const Eigen::Vector3d& x = z.x[k];
     const double v_ref = z.u[k](0), theta = z.u[k](1);
-    // Transition's operations, with the driver's output kept for the power residual.
     const models::TimeLoopState<double> state(x(0), x(1), x(2) * kPowerScale);
-    models::DriverOutput<double> drive;
     const models::TimeLoopState<double> rate =
-        models::ClosedLoopTimeDynamics(truck_, driver, models::DriverModel::kModel2,
-                                       models::Saturation::kSmooth, state, v_ref, theta, &drive);
+        models::ClosedLoopTimeRate(truck_, state, models::SlopeSinCos(theta), drive);
     const Eigen::Vector3d& next = z.x[k + 1];
     worst = std::max(worst, std::abs((state(0) + dt_ * rate(0)) - next(0)));
     worst = std::max(worst, std::abs((state(1) + dt_ * rate(1)) - next(1)));
@@ -310,7 +357,8 @@ double DriverMheWindow::LinearizeEnds(const DriverMheVariables& z, StageQp* qp) 
 }
 
 template <int Np>
-double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp,
+                                       const DriverSaturationMemo* memo) const {
   constexpr int kNx = kStates + Np;
   constexpr int kNw = kNx + kInputs;
   const models::DriverParams driver = Driver(z.rho.data());
@@ -337,12 +385,24 @@ double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp)
   if (!augmented) power_row(2) = scale * inverse_sigma_power;
   double objective = 0.0;
   const double dt = dt_;
+  // The saturations of a block of stages first (see ObjectiveAndMaxDefect).
+  models::SaturationWithSlope<double> saturations[kStageBlock];
   for (int k = 0; k < horizon_; ++k) {
+    const int in_block = k % kStageBlock;
+    if (in_block == 0) {
+      const int end = std::min(horizon_, k + kStageBlock);
+      for (int j = k; j < end; ++j) {
+        // ClosedLoopSaturation's power, its saturation from the memo where it holds it.
+        const double power =
+            models::Driver2Power(driver, z.u[j](0) - z.x[j](1), z.x[j](2) * scale);
+        saturations[j - k] = StageSaturation(memo, j, power);
+      }
+    }
     const Eigen::Vector3d& x = z.x[k];
     const double v_ref = z.u[k](0), theta = z.u[k](1);
     const models::TimeLoopState<double> state(x(0), x(1), x(2) * scale);
-    const models::ClosedLoopTimePartials<double> loop =
-        models::ClosedLoopTimeDynamicsWithPartials(truck_, driver, state, v_ref, theta);
+    const models::ClosedLoopTimePartials<double> loop = models::ClosedLoopTimeDynamicsWithPartials(
+        truck_, driver, state, v_ref, theta, saturations[in_block]);
     // The residuals (StageResiduals) and the power row of their Jacobian.
     const double r0 = (x(0) - measured_s_[k]) * inverse_sigma_s;
     const double r1 = (x(1) - measured_v_[k]) * inverse_sigma_v;
@@ -400,17 +460,18 @@ double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp)
   return objective + LinearizeEnds(z, qp);
 }
 
-double DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp) const {
+double DriverMheWindow::Linearize(const DriverMheVariables& z, StageQp* qp,
+                                  const DriverSaturationMemo* memo) const {
   if (qp->state_size != state_size() || qp->input_size != kInputs || qp->horizon != horizon_) {
     return LinearizeGeneric(z, qp);
   }
   switch (num_parameters()) {
     case 1:
-      return LinearizeFixed<1>(z, qp);
+      return LinearizeFixed<1>(z, qp, memo);
     case 2:
-      return LinearizeFixed<2>(z, qp);
+      return LinearizeFixed<2>(z, qp, memo);
     default:
-      return LinearizeFixed<3>(z, qp);
+      return LinearizeFixed<3>(z, qp, memo);
   }
 }
 

@@ -126,6 +126,20 @@ struct DriverArrival {
   StageStateMatrix information;
 };
 
+// The smooth saturation (4.17) sat_a(p_k) and its slope at the driver's power p_k of each stage of
+// the iterate that DriverMheWindow::ObjectiveAndMaxDefect last evaluated, for the next Linearize
+// (issue 14): the real-time iteration's end-of-step evaluation is at the point where the next
+// step linearizes, stage k at stage k or, after the runner's shift by one sample, at k − 1. An
+// entry is used only where its power equals the stage's bit for bit (and p_max and a the
+// window's), so a stale memo costs a comparison and never changes a result: sat_a is a function
+// of p alone.
+struct DriverSaturationMemo {
+  double p_max = 0.0;
+  double smoothness = 0.0;
+  std::vector<double> power;
+  std::vector<models::SaturationWithSlope<double>> saturation;
+};
+
 class DriverMheWindow {
  public:
   static constexpr double kPowerScale = 1.0e4;  // [W] per unit of the scaled I
@@ -155,7 +169,8 @@ class DriverMheWindow {
     return driver;
   }
 
-  // F of (4.18): one forward Euler step on the scaled state.
+  // F of (4.18): one forward Euler step on the scaled state, with sin θ and cos θ from
+  // models::SlopeSinCos (the linearization's closed form uses them too: issue 14).
   template <typename T>
   Eigen::Matrix<T, 3, 1> Transition(const Eigen::Matrix<T, 3, 1>& x, const T& v_ref, const T& theta,
                                     const T* rho) const {
@@ -169,10 +184,13 @@ class DriverMheWindow {
                                     const Eigen::Matrix<T, 3, 1>& x, const T& v_ref,
                                     const T& theta) const {
     const models::TimeLoopState<T> state(x(0), x(1), x(2) * T(kPowerScale));
+    const models::SinCos<T> slope = models::SlopeSinCos(theta);
     const models::TimeLoopState<T> next = models::EulerStep(
         [&](double, const models::TimeLoopState<T>& y) {
-          return models::ClosedLoopTimeDynamics(truck, driver, models::DriverModel::kModel2,
-                                                models::Saturation::kSmooth, y, v_ref, theta);
+          models::DriverOutput<T> drive;
+          return models::ClosedLoopTimeDynamicsOnSlope(truck, driver, models::DriverModel::kModel2,
+                                                       models::Saturation::kSmooth, y, v_ref,
+                                                       slope, &drive);
         },
         state, dt_);
     return {next(0), next(1), next(2) / T(kPowerScale)};
@@ -210,11 +228,14 @@ class DriverMheWindow {
   // Both in one pass over the stages, one evaluation of the closed loop per stage (the RTI step's
   // summary, issue 14): MaxDefect(z) exactly (the same operations), and Objective(z) up to the
   // rounding of the residuals, which are multiplied by 1/σ here instead of divided by σ.
-  void ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective,
-                             double* max_defect) const;
+  // With `memo`, the stages' saturations are kept in it (sized on the first call of a horizon).
+  void ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective, double* max_defect,
+                             DriverSaturationMemo* memo = nullptr) const;
   // The Gauss-Newton subproblem of ½J at z into *qp (sized by MakeQp); allocates nothing. Returns
   // J(z) (Objective(z) up to the rounding of the sums: the residuals are evaluated here anyway).
-  double Linearize(const DriverMheVariables& z, StageQp* qp) const;
+  // With `memo`, a stage whose power it holds takes its saturation from it: the same QP.
+  double Linearize(const DriverMheVariables& z, StageQp* qp,
+                   const DriverSaturationMemo* memo = nullptr) const;
   double LinearizeGeneric(const DriverMheVariables& z, StageQp* qp) const;
   StageQp MakeQp() const;
 
@@ -263,7 +284,12 @@ class DriverMheWindow {
   // (models::ClosedLoopTimeDynamicsWithPartials, one evaluation per stage), fixed-size stage
   // blocks, H = JᵀJ from the diagonal of J and its one dense (power) row. Returns J(z).
   template <int Np>
-  double LinearizeFixed(const DriverMheVariables& z, StageQp* qp) const;
+  double LinearizeFixed(const DriverMheVariables& z, StageQp* qp,
+                        const DriverSaturationMemo* memo) const;
+  // sat_a of the driver's power at stage k, from the memo's entry k or k + 1 where it holds that
+  // power, else evaluated.
+  models::SaturationWithSlope<double> StageSaturation(const DriverSaturationMemo* memo, int k,
+                                                      double power) const;
   // The rest of Linearize(): the arrival cost on stage 0 and the terminal residuals; returns
   // their part of J(z).
   double LinearizeEnds(const DriverMheVariables& z, StageQp* qp) const;
