@@ -39,9 +39,8 @@ bool DriverSqpSolver::ComputeStep(const DriverMheWindow& window, const DriverMhe
     qp_ = window.MakeQp();
   }
   const auto linearize_start = Clock::now();
-  const double objective =
-      options_.reference_path ? window.LinearizeGeneric(z, &qp_)
-                              : window.Linearize(z, &qp_, &saturation_memo_);
+  const double objective = options_.reference_path ? window.LinearizeGeneric(z, &qp_)
+                                                   : window.Linearize(z, &qp_, &saturation_memo_);
   if (cost != nullptr) *cost = objective;
   const auto kkt_start = Clock::now();
   summary->linearize_us +=
@@ -121,8 +120,7 @@ SolverSummary DriverSqpSolver::Iterate(const DriverMheWindow& window, DriverMheV
     summary.final_cost = window.Objective(*z);
     summary.max_defect = window.MaxDefect(*z);
   } else {
-    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect,
-                                 &saturation_memo_);
+    window.ObjectiveAndMaxDefect(*z, &summary.final_cost, &summary.max_defect, &saturation_memo_);
   }
   summary.time_us = MicrosecondsSince(start);
   return summary;

@@ -6,8 +6,8 @@
 //   [0, 7/16)        atan x = t − t³ R(t²),                                   t = x
 //   [7/16, 11/16)    atan x = atan ½ + atan t,                                t = (2x − 1)/(2 + x)
 //   [11/16, 19/16)   atan x = atan 1 + atan t,                                t = (x − 1)/(x + 1)
-//   [19/16, 39/16)   atan x = atan 3/2 + atan t,                              t = (x − 3/2)/(1 + 3x/2)
-//   [39/16, 2⁶⁶)     atan x = π/2 + atan t,                                   t = −1/x
+//   [19/16, 39/16)   atan x = atan 3/2 + atan t,                              t = (x − 3/2)/(1 +
+//   3x/2) [39/16, 2⁶⁶)     atan x = π/2 + atan t,                                   t = −1/x
 // with R(z) = a₀ + a₁z + … + a₁₀z¹⁰ the minimax polynomial of fdlibm's s_atan.c, evaluated in
 // two interleaved halves (even and odd powers of z), and the constants atan ½, atan 1, atan 3/2,
 // π/2 each split into a double and its remainder, so that the sum keeps the last bit. fdlibm's

@@ -80,8 +80,8 @@ TimeLoopState<T> ClosedLoopTimeRate(const BasicTruckParams<T>& truck, const Time
   const T& v = x(1);
   TimeLoopState<T> xdot;
   xdot(0) = v;
-  xdot(1) = TruckAccelerationFromPowerOnSlope(truck, v, drive.saturated_power, slope.cos,
-                                              slope.sin);
+  xdot(1) =
+      TruckAccelerationFromPowerOnSlope(truck, v, drive.saturated_power, slope.cos, slope.sin);
   xdot(2) = drive.integrator_rate;
   return xdot;
 }
@@ -160,9 +160,8 @@ SaturationWithSlope<T> ClosedLoopSaturation(const BasicDriverParams<T>& driver,
 // ClosedLoopTimeDynamicsWithPartials with `saturation` = ClosedLoopSaturation(driver, x, v_ref).
 template <typename T>
 ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(
-    const BasicTruckParams<T>& truck, const BasicDriverParams<T>& driver,
-    const TimeLoopState<T>& x, const T& v_ref, const T& theta,
-    const SaturationWithSlope<T>& saturation) {
+    const BasicTruckParams<T>& truck, const BasicDriverParams<T>& driver, const TimeLoopState<T>& x,
+    const T& v_ref, const T& theta, const SaturationWithSlope<T>& saturation) {
   const T& v = x(1);
   const T error = v_ref - v;
   ClosedLoopTimePartials<T> out;

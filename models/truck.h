@@ -93,8 +93,7 @@ T ResistanceForce(const BasicTruckParams<T>& p, const T& v, const T& theta) {
 template <typename T>
 T TruckAccelerationOnSlope(const BasicTruckParams<T>& p, const T& v, const T& tau,
                            const T& cos_theta, const T& sin_theta) {
-  return (tau / p.r_wheel - ResistanceForceOnSlope(p, v, cos_theta, sin_theta)) /
-         EquivalentMass(p);
+  return (tau / p.r_wheel - ResistanceForceOnSlope(p, v, cos_theta, sin_theta)) / EquivalentMass(p);
 }
 
 // v̇ of (2.4) for wheel torque tau [m/s²].
@@ -184,7 +183,8 @@ T TruckSpeedSlope(const BasicTruckParams<T>& p, const T& v, const T& power, cons
   return TruckAccelerationFromPower(p, v, power, theta) / v;
 }
 
-// The wheel torque that holds speed v on slope θ: v̇ = 0 in (2.4), τ = r_wheel·(F_r + F_a + m g sin θ).
+// The wheel torque that holds speed v on slope θ: v̇ = 0 in (2.4), τ = r_wheel·(F_r + F_a + m g sin
+// θ).
 template <typename T>
 T SteadyStateTorque(const BasicTruckParams<T>& p, const T& v, const T& theta) {
   return p.r_wheel * ResistanceForce(p, v, theta);

@@ -221,8 +221,7 @@ models::SaturationWithSlope<double> DriverMheWindow::StageSaturation(
 }
 
 void DriverMheWindow::ObjectiveAndMaxDefect(const DriverMheVariables& z, double* objective,
-                                            double* max_defect,
-                                            DriverSaturationMemo* memo) const {
+                                            double* max_defect, DriverSaturationMemo* memo) const {
   const models::DriverParams driver = Driver(z.rho.data());
   const bool augmented = method_ == DriverMheMethod::kAugmented;
   const double inverse_sigma_s = 1.0 / sigma_.s, inverse_sigma_v = 1.0 / sigma_.v;
@@ -393,8 +392,7 @@ double DriverMheWindow::LinearizeFixed(const DriverMheVariables& z, StageQp* qp,
       const int end = std::min(horizon_, k + kStageBlock);
       for (int j = k; j < end; ++j) {
         // ClosedLoopSaturation's power, its saturation from the memo where it holds it.
-        const double power =
-            models::Driver2Power(driver, z.u[j](0) - z.x[j](1), z.x[j](2) * scale);
+        const double power = models::Driver2Power(driver, z.u[j](0) - z.x[j](1), z.x[j](2) * scale);
         saturations[j - k] = StageSaturation(memo, j, power);
       }
     }

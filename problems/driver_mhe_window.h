@@ -189,8 +189,8 @@ class DriverMheWindow {
         [&](double, const models::TimeLoopState<T>& y) {
           models::DriverOutput<T> drive;
           return models::ClosedLoopTimeDynamicsOnSlope(truck, driver, models::DriverModel::kModel2,
-                                                       models::Saturation::kSmooth, y, v_ref,
-                                                       slope, &drive);
+                                                       models::Saturation::kSmooth, y, v_ref, slope,
+                                                       &drive);
         },
         state, dt_);
     return {next(0), next(1), next(2) / T(kPowerScale)};

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <random>
 
 #include "estimation/driver_mhe.h"
@@ -363,9 +364,11 @@ TEST(DriverData, SecondDriverObeysTheClosedLoop) {
 // truck and driver cast once per window) against LinearizeGeneric() (a Jet of 8, everything per
 // stage). Jet arithmetic computes each derivative component from the same components with the
 // same operations, so A, B, c and the residual Jacobian agree to a few roundings (4 eps of each
-// row's largest entry, an allowance for a compiler's different contraction); H = JᵀJ and g = Jᵀr
-// are sums of 5 products whose order may differ: 8 eps √(H_ii H_jj) and 8 eps √(H_ii rᵀr) bound
-// their rounding.
+// row's largest entry, an allowance for a compiler's different contraction and for the fixed
+// path's atan, sin and cos, models::Arctangent and models::SlopeSinCos, within an ulp of the
+// library's); H = JᵀJ and g = Jᵀr are sums of 5 products whose order may differ: 8 eps √(H_ii H_jj)
+// and 8 eps √(H_ii rᵀr) bound their rounding, with the power residual taken at the magnitude of
+// its terms (the atan's difference enters r through them).
 TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
   const MeasurementLog log = Fig619Data();
   DriverMheData data = DriverMheData::FromLog(log);
@@ -408,9 +411,23 @@ TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
           EXPECT_LE(std::abs(fixed.c[k](i) - generic.c[k](i)), 4 * eps * scale) << where;
         }
         const StageMatrix& H = generic.hessian[k];
-        // ‖r_k‖ for g's bound; stage 0 carries Π as well (entries O(1): the "+ 1" terms).
+        // ‖r_k‖ for g's bound, with the power residual at the scale of its terms (below); stage 0
+        // carries Π as well (entries O(1): the "+ 1" terms).
         double r[DriverMheWindow::kStageResiduals];
         window.StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
+        if (method == DriverMheMethod::kAugmented) {
+          // The two paths evaluate atan differently (models::Arctangent, the C library's through
+          // the Jet), each within an ulp: p_sat = (u atan(au) − l atan(al))/π differs by up to
+          // 2 eps of its terms' magnitudes, which exceed |p_sat| where the two cancel.
+          const models::DriverParams driver = window.Driver(z.rho.data());
+          const double power = models::Driver2Power(driver, z.u[k](0) - z.x[k](1),
+                                                    z.x[k](2) * DriverMheWindow::kPowerScale);
+          const double upper = power + driver.pmax, lower = power - driver.pmax;
+          const double terms = (std::abs(upper * std::atan(driver.smoothness * upper)) +
+                                std::abs(lower * std::atan(driver.smoothness * lower))) /
+                               std::numbers::pi;
+          r[2] = std::abs(r[2]) + (terms + std::abs(data.p[2000 + k])) / DataSigma().p;
+        }
         double residual_norm = 0.0;
         for (double value : r) residual_norm += value * value;
         residual_norm = std::sqrt(residual_norm);
@@ -465,6 +482,73 @@ TEST(DriverMheWindow, OnePassSummaryIsObjectiveAndMaxDefect) {
     StageQp qp = window.MakeQp();
     EXPECT_NEAR(window.Linearize(z, &qp), reference, 8 * eps * reference)
         << DriverMheMethodName(method);
+  }
+}
+
+// Every entry of two stage QPs, bit for bit.
+void ExpectSameQp(const StageQp& a, const StageQp& b, const std::string& where) {
+  ASSERT_EQ(a.horizon, b.horizon);
+  for (int k = 0; k < a.horizon; ++k) {
+    EXPECT_EQ(a.hessian[k], b.hessian[k]) << where << " stage " << k;
+    EXPECT_EQ(a.gradient[k], b.gradient[k]) << where << " stage " << k;
+    EXPECT_EQ(a.A[k], b.A[k]) << where << " stage " << k;
+    EXPECT_EQ(a.B[k], b.B[k]) << where << " stage " << k;
+    EXPECT_EQ(a.c[k], b.c[k]) << where << " stage " << k;
+  }
+  EXPECT_EQ(a.terminal_hessian, b.terminal_hessian) << where;
+  EXPECT_EQ(a.terminal_gradient, b.terminal_gradient) << where;
+}
+
+// The saturation memo (issue 14): Linearize with the saturations that ObjectiveAndMaxDefect kept
+// gives the QP of Linearize without them, bit for bit, at the same iterate (the next RTI step and
+// the covariance), at the iterate shifted by one sample (the runner's warm start, on the window
+// one sample later) and at an unrelated iterate (no entry matches). A memo whose entries hold the
+// stages' powers is read: poisoned values change the QP.
+TEST(DriverMheWindow, SaturationMemoGivesTheSameQp) {
+  const MeasurementLog log = Fig619Data();
+  DriverMheData data = DriverMheData::FromLog(log);
+  data.ExtendThesisIntegrator(data.rows(), kDriver);
+  for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
+    const std::string name = DriverMheMethodName(method);
+    DriverMheWindow window(models::TruckParams{}, kDriver, kGains, method, 40, data.dt,
+                           DataSigma());
+    window.SetMeasurements(data, 1500);
+    DriverArrival arrival;
+    arrival.mean = StageStateVector::Constant(5, 0.9);
+    arrival.information = StageStateMatrix::Identity(5, 5);
+    window.SetArrival(arrival);
+    DriverMheVariables z =
+        window.Rollout({data.s[1500], data.v[1500], 2.0}, ParameterVector::Constant(2, 1.05));
+    for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k](1) += 0.03 * std::sin(0.7 * k);
+    DriverSaturationMemo memo;
+    double objective = 0.0, defect = 0.0;
+    window.ObjectiveAndMaxDefect(z, &objective, &defect, &memo);
+    ASSERT_EQ(memo.power.size(), 40u);
+    StageQp without = window.MakeQp(), with = window.MakeQp();
+    EXPECT_EQ(window.Linearize(z, &with, &memo), window.Linearize(z, &without)) << name;
+    ExpectSameQp(with, without, name + ", same iterate");
+
+    DriverSaturationMemo poisoned = memo;
+    for (auto& saturation : poisoned.saturation) saturation.value += 1e3;
+    window.Linearize(z, &with, &poisoned);
+    EXPECT_NE(with.c[0], without.c[0]) << name << ": the memo is read";
+
+    DriverMheVariables shifted = z;
+    for (int k = 0; k < 40; ++k) shifted.x[k] = z.x[k + 1];
+    for (int k = 0; k + 1 < 40; ++k) shifted.u[k] = z.u[k + 1];
+    window.SetMeasurements(data, 1501);
+    shifted.u[39] = window.measured_input(39);
+    shifted.x[40] = window.Transition<double>(shifted.x[39], shifted.u[39](0), shifted.u[39](1),
+                                              shifted.rho.data());
+    window.Linearize(shifted, &with, &memo);
+    window.Linearize(shifted, &without);
+    ExpectSameQp(with, without, name + ", shifted");
+
+    DriverMheVariables other = z;
+    for (auto& x : other.x) x(1) += 0.25;
+    window.Linearize(other, &with, &memo);
+    window.Linearize(other, &without);
+    ExpectSameQp(with, without, name + ", unrelated");
   }
 }
 

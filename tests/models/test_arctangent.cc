@@ -19,9 +19,9 @@ double Ulp(double x) {
 
 // fdlibm's method errs by less than one ulp; long double's atanl (64-bit mantissa) is accurate to
 // 2^-63 relative, 2^-11 of a double's ulp, so the bound is 1 ulp of the result. The grid covers
-// the smooth saturation's arguments a(p ± p_max) (|·| ≤ 4 for the thesis's driver, a = 5·10⁻⁶ 1/W and p_max = 350 kW, at |p| up to
-// 450 kW) densely, every reduction's edges on both sides, and magnitudes from 1e-300 to
-// 1e300 logarithmically.
+// the smooth saturation's arguments a(p ± p_max) (|·| ≤ 4 for the thesis's driver, a = 5·10⁻⁶ 1/W
+// and p_max = 350 kW, at |p| up to 450 kW) densely, every reduction's edges on both sides, and
+// magnitudes from 1e-300 to 1e300 logarithmically.
 TEST(Arctangent, WithinOneUlpOfLongDouble) {
   double worst = 0.0;
   auto check = [&](double x) {
