@@ -496,6 +496,27 @@ TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
   }
 }
 
+// The window of the summary and memo tests: N = 40 from row 1500 of the Fig. 6.19 data, K_p and
+// K_i estimated, an arrival off the data.
+DriverMheWindow SummaryWindow(const DriverMheData& data, DriverMheMethod method) {
+  DriverMheWindow window(models::TruckParams{}, kDriver, kGains, method, 40, data.dt, DataSigma());
+  window.SetMeasurements(data, 1500);
+  DriverArrival arrival;
+  arrival.mean = StageStateVector::Constant(5, 0.9);
+  arrival.information = StageStateMatrix::Identity(5, 5);
+  window.SetArrival(arrival);
+  return window;
+}
+
+// An iterate of that window off its dynamics: simulated with gains 5 % off, then the speeds
+// perturbed by up to 0.03 m/s, so that every stage has a defect.
+DriverMheVariables PerturbedIterate(const DriverMheWindow& window, const DriverMheData& data) {
+  DriverMheVariables z =
+      window.Rollout({data.s[1500], data.v[1500], 2.0}, ParameterVector::Constant(2, 1.05));
+  for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k](1) += 0.03 * std::sin(0.7 * k);
+  return z;
+}
+
 // The RTI step's summary in one pass (ObjectiveAndMaxDefect) and the J(z) that Linearize returns
 // are Objective and MaxDefect: the defects are the same operations (Transition's), so they agree
 // to the rounding of a contraction, 4 eps of the largest state entry; each residual is multiplied
@@ -507,20 +528,10 @@ TEST(DriverMheWindow, OnePassSummaryIsObjectiveAndMaxDefect) {
   data.ExtendThesisIntegrator(data.rows(), kDriver);
   const double eps = std::numeric_limits<double>::epsilon();
   for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
-    DriverMheWindow window(models::TruckParams{}, kDriver, kGains, method, 40, data.dt,
-                           DataSigma());
-    window.SetMeasurements(data, 1500);
-    DriverArrival arrival;
-    arrival.mean = StageStateVector::Constant(5, 0.9);
-    arrival.information = StageStateMatrix::Identity(5, 5);
-    window.SetArrival(arrival);
-    DriverMheVariables z =
-        window.Rollout({data.s[1500], data.v[1500], 2.0}, ParameterVector::Constant(2, 1.05));
+    DriverMheWindow window = SummaryWindow(data, method);
+    DriverMheVariables z = PerturbedIterate(window, data);
     double largest = 0.0;
-    for (std::size_t k = 0; k < z.x.size(); ++k) {
-      z.x[k](1) += 0.03 * std::sin(0.7 * k);
-      largest = std::max(largest, z.x[k].lpNorm<Eigen::Infinity>());
-    }
+    for (const Eigen::Vector3d& x : z.x) largest = std::max(largest, x.lpNorm<Eigen::Infinity>());
     double objective = 0.0, defect = 0.0;
     window.ObjectiveAndMaxDefect(z, &objective, &defect);
     const double reference = window.Objective(z);
@@ -558,16 +569,8 @@ TEST(DriverMheWindow, SaturationMemoGivesTheSameQp) {
   data.ExtendThesisIntegrator(data.rows(), kDriver);
   for (DriverMheMethod method : {DriverMheMethod::kAugmented, DriverMheMethod::kThesis}) {
     const std::string name = DriverMheMethodName(method);
-    DriverMheWindow window(models::TruckParams{}, kDriver, kGains, method, 40, data.dt,
-                           DataSigma());
-    window.SetMeasurements(data, 1500);
-    DriverArrival arrival;
-    arrival.mean = StageStateVector::Constant(5, 0.9);
-    arrival.information = StageStateMatrix::Identity(5, 5);
-    window.SetArrival(arrival);
-    DriverMheVariables z =
-        window.Rollout({data.s[1500], data.v[1500], 2.0}, ParameterVector::Constant(2, 1.05));
-    for (std::size_t k = 0; k < z.x.size(); ++k) z.x[k](1) += 0.03 * std::sin(0.7 * k);
+    DriverMheWindow window = SummaryWindow(data, method);
+    DriverMheVariables z = PerturbedIterate(window, data);
     DriverSaturationMemo memo;
     double objective = 0.0, defect = 0.0;
     window.ObjectiveAndMaxDefect(z, &objective, &defect, &memo);
