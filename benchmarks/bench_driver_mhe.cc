@@ -3,6 +3,7 @@
 // the Riccati recursion, against the same step with the stage QP solved by a dense LU of the whole
 // KKT matrix (the thesis's layout and factorization) as the baseline in the same binary, and the
 // path before issue 14 (DriverSqpOptions::reference_path: Jet linearization, run-time sized
+// recursion); the KKT solve alone (DriverRiccatiSolver's two versions against the run-time sized
 // recursion); and the whole 900 s Fig. 6.19 run.
 //
 //   build/benchmarks/bench_driver_mhe --benchmark_repetitions=5
@@ -13,6 +14,8 @@
 #include <benchmark/benchmark.h>
 
 #include "estimation/driver_mhe.h"
+#include "estimation/driver_riccati.h"
+#include "estimation/stage_riccati.h"
 #include "problems/driver_data.h"
 
 namespace {
@@ -84,6 +87,43 @@ BENCHMARK_CAPTURE(BM_DriverRtiStep, riccati, false, false)
     ->Arg(200)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_DriverRtiStep, reference, false, true)->Arg(50)->Unit(benchmark::kMicrosecond);
+
+// The KKT solve alone on the fixture's window linearized at the warm start: DriverRiccatiSolver's
+// version for this CPU (AVX2 + FMA where it has them) and its baseline version, against the
+// run-time sized recursion of before issue 14 (StageRiccatiSolver::SolveDynamic) in the same
+// binary. The QP does not change between iterations: the solve alone is timed.
+enum class KktVersion { kDispatched, kBaseline, kReference };
+
+void BM_DriverKktSolve(benchmark::State& state, KktVersion version) {
+  const int horizon = static_cast<int>(state.range(0));
+  Fixture fixture(horizon);
+  StageQp qp = fixture.window.MakeQp();
+  fixture.window.Linearize(fixture.warm, &qp);
+  DriverRiccatiSolver solver(version == KktVersion::kBaseline);
+  StageRiccatiSolver reference;
+  StageStep step;
+  for (auto _ : state) {
+    const KktStatus status = version == KktVersion::kReference ? reference.SolveDynamic(qp, &step)
+                                                               : solver.Solve(qp, &step);
+    if (status != KktStatus::kOk) {
+      state.SkipWithError("the driver window's KKT solve failed");
+      break;
+    }
+    benchmark::DoNotOptimize(step.dxi[0].data());
+  }
+  state.SetLabel(version == KktVersion::kReference ? "run-time sized" : solver.instruction_set());
+  state.counters["N"] = horizon;
+}
+BENCHMARK_CAPTURE(BM_DriverKktSolve, riccati, KktVersion::kDispatched)
+    ->Arg(50)
+    ->Arg(200)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DriverKktSolve, baseline, KktVersion::kBaseline)
+    ->Arg(50)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DriverKktSolve, reference, KktVersion::kReference)
+    ->Arg(50)
+    ->Unit(benchmark::kMicrosecond);
 
 // The whole Fig. 6.19 run: 8951 windows of N = 50, one RTI step each, with covariance and arrival.
 void BM_DriverMheRun(benchmark::State& state) {
