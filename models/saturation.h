@@ -12,8 +12,6 @@
 #include <cmath>
 #include <numbers>
 
-#include "models/arctangent.h"
-
 namespace longhaul::models {
 
 // How a closed loop saturates the driver's power.
@@ -31,14 +29,13 @@ T HardSaturation(const T& power, const T& p_max) {
 }
 
 // (4.17), with smoothness a [1/W].
-// atan is models::Arctangent (arctangent.h): for a double fdlibm's polynomial, within one ulp of
-// the exact value; for other scalars (ceres::Jet) atan.
 template <typename T>
 T SmoothSaturation(const T& power, const T& p_max, const T& a) {
+  using std::atan;
   const T inv_pi(1.0 / std::numbers::pi);
   const T upper = power + p_max;
   const T lower = power - p_max;
-  return upper * Arctangent(T(a * upper)) * inv_pi - lower * Arctangent(T(a * lower)) * inv_pi;
+  return upper * atan(a * upper) * inv_pi - lower * atan(a * lower) * inv_pi;
 }
 
 // (4.17) with its slope, for linearizations that need both (the driver MHE, issue 14):
@@ -53,13 +50,14 @@ struct SaturationWithSlope {
 
 template <typename T>
 SaturationWithSlope<T> SmoothSaturationWithSlope(const T& power, const T& p_max, const T& a) {
+  using std::atan;
   const T inv_pi(1.0 / std::numbers::pi);
   const T upper = power + p_max;
   const T lower = power - p_max;
   const T scaled_upper = a * upper;
   const T scaled_lower = a * lower;
-  const T atan_upper = Arctangent(scaled_upper);
-  const T atan_lower = Arctangent(scaled_lower);
+  const T atan_upper = atan(scaled_upper);
+  const T atan_lower = atan(scaled_lower);
   SaturationWithSlope<T> out;
   out.value = upper * atan_upper * inv_pi - lower * atan_lower * inv_pi;
   out.slope = (atan_upper - atan_lower + scaled_upper / (T(1.0) + scaled_upper * scaled_upper) -

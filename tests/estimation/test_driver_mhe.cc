@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <random>
 
 #include "estimation/driver_mhe.h"
@@ -413,10 +412,9 @@ TEST(DriverData, SecondDriverObeysTheClosedLoop) {
 // stage). Jet arithmetic computes each derivative component from the same components with the
 // same operations, so A, B, c and the residual Jacobian agree to a few roundings (4 eps of each
 // row's largest entry, an allowance for a compiler's different contraction and for the fixed
-// path's atan, sin and cos, models::Arctangent and models::SlopeSinCos, within an ulp of the
-// library's); H = JᵀJ and g = Jᵀr are sums of 5 products whose order may differ: 8 eps √(H_ii H_jj)
-// and 8 eps √(H_ii rᵀr) bound their rounding, with the power residual taken at the magnitude of
-// its terms (the atan's difference enters r through them).
+// path's sin θ and cos θ, models::SlopeSinCos, within an ulp of the library's); H = JᵀJ and
+// g = Jᵀr are sums of 5 products whose order may differ: 8 eps √(H_ii H_jj) and 8 eps √(H_ii rᵀr)
+// bound their rounding.
 TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
   const MeasurementLog log = Fig619Data();
   DriverMheData data = DriverMheData::FromLog(log);
@@ -459,23 +457,9 @@ TEST(DriverMheWindow, FixedSizeLinearizationIsTheGenericOne) {
           EXPECT_LE(std::abs(fixed.c[k](i) - generic.c[k](i)), 4 * eps * scale) << where;
         }
         const StageMatrix& H = generic.hessian[k];
-        // ‖r_k‖ for g's bound, with the power residual at the scale of its terms (below); stage 0
-        // carries Π as well (entries O(1): the "+ 1" terms).
+        // ‖r_k‖ for g's bound; stage 0 carries Π as well (entries O(1): the "+ 1" terms).
         double r[DriverMheWindow::kStageResiduals];
         window.StageResiduals<double>(k, z.x[k], z.u[k](0), z.u[k](1), z.rho.data(), r);
-        if (method == DriverMheMethod::kAugmented) {
-          // The two paths evaluate atan differently (models::Arctangent, the C library's through
-          // the Jet), each within an ulp: p_sat = (u atan(au) − l atan(al))/π differs by up to
-          // 2 eps of its terms' magnitudes, which exceed |p_sat| where the two cancel.
-          const models::DriverParams driver = window.Driver(z.rho.data());
-          const double power = models::Driver2Power(driver, z.u[k](0) - z.x[k](1),
-                                                    z.x[k](2) * DriverMheWindow::kPowerScale);
-          const double upper = power + driver.pmax, lower = power - driver.pmax;
-          const double terms = (std::abs(upper * std::atan(driver.smoothness * upper)) +
-                                std::abs(lower * std::atan(driver.smoothness * lower))) /
-                               std::numbers::pi;
-          r[2] = std::abs(r[2]) + (terms + std::abs(data.p[2000 + k])) / DataSigma().p;
-        }
         double residual_norm = 0.0;
         for (double value : r) residual_norm += value * value;
         residual_norm = std::sqrt(residual_norm);
