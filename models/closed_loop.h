@@ -39,6 +39,19 @@ struct DriverOutput {
   T integrator_rate;  // İ [unit of I per second]
 };
 
+// Driver #2's output at speed error e for its power p = K_p e + I and p_sat, the saturation of p
+// (EvaluateDriver's second case; also for a caller that evaluates the saturations of many stages
+// first or keeps them: the driver MHE's window, issue 14).
+template <typename T>
+DriverOutput<T> Driver2Output(const BasicDriverParams<T>& d, const T& error, const T& power,
+                              const T& saturated_power) {
+  DriverOutput<T> out;
+  out.power = power;
+  out.saturated_power = saturated_power;
+  out.integrator_rate = Driver2IntegratorRate(d, error, out.power, out.saturated_power);
+  return out;
+}
+
 // Evaluates driver #1 or #2 at the speed error e = v_ref − v.
 template <typename T>
 DriverOutput<T> EvaluateDriver(const BasicDriverParams<T>& d, DriverModel model,
@@ -48,29 +61,12 @@ DriverOutput<T> EvaluateDriver(const BasicDriverParams<T>& d, DriverModel model,
     out.power = Driver1Power(d, error, integral);
     out.saturated_power = SaturatePower(d, out.power, saturation);
     out.integrator_rate = Driver1IntegratorRate(d, out.power, error);
-  } else {
-    out.power = Driver2Power(d, error, integral);
-    out.saturated_power = SaturatePower(d, out.power, saturation);
-    out.integrator_rate = Driver2IntegratorRate(d, error, out.power, out.saturated_power);
+    return out;
   }
-  return out;
+  const T power = Driver2Power(d, error, integral);
+  return Driver2Output(d, error, power, SaturatePower(d, power, saturation));
 }
 
-// EvaluateDriver for driver #2 with the smooth saturation (4.17) of its power p = K_p e + I given
-// (saturated_power = sat_a(p), from a caller that evaluates the saturations of many stages first
-// or keeps them: the driver MHE's window, issue 14); the same operations.
-template <typename T>
-DriverOutput<T> EvaluateDriver2(const BasicDriverParams<T>& d, const T& error, const T& integral,
-                                const T& saturated_power) {
-  DriverOutput<T> out;
-  out.power = Driver2Power(d, error, integral);
-  out.saturated_power = saturated_power;
-  out.integrator_rate = Driver2IntegratorRate(d, error, out.power, out.saturated_power);
-  return out;
-}
-
-// (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I); also the driver's output
-// at x into `drive` (the power a residual needs, without evaluating the driver twice).
 // (4.18)'s d/dt of (s, v, I) with the driver's output at x given (from EvaluateDriver): the part
 // after the driver, for callers that evaluate the driver (its saturation's atan) of many stages
 // first, so that their dependency chains overlap (the driver MHE's window, issue 14).
@@ -99,6 +95,8 @@ TimeLoopState<T> ClosedLoopTimeDynamicsOnSlope(const BasicTruckParams<T>& truck,
   return ClosedLoopTimeRate(truck, x, slope, *drive);
 }
 
+// (4.18) for driver #2 and its driver #1 counterpart: d/dt of (s, v, I); also the driver's output
+// at x into `drive` (the power a residual needs, without evaluating the driver twice).
 template <typename T>
 TimeLoopState<T> ClosedLoopTimeDynamics(const BasicTruckParams<T>& truck,
                                         const BasicDriverParams<T>& driver, DriverModel model,
@@ -166,10 +164,8 @@ ClosedLoopTimePartials<T> ClosedLoopTimeDynamicsWithPartials(
   const T error = v_ref - v;
   ClosedLoopTimePartials<T> out;
   // The driver, (4.15)–(4.16) with (4.17): EvaluateDriver's operations.
-  out.drive.power = Driver2Power(driver, error, x(2));
-  out.drive.saturated_power = saturation.value;
+  out.drive = Driver2Output(driver, error, Driver2Power(driver, error, x(2)), saturation.value);
   const T excess = out.drive.saturated_power - out.drive.power;
-  out.drive.integrator_rate = driver.Ki * error + excess / driver.Kb;
   // The truck, (4.2): TruckAccelerationFromPowerOnSlope's operations at SlopeSinCos(θ).
   const SinCos<T> slope_trig = SlopeSinCos(theta);
   const T& cos_theta = slope_trig.cos;

@@ -183,8 +183,8 @@ T TruckSpeedSlope(const BasicTruckParams<T>& p, const T& v, const T& power, cons
   return TruckAccelerationFromPower(p, v, power, theta) / v;
 }
 
-// The wheel torque that holds speed v on slope θ: v̇ = 0 in (2.4), τ = r_wheel·(F_r + F_a + m g sin
-// θ).
+// The wheel torque that holds speed v on slope θ: v̇ = 0 in (2.4),
+// τ = r_wheel·(F_r + F_a + m g sin θ).
 template <typename T>
 T SteadyStateTorque(const BasicTruckParams<T>& p, const T& v, const T& theta) {
   return p.r_wheel * ResistanceForce(p, v, theta);

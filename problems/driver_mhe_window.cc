@@ -258,7 +258,7 @@ void DriverMheWindow::ObjectiveAndMaxDefect(const DriverMheVariables& z, double*
           memo->power[j] = power;
           memo->saturation[j] = saturation;
         }
-        drives[j - k] = models::EvaluateDriver2(driver, error, integral, saturation.value);
+        drives[j - k] = models::Driver2Output(driver, error, power, saturation.value);
       }
     }
     const models::DriverOutput<double>& drive = drives[in_block];
