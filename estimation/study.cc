@@ -16,6 +16,7 @@
 #include "problems/atomic_file.h"
 #include "problems/errors.h"
 #include "problems/json_text.h"
+#include "problems/worker_threads.h"
 
 extern char** environ;
 
@@ -570,7 +571,7 @@ std::vector<RunScore> RunStudy(
       if (progress) progress(done, runs, scores[i]);
     }
   };
-  const int count = std::max(1, std::min<int>(threads, static_cast<int>(runs)));
+  const int count = WorkerThreads(threads, runs);
   std::vector<std::thread> pool;
   for (int i = 1; i < count; ++i) pool.emplace_back(worker);
   worker();

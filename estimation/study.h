@@ -94,7 +94,8 @@ RunScore ScoreRun(const MheResult& result, const ParameterVector& truth);
 RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
                         const std::filesystem::path& scratch);
 
-// Every run on `threads` threads (dynamic: each thread takes the next run number). `progress`
+// Every run on `threads` threads (WorkerThreads(threads, runs): 0 is one per core, and no more
+// threads than runs; dynamic: each thread takes the next run number). `progress`
 // is called (from the threads, serialized) after each run with (runs done, runs in all, score).
 std::vector<RunScore> RunStudy(
     const StudySpec& spec, int threads, const std::filesystem::path& scratch,
