@@ -61,6 +61,7 @@ if(LONGHAUL_MARCH)
 endif()
 
 add_subdirectory(models)
+add_subdirectory(formats)
 add_subdirectory(problems)
 add_subdirectory(estimation)
 add_subdirectory(prediction)

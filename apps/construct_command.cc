@@ -6,10 +6,10 @@
 
 #include "apps/commands.h"
 #include "apps/size_limits.h"
+#include "formats/errors.h"
+#include "formats/truck_file.h"
 #include "problems/constructed.h"
 #include "problems/driver_data.h"
-#include "problems/errors.h"
-#include "problems/truck_file.h"
 
 namespace longhaul::apps {
 namespace {

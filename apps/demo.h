@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "problems/truck_file.h"
+#include "formats/truck_file.h"
 
 namespace longhaul::apps {
 

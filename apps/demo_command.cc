@@ -13,10 +13,10 @@
 #include "apps/commands.h"
 #include "apps/demo.h"
 #include "apps/plot.h"
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/truck_file.h"
 #include "problems/constructed.h"
-#include "problems/errors.h"
-#include "problems/truck_file.h"
 
 namespace longhaul::apps {
 namespace {

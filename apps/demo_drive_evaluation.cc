@@ -19,16 +19,16 @@
 #include "apps/demo.h"
 #include "apps/plot.h"
 #include "apps/prediction_options.h"
+#include "formats/measurement_log.h"
+#include "formats/powertrain_file.h"
+#include "formats/road.h"
+#include "formats/truck_file.h"
+#include "formats/vecto_trace.h"
 #include "prediction/drive_evaluation.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/road_plan.h"
 #include "problems/default_road.h"
-#include "problems/measurement_log.h"
 #include "problems/plant.h"
-#include "problems/powertrain_file.h"
-#include "problems/road.h"
-#include "problems/truck_file.h"
-#include "problems/vecto_trace.h"
 
 namespace longhaul::apps {
 namespace {

@@ -10,10 +10,10 @@
 #include "apps/demo.h"
 #include "apps/plot.h"
 #include "estimation/driver_fit.h"
+#include "formats/powertrain_file.h"
 #include "problems/default_road.h"
 #include "problems/driver_data.h"
 #include "problems/plant.h"
-#include "problems/powertrain_file.h"
 
 namespace longhaul::apps {
 
@@ -49,11 +49,13 @@ std::string DemoDriverFit(const DemoContext& context) {
   WriteLog(context.out / "driver_fit.csv", table);
 
   PlotFigure figure;
-  figure.title = "Driver #1 open-loop fit (4.11), constructed closed-loop data (cf. Figs. 6.15-6.18)";
+  figure.title =
+      "Driver #1 open-loop fit (4.11), constructed closed-loop data (cf. Figs. 6.15-6.18)";
   figure.xlabel = "time t [s]";
   figure.panels = {
       {"wheel power [kW]",
-       {{"driver_fit.csv", "t", "(column(\"p\")/1000)", "measured", "points pt 7 ps 0.2", "#969696"},
+       {{"driver_fit.csv", "t", "(column(\"p\")/1000)", "measured", "points pt 7 ps 0.2",
+         "#969696"},
         {"driver_fit.csv", "t", "(column(\"p_fit_single\")/1000)", "fit, single I_0 (thesis)",
          "lines lw 1", "#fdae6b"},
         {"driver_fit.csv", "t", "(column(\"p_fit\")/1000)", "fit, offsets per segment",
@@ -78,10 +80,12 @@ std::string DemoDriverFit(const DemoContext& context) {
   md << "## Driver #1 open-loop fit (thesis Section 4.1.1)\n\n"
      << "Closed loop #1 simulated in time (900 s, speed limits stepping every 150 s, hills up to "
         "±4.5 %, so that the power saturates uphill and brakes downhill; 2 kW power noise), "
-        "true K_p = " << FormatNumber(driver.Kp) << ", K_i = " << FormatNumber(driver.Ki)
+        "true K_p = "
+     << FormatNumber(driver.Kp) << ", K_i = " << FormatNumber(driver.Ki)
      << ". The fit (4.11) uses the Huber penalty (Ceres HuberLoss, scale from the residual "
         "spread), masks the saturated samples with a 6 kW margin (4.8), (4.10), and fits "
-     << data.segments << " segments with their own integrator offset; the thesis's single I_0 is "
+     << data.segments
+     << " segments with their own integrator offset; the thesis's single I_0 is "
         "shown beside it (docs/method.md, \"Why segments\").\n\n"
      << "| fit | K_p (error) | K_i (error) | I_0 [m] | offsets | RMS residual [kW] |\n"
      << "|---|---|---|---|---|---|\n"
@@ -93,7 +97,8 @@ std::string DemoDriverFit(const DemoContext& context) {
   Progress("demo", "driver #1 fit on the reference plant's windows (Figs. 6.15-6.18, Table 6.5)");
   PlantOptions plant_options;
   plant_options.add_noise = false;
-  const PlantResult drive = SimulatePlant(DefaultRoad(), MakePlantTruck(context.truck), plant_options);
+  const PlantResult drive =
+      SimulatePlant(DefaultRoad(), MakePlantTruck(context.truck), plant_options);
   const std::vector<double>& power = drive.log.Column("p");
   const double plant_max = *std::max_element(power.begin(), power.end());
   const std::vector<DriverWindow> windows = FindDriverWindows(drive.log, plant_max, margin, 300.0);

@@ -12,11 +12,11 @@
 #include "apps/commands.h"
 #include "apps/demo.h"
 #include "apps/plot.h"
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "problems/default_road.h"
-#include "problems/measurement_log.h"
 #include "problems/plant.h"
-#include "problems/road.h"
-#include "problems/vecto_trace.h"
+#include "problems/vecto_comparison.h"
 
 namespace longhaul::apps {
 namespace {

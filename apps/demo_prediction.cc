@@ -12,14 +12,14 @@
 #include "apps/commands.h"
 #include "apps/demo.h"
 #include "apps/plot.h"
+#include "formats/measurement_log.h"
+#include "formats/powertrain_file.h"
 #include "prediction/drive_comparison.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
 #include "problems/default_road.h"
-#include "problems/measurement_log.h"
 #include "problems/plant.h"
-#include "problems/powertrain_file.h"
 
 namespace longhaul::apps {
 namespace {

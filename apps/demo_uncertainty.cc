@@ -13,10 +13,10 @@
 #include "apps/commands.h"
 #include "apps/demo.h"
 #include "apps/plot.h"
+#include "formats/measurement_log.h"
 #include "prediction/road_plan.h"
 #include "prediction/uncertainty.h"
 #include "problems/default_road.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul::apps {
 namespace {

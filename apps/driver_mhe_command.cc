@@ -8,10 +8,10 @@
 
 #include "apps/commands.h"
 #include "estimation/driver_mhe.h"
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
-#include "problems/truck_file.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
+#include "formats/truck_file.h"
 #include "problems/truck_parameters.h"
 
 namespace longhaul::apps {

@@ -1,6 +1,6 @@
 // `longhaul evaluate`, `longhaul fit-predictor` and `longhaul vecto-log`: any closed loop
 // against a measured drive (prediction/drive_evaluation.h), the output-error fit of its driver
-// parameters, and VECTO's modal trace as a measurement log (problems/vecto_trace.h).
+// parameters, and VECTO's modal trace as a measurement log (formats/vecto_trace.h).
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -11,14 +11,14 @@
 
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
+#include "formats/atomic_file.h"
+#include "formats/driver_file.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
+#include "formats/road.h"
+#include "formats/truck_file.h"
 #include "prediction/drive_evaluation.h"
-#include "prediction/driver_file.h"
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
-#include "problems/road.h"
-#include "problems/truck_file.h"
-#include "problems/vecto_trace.h"
+#include "problems/vecto_comparison.h"
 
 namespace longhaul::apps {
 namespace {

@@ -4,10 +4,10 @@
 
 #include "apps/commands.h"
 #include "estimation/driver_fit.h"
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
 #include "problems/driver_data.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul::apps {
 namespace {

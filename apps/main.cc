@@ -10,7 +10,7 @@
 #include <new>
 
 #include "apps/commands.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul::apps {
 

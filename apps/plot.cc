@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <system_error>
 
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
 
 namespace longhaul::apps {
 namespace {

@@ -7,11 +7,11 @@
 
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/thesis_integrator.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul::apps {
 namespace {

@@ -6,9 +6,9 @@
 
 #include "apps/commands.h"
 #include "apps/size_limits.h"
-#include "problems/errors.h"
-#include "problems/powertrain_file.h"
-#include "problems/road.h"
+#include "formats/errors.h"
+#include "formats/powertrain_file.h"
+#include "formats/road.h"
 
 namespace longhaul::apps {
 namespace {

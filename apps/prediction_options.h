@@ -8,12 +8,12 @@
 #include <set>
 #include <string>
 
+#include "formats/driver_file.h"
+#include "formats/truck_file.h"
 #include "models/driver.h"
 #include "prediction/driver3_integrator.h"
-#include "prediction/driver_file.h"
 #include "prediction/prediction.h"
 #include "prediction/road_plan.h"
-#include "problems/truck_file.h"
 
 namespace longhaul::apps {
 
@@ -51,11 +51,12 @@ void AddDriverOptions(CLI::App* command, PredictionArguments* a);
 prediction::DriverFile ResolveDriver(const PredictionArguments& a);
 
 // Closed loop #3 of `truck` (its powertrain, or the default VECTO 40 t one) and `driver`.
-prediction::Driver3Loop MakeDriver3Loop(const TruckFile& truck, const models::Driver3Params& driver);
+prediction::Driver3Loop MakeDriver3Loop(const TruckFile& truck,
+                                        const models::Driver3Params& driver);
 
 struct PredictionSetup {
   TruckFile truck;
-  int driver = 1;              // 1, 2 or 3 (the option or the driver file)
+  int driver = 1;                 // 1, 2 or 3 (the option or the driver file)
   prediction::Driver3Loop loop3;  // closed loop #3 (driver 3)
   prediction::ClosedLoop loop;
   prediction::RoadPlan plan;

@@ -10,12 +10,12 @@
 
 #include "apps/commands.h"
 #include "apps/size_limits.h"
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "problems/default_road.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 #include "problems/plant.h"
-#include "problems/road.h"
 
 namespace longhaul::apps {
 namespace {

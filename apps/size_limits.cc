@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "apps/commands.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul::apps {
 

@@ -18,8 +18,8 @@
 #include "apps/plot.h"
 #include "apps/study_mpi.h"
 #include "estimation/study.h"
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
 #include "problems/worker_threads.h"
 
 namespace longhaul::apps {

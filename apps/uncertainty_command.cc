@@ -13,11 +13,11 @@
 #include "apps/commands.h"
 #include "apps/prediction_options.h"
 #include "apps/size_limits.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
 #include "prediction/monte_carlo3.h"
 #include "prediction/uncertainty.h"
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul::apps {
 namespace {

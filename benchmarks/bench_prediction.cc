@@ -16,12 +16,12 @@
 #include <cmath>
 #include <map>
 
+#include "formats/powertrain_file.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
 #include "problems/default_road.h"
-#include "problems/powertrain_file.h"
 
 namespace {
 

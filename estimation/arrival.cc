@@ -6,7 +6,7 @@
 #include <Eigen/QR>
 
 #include "estimation/marginalize.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

@@ -61,7 +61,7 @@
 
 #include "estimation/mhe_runner.h"
 #include "estimation/window_solver.h"
-#include "problems/measurement_log.h"
+#include "formats/measurement_log.h"
 #include "problems/mhe_window.h"
 
 namespace longhaul {

@@ -6,7 +6,7 @@
 
 #include "estimation/baseline_estimators.h"
 #include "estimation/sqp.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 

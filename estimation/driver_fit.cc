@@ -8,7 +8,7 @@
 #include <cmath>
 #include <vector>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {
@@ -80,8 +80,8 @@ ceres::Solver::Summary Solve(const DriverFitData& data, double huber_scale, int 
   for (std::size_t k = 0; k < data.error.size(); ++k) {
     if (!data.fitted[k]) continue;
     problem.AddResidualBlock(PowerResidual::Create(data.error[k], data.integral[k], data.power[k]),
-                             huber_scale > 0.0 ? new ceres::HuberLoss(huber_scale) : nullptr,
-                             gains, &(*offsets)[OffsetOf(data, k, single)]);
+                             huber_scale > 0.0 ? new ceres::HuberLoss(huber_scale) : nullptr, gains,
+                             &(*offsets)[OffsetOf(data, k, single)]);
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
@@ -152,12 +152,11 @@ DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& opt
     const double variance = options.speed_noise * options.speed_noise;
     Eigen::MatrixXd normal = design.transpose() * design;
     normal(0, 0) -= result.fitted_samples * variance;
-    const Eigen::VectorXd corrected = (scale.cwiseInverse().asDiagonal() * normal *
-                                       scale.cwiseInverse().asDiagonal())
-                                          .ldlt()
-                                          .solve(scale.cwiseInverse().asDiagonal() *
-                                                 (design.transpose() * target))
-                                          .cwiseQuotient(scale);
+    const Eigen::VectorXd corrected =
+        (scale.cwiseInverse().asDiagonal() * normal * scale.cwiseInverse().asDiagonal())
+            .ldlt()
+            .solve(scale.cwiseInverse().asDiagonal() * (design.transpose() * target))
+            .cwiseQuotient(scale);
     result.summary.solver = "corrected-least-squares";
     result.summary.backend.name = "Eigen LDLT";
     result.Kp = corrected(0);
@@ -175,7 +174,8 @@ DriverFitResult FitDriver(const DriverFitData& data, const DriverFitOptions& opt
     result.cost = sum_squares;
     result.rms = std::sqrt(sum_squares / static_cast<double>(r.size()));
     result.summary.final_cost = result.cost;
-    result.summary.status = corrected.allFinite() ? SolverStatus::kConverged : SolverStatus::kNonFinite;
+    result.summary.status =
+        corrected.allFinite() ? SolverStatus::kConverged : SolverStatus::kNonFinite;
     result.summary.time_us =
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
     return result;
@@ -238,7 +238,8 @@ std::vector<double> FittedPower(const DriverFitData& data, const DriverFitResult
   const bool single = fit.offset_values.size() == 1;
   for (std::size_t k = 0; k < power.size(); ++k) {
     const double offset = fit.offset_values[OffsetOf(data, k, single)];
-    power[k] = std::clamp(fit.Kp * data.error[k] + fit.Ki * data.integral[k] + offset, -p_max, p_max);
+    power[k] =
+        std::clamp(fit.Kp * data.error[k] + fit.Ki * data.integral[k] + offset, -p_max, p_max);
   }
   return power;
 }

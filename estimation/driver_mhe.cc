@@ -11,7 +11,7 @@
 #include <limits>
 
 #include "estimation/marginalize.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

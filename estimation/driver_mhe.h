@@ -30,8 +30,8 @@
 
 #include "estimation/driver_riccati.h"
 #include "estimation/solver_summary.h"
+#include "formats/measurement_log.h"
 #include "problems/driver_mhe_window.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul {
 

@@ -26,8 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "formats/measurement_log.h"
 #include "models/truck.h"
-#include "problems/measurement_log.h"
 #include "problems/measurement_noise.h"
 
 namespace longhaul {

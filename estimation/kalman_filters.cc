@@ -9,7 +9,7 @@
 #include <limits>
 
 #include "estimation/baseline_estimators.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

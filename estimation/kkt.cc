@@ -1,6 +1,6 @@
 #include "estimation/kkt.h"
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 

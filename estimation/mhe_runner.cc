@@ -6,7 +6,7 @@
 #include <limits>
 #include <utility>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {
@@ -52,8 +52,8 @@ bool MheOptions::IsValid(std::string* why) const {
   if (arrival_weight.size() != 0 && arrival_weight.size() != np) {
     return fail("one arrival weight per estimated parameter");
   }
-  if (arrival_weight.size() != 0 && ((arrival_weight.array() < 0.0).any() ||
-                                     !arrival_weight.allFinite())) {
+  if (arrival_weight.size() != 0 &&
+      ((arrival_weight.array() < 0.0).any() || !arrival_weight.allFinite())) {
     return fail("arrival weights must be finite and non-negative");
   }
   if (random_walk.size() != 0 &&
@@ -153,17 +153,16 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
       Shift(window, log, start + n - 1, &z);
     }
     const auto begin = std::chrono::steady_clock::now();
-    const SolverSummary summary =
-        backend            ? backend->Solve(window, &z)
-        : options.converge ? solver.Solve(window, &z)
-                           : solver.Iterate(window, &z, options.iterations);
+    const SolverSummary summary = backend ? backend->Solve(window, &z)
+                                  : options.converge
+                                      ? solver.Solve(window, &z)
+                                      : solver.Iterate(window, &z, options.iterations);
     MheSample sample;
     sample.t = t[start + n];
     sample.status = summary.status;
     sample.deviation = ParameterVector::Constant(window.num_parameters(),
                                                  std::numeric_limits<double>::quiet_NaN());
-    sample.covariance = ParameterMatrix::Constant(window.num_parameters(),
-                                                  window.num_parameters(),
+    sample.covariance = ParameterMatrix::Constant(window.num_parameters(), window.num_parameters(),
                                                   std::numeric_limits<double>::quiet_NaN());
     if (summary.usable()) {
       last_good = z.rho;
@@ -192,16 +191,15 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
       AddParameterRandomWalk(walk_variance, &marginal);
       window.SetArrival(marginal);
     }
-    sample.step_time_us = std::chrono::duration<double, std::micro>(
-                              std::chrono::steady_clock::now() - begin)
-                              .count();
+    sample.step_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
     sample.estimate = last_good;
     result.samples.push_back(sample);
     if (progress && (start % 1000 == 0 || start + 1 == windows)) progress(start + 1, windows);
   }
-  result.total_time_us = std::chrono::duration<double, std::micro>(
-                             std::chrono::steady_clock::now() - run_begin)
-                             .count();
+  result.total_time_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - run_begin)
+          .count();
   return result;
 }
 

@@ -19,7 +19,7 @@
 #include "estimation/solver_summary.h"
 #include "estimation/sqp.h"
 #include "estimation/window_solver.h"
-#include "problems/measurement_log.h"
+#include "formats/measurement_log.h"
 #include "problems/mhe_window.h"
 
 namespace longhaul {
@@ -59,9 +59,9 @@ struct MheOptions {
 };
 
 struct MheSample {
-  double t = 0.0;             // time of the window's last sample [s]
-  ParameterVector estimate;   // ρ after this sample's solve
-  ParameterVector deviation;  // its standard deviation from (3.33) (NaN if unavailable)
+  double t = 0.0;              // time of the window's last sample [s]
+  ParameterVector estimate;    // ρ after this sample's solve
+  ParameterVector deviation;   // its standard deviation from (3.33) (NaN if unavailable)
   ParameterMatrix covariance;  // the whole covariance (3.33) (NaN if unavailable), for the NEES
   SolverStatus status = SolverStatus::kMaxIterations;
   double step_time_us = 0.0;  // measured wall time of this sample's solve [µs]
@@ -69,9 +69,9 @@ struct MheSample {
 
 struct MheResult {
   std::vector<MheSample> samples;
-  int failed_steps = 0;       // samples whose solve did not succeed (estimate kept)
-  int failed_arrival = 0;     // samples whose arrival update failed (previous arrival kept)
-  std::string first_failure;  // the message of the first failure, if any
+  int failed_steps = 0;        // samples whose solve did not succeed (estimate kept)
+  int failed_arrival = 0;      // samples whose arrival update failed (previous arrival kept)
+  std::string first_failure;   // the message of the first failure, if any
   double total_time_us = 0.0;  // measured wall time of the whole run [µs]
 };
 

@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

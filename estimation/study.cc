@@ -13,9 +13,9 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/json_text.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/json_text.h"
 #include "problems/worker_threads.h"
 
 extern char** environ;

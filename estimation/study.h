@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "estimation/baseline_estimators.h"
+#include "formats/truck_file.h"
 #include "problems/constructed.h"
-#include "problems/truck_file.h"
 
 namespace longhaul {
 

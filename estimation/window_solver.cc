@@ -4,7 +4,7 @@
 
 #include "estimation/ceres/ceres_window_solver.h"
 #include "estimation/ipopt/ipopt_window_solver.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

@@ -29,17 +29,17 @@ if(LONGHAUL_FUZZ)
   add_custom_target(longhaul_fuzzers)
 endif()
 
-longhaul_add_fuzz_target(measurement_log SOURCES fuzz_measurement_log.cc LIBS longhaul_problems)
-longhaul_add_fuzz_target(road_csv SOURCES fuzz_road.cc LIBS longhaul_problems
+longhaul_add_fuzz_target(measurement_log SOURCES fuzz_measurement_log.cc LIBS longhaul_formats)
+longhaul_add_fuzz_target(road_csv SOURCES fuzz_road.cc LIBS longhaul_formats
   DEFINITIONS "LONGHAUL_FUZZ_ROAD_PREFIX=\"s,vlim,alt,stop\\n\"")
-longhaul_add_fuzz_target(road_matrix SOURCES fuzz_road.cc LIBS longhaul_problems
+longhaul_add_fuzz_target(road_matrix SOURCES fuzz_road.cc LIBS longhaul_formats
   DEFINITIONS "LONGHAUL_FUZZ_ROAD_PREFIX=\"Road_Matrix = [\\n\"")
-longhaul_add_fuzz_target(road_vdri SOURCES fuzz_road.cc LIBS longhaul_problems
+longhaul_add_fuzz_target(road_vdri SOURCES fuzz_road.cc LIBS longhaul_formats
   DEFINITIONS "LONGHAUL_FUZZ_ROAD_PREFIX=\"<s>,<v>,<grad>,<stop>\\n\"")
 longhaul_add_fuzz_target(road_plan SOURCES fuzz_road_plan.cc LIBS longhaul_prediction)
-longhaul_add_fuzz_target(truck SOURCES fuzz_truck.cc LIBS longhaul_problems)
-longhaul_add_fuzz_target(powertrain SOURCES fuzz_truck.cc LIBS longhaul_problems
+longhaul_add_fuzz_target(truck SOURCES fuzz_truck.cc LIBS longhaul_formats)
+longhaul_add_fuzz_target(powertrain SOURCES fuzz_truck.cc LIBS longhaul_formats
   DEFINITIONS LONGHAUL_FUZZ_POWERTRAIN)
-longhaul_add_fuzz_target(vecto_trace SOURCES fuzz_vecto_trace.cc LIBS longhaul_problems)
-longhaul_add_fuzz_target(driver_file SOURCES fuzz_driver_file.cc LIBS longhaul_prediction)
+longhaul_add_fuzz_target(vecto_trace SOURCES fuzz_vecto_trace.cc LIBS longhaul_formats)
+longhaul_add_fuzz_target(driver_file SOURCES fuzz_driver_file.cc LIBS longhaul_formats)
 longhaul_add_fuzz_target(study_spec SOURCES fuzz_study_spec.cc LIBS longhaul_estimation)

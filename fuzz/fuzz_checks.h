@@ -16,7 +16,7 @@
 #include <string_view>
 #include <vector>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul::fuzz {
 

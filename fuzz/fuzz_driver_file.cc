@@ -1,12 +1,12 @@
-// Fuzz target: the driver file reader (prediction/driver_file.h) and the writer's round trip:
+// Fuzz target: the driver file reader (formats/driver_file.h) and the writer's round trip:
 // what FormatDriverFile writes reads back to the same driver and the same parameter values, and
 // writing that again gives the same text.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
+#include "formats/driver_file.h"
 #include "fuzz/fuzz_checks.h"
-#include "prediction/driver_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace longhaul;

@@ -1,10 +1,10 @@
-// Fuzz target: the measurement log reader (problems/measurement_log.h) and its writer's round
+// Fuzz target: the measurement log reader (formats/measurement_log.h) and its writer's round
 // trip. No column is required, so every input with a header reaches the row checks.
 #include <cstddef>
 #include <cstdint>
 
+#include "formats/measurement_log.h"
 #include "fuzz/fuzz_checks.h"
-#include "problems/measurement_log.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace longhaul;

@@ -1,4 +1,4 @@
-// Fuzz target: the road loader (problems/road.h) and the CSV writer's round trip. Built three
+// Fuzz target: the road loader (formats/road.h) and the CSV writer's round trip. Built three
 // times, once per format: LONGHAUL_FUZZ_ROAD_PREFIX (a CSV header, "Road_Matrix = [" or a VECTO
 // header) is put before the input, so the fuzzer spends its time inside one format's parser.
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <string>
 
+#include "formats/road.h"
 #include "fuzz/fuzz_checks.h"
-#include "problems/road.h"
 
 #ifndef LONGHAUL_FUZZ_ROAD_PREFIX
 #define LONGHAUL_FUZZ_ROAD_PREFIX ""

@@ -8,9 +8,9 @@
 #include <cstdlib>
 #include <string>
 
+#include "formats/road.h"
 #include "fuzz/fuzz_checks.h"
 #include "prediction/road_plan.h"
-#include "problems/road.h"
 
 namespace {
 constexpr double kMaxFuzzSteps = 1e5;

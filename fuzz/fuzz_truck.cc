@@ -1,14 +1,14 @@
-// Fuzz target: the truck and powertrain JSON reader (problems/truck_file.h,
-// problems/powertrain_file.h) and the writers' round trip. Built twice: as is (a whole truck
+// Fuzz target: the truck and powertrain JSON reader (formats/truck_file.h,
+// formats/powertrain_file.h) and the writers' round trip. Built twice: as is (a whole truck
 // file) and with LONGHAUL_FUZZ_POWERTRAIN, which wraps the input as {"powertrain": INPUT} so the
 // fuzzer works inside the powertrain's object.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
+#include "formats/powertrain_file.h"
+#include "formats/truck_file.h"
 #include "fuzz/fuzz_checks.h"
-#include "problems/powertrain_file.h"
-#include "problems/truck_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace longhaul;

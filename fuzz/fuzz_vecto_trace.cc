@@ -1,10 +1,10 @@
-// Fuzz target: the VECTO modal trace reader (problems/vecto_trace.h).
+// Fuzz target: the VECTO modal trace reader (formats/vecto_trace.h).
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 
+#include "formats/vecto_trace.h"
 #include "fuzz/fuzz_checks.h"
-#include "problems/vecto_trace.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace longhaul;

@@ -1,4 +1,4 @@
-// The AMT shift strategy with the clutch closed (VECTO's AMT rules, problems/powertrain_file.h
+// The AMT shift strategy with the clutch closed (VECTO's AMT rules, formats/powertrain_file.h
 // ShiftStrategy), written once for the reference plant (problems/plant.cc) and the closed loop #3
 // predictor (models/closed_loop3.h, prediction/driver3_integrator.h).
 //

@@ -1,4 +1,5 @@
-# Road plan, model integrators, uncertainty (issues 6 and 8). May include models and problems.
+# Road plan, model integrators, uncertainty (issues 6 and 8). May include models, formats and
+# problems.
 add_library(longhaul_prediction
   drive_comparison.cc
   fast_integrator.cc
@@ -9,7 +10,6 @@ add_library(longhaul_prediction
   road_plan.cc
   thesis_integrator.cc
   driver3_integrator.cc
-  driver_file.cc
   drive_evaluation.cc
   uncertainty.cc
 )

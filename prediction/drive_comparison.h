@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "prediction/prediction.h"
-#include "problems/measurement_log.h"
-#include "problems/road.h"
 
 namespace longhaul::prediction {
 

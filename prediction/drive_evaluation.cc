@@ -5,10 +5,10 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "formats/errors.h"
 #include "prediction/drive_comparison.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
-#include "problems/errors.h"
 
 namespace longhaul::prediction {
 namespace {

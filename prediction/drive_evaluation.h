@@ -25,12 +25,12 @@
 #include <string>
 #include <vector>
 
+#include "formats/driver_file.h"
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "prediction/driver3_integrator.h"
-#include "prediction/driver_file.h"
 #include "prediction/prediction.h"
 #include "prediction/road_plan.h"
-#include "problems/measurement_log.h"
-#include "problems/road.h"
 
 namespace longhaul::prediction {
 

@@ -7,8 +7,8 @@
 #include <iterator>
 #include <limits>
 
+#include "formats/errors.h"
 #include "prediction/number_text.h"
-#include "problems/errors.h"
 
 namespace longhaul::prediction {
 namespace {

@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "problems/road.h"
+#include "formats/road.h"
 
 namespace longhaul::prediction {
 

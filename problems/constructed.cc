@@ -4,8 +4,8 @@
 #include <numbers>
 #include <vector>
 
+#include "formats/errors.h"
 #include "models/integrators.h"
-#include "problems/errors.h"
 #include "problems/random.h"
 
 namespace longhaul {
@@ -20,9 +20,9 @@ double RichSlope(double t) {
 double RichSetSpeed(double t) {
   return 21.0 + 2.5 * std::sin(kTwoPi * t / 150.0) + 1.0 * std::sin(kTwoPi * t / 47.0 + 0.7);
 }
-constexpr double kRichPullTime = 10.0;         // time constant of the pull to the set speed [s]
-constexpr double kRichTorqueRipple = 1500.0;   // [Nm]
-constexpr double kRichRipplePeriod = 11.0;     // [s]
+constexpr double kRichPullTime = 10.0;        // time constant of the pull to the set speed [s]
+constexpr double kRichTorqueRipple = 1500.0;  // [Nm]
+constexpr double kRichRipplePeriod = 11.0;    // [s]
 
 double RichTorque(const models::TruckParams& truck, double t, double v, double theta) {
   const double pull = models::EquivalentMass(truck) * (RichSetSpeed(t) - v) / kRichPullTime;

@@ -19,8 +19,8 @@
 #include <cstdint>
 #include <string>
 
+#include "formats/measurement_log.h"
 #include "models/truck.h"
-#include "problems/measurement_log.h"
 #include "problems/measurement_noise.h"
 
 namespace longhaul {
@@ -40,8 +40,8 @@ struct ConstructOptions {
 };
 
 // The poor data's operating point.
-inline constexpr double kPoorSpeed = 22.0;   // [m/s]
-inline constexpr double kPoorSlope = 0.01;   // [rad]
+inline constexpr double kPoorSpeed = 22.0;  // [m/s]
+inline constexpr double kPoorSlope = 0.01;  // [rad]
 
 // Generates the log. Throws OptionError if the options are invalid.
 MeasurementLog ConstructData(const models::TruckParams& truck, const ConstructOptions& options);

@@ -23,7 +23,7 @@
 
 #include <string>
 
-#include "problems/road.h"
+#include "formats/road.h"
 
 namespace longhaul {
 

@@ -5,9 +5,9 @@
 #include <cstdio>
 #include <numbers>
 
+#include "formats/errors.h"
 #include "models/closed_loop.h"
 #include "models/integrators.h"
-#include "problems/errors.h"
 #include "problems/random.h"
 
 namespace longhaul {

@@ -32,11 +32,11 @@
 #include <string>
 #include <vector>
 
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "models/closed_loop.h"
 #include "models/driver.h"
 #include "models/truck.h"
-#include "problems/measurement_log.h"
-#include "problems/road.h"
 
 namespace longhaul {
 

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

@@ -36,10 +36,10 @@
 #include <string>
 #include <vector>
 
+#include "formats/measurement_log.h"
 #include "models/closed_loop.h"
 #include "models/integrators.h"
 #include "models/truck.h"
-#include "problems/measurement_log.h"
 #include "problems/mhe_window.h"
 #include "problems/stage_qp.h"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 

@@ -9,7 +9,8 @@
 //   Dynamics (3.16), forward Euler (2.5) of (2.4) with the log's step Δt:
 //     x_{k+1} = F(x_k, u_k, ρ) = x_k + Δt·f(x_k, τ_k, θ_k; ρ)
 //   Objective (3.13), exactly:
-//     J(z) = Σ_{k<N} [(s_k−s^m_k)²/σ_s² + (v_k−v^m_k)²/σ_v² + (τ_k−τ^m_k)²/σ_τ² + (θ_k−θ^m_k)²/σ_θ²]
+//     J(z) = Σ_{k<N} [(s_k−s^m_k)²/σ_s² + (v_k−v^m_k)²/σ_v² + (τ_k−τ^m_k)²/σ_τ² +
+//     (θ_k−θ^m_k)²/σ_θ²]
 //            + (s_N−s^m_N)²/σ_s² + (v_N−v^m_N)²/σ_v² + A(ξ_0)
 //   with stage weights Q = diag(1/σ²) from the noise deviations (3.35) and the arrival cost
 //     A(ξ_0) = (ξ_0 − ξ̄)ᵀ Π (ξ_0 − ξ̄),  ξ_0 = (s_0, v_0, ρ).
@@ -28,16 +29,16 @@
 #include <cstddef>
 #include <vector>
 
+#include "formats/measurement_log.h"
 #include "models/integrators.h"
 #include "models/truck.h"
-#include "problems/measurement_log.h"
 #include "problems/measurement_noise.h"
 #include "problems/truck_parameters.h"
 
 namespace longhaul {
 
-inline constexpr int kMaxEstimated = 3;                   // C_roll, CdAf, W
-inline constexpr int kMaxAugmented = 2 + kMaxEstimated;   // ξ = (s, v, ρ)
+inline constexpr int kMaxEstimated = 3;                  // C_roll, CdAf, W
+inline constexpr int kMaxAugmented = 2 + kMaxEstimated;  // ξ = (s, v, ρ)
 
 // Sized at run time, never larger than their maximum, so they live on the stack.
 using ParameterVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxEstimated, 1>;
@@ -77,13 +78,13 @@ struct StageLinearization {
 struct WindowQp {
   int horizon = 0;
   int num_parameters = 0;
-  std::vector<StageLinearization> dynamics;    // k = 0..N−1
-  Eigen::Vector2d state_weight;                // (1/σ_s², 1/σ_v²)
-  Eigen::Vector2d input_weight;                // (1/σ_τ², 1/σ_θ²)
+  std::vector<StageLinearization> dynamics;     // k = 0..N−1
+  Eigen::Vector2d state_weight;                 // (1/σ_s², 1/σ_v²)
+  Eigen::Vector2d input_weight;                 // (1/σ_τ², 1/σ_θ²)
   std::vector<Eigen::Vector2d> state_gradient;  // Q_x (x_k − x^m_k), k = 0..N
   std::vector<Eigen::Vector2d> input_gradient;  // Q_u (u_k − u^m_k), k = 0..N−1
-  AugmentedMatrix arrival_information;         // Π
-  AugmentedVector arrival_gradient;            // Π (ξ_0 − ξ̄)
+  AugmentedMatrix arrival_information;          // Π
+  AugmentedVector arrival_gradient;             // Π (ξ_0 − ξ̄)
 };
 
 class MheWindow {

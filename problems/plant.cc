@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "formats/errors.h"
 #include "models/integrators.h"
 #include "models/powertrain.h"
 #include "models/shift_strategy.h"
 #include "models/truck.h"
-#include "problems/errors.h"
 #include "problems/random.h"
 
 namespace longhaul {

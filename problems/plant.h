@@ -38,10 +38,10 @@
 #include <string>
 #include <vector>
 
-#include "problems/measurement_log.h"
+#include "formats/measurement_log.h"
+#include "formats/powertrain_file.h"
+#include "formats/road.h"
 #include "problems/measurement_noise.h"
-#include "problems/powertrain_file.h"
-#include "problems/road.h"
 
 namespace longhaul {
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {
@@ -69,8 +69,8 @@ std::vector<TruckParameter> ParseParameterList(std::string_view list) {
       }
     }
     if (!found) {
-      throw OptionError("--estimate: unknown parameter '" + item + "' (allowed: " +
-                        JoinAllowed(allowed) + ")");
+      throw OptionError("--estimate: unknown parameter '" + item +
+                        "' (allowed: " + JoinAllowed(allowed) + ")");
     }
   }
   return parameters;

@@ -17,6 +17,7 @@ function(longhaul_add_test name)
 endfunction()
 
 add_subdirectory(models)
+add_subdirectory(formats)
 add_subdirectory(problems)
 add_subdirectory(estimation)
 add_subdirectory(prediction)

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "estimation/ceres/window_residuals.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 namespace {

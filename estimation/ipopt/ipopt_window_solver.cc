@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "estimation/ipopt/window_nlp.h"
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 

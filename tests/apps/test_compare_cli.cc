@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {

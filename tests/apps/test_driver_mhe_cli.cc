@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "formats/atomic_file.h"
+#include "formats/powertrain_file.h"
+#include "formats/road.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/road_plan.h"
-#include "problems/atomic_file.h"
-#include "problems/powertrain_file.h"
-#include "problems/road.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {

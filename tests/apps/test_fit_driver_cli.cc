@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {
@@ -24,7 +24,10 @@ class MheCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     folder_ = new fs::path(Scratch("mhe"));
-    ASSERT_EQ(RunCli("construct --kind rich --duration 60 --seed 3 --out " + Q(*folder_ / "rich.csv")).code, 0);
+    ASSERT_EQ(
+        RunCli("construct --kind rich --duration 60 --seed 3 --out " + Q(*folder_ / "rich.csv"))
+            .code,
+        0);
   }
   static void TearDownTestSuite() { delete folder_; }
   static fs::path* folder_;
@@ -41,7 +44,8 @@ TEST_F(MheCli, WritesEstimatesAndSummary) {
   EXPECT_EQ(table.rows(), 601u - 70u);
   EXPECT_NEAR(table.Column("t").front(), 7.0, 1e-9);
   const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(summary));
-  for (const char* key : {"estimates", "std", "solver", "kkt", "horizon", "steps", "step_time_us"}) {
+  for (const char* key :
+       {"estimates", "std", "solver", "kkt", "horizon", "steps", "step_time_us"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["steps"], 531);

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "formats/atomic_file.h"
 #include "prediction/road_plan.h"
 #include "prediction/thesis_integrator.h"
-#include "problems/atomic_file.h"
 #include "problems/default_road.h"
 #include "tests/support/cli_testing.h"
 

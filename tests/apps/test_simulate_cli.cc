@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
 #include "tests/support/cli_testing.h"
 #include "tests/support/plant_truck_text.h"
 

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {

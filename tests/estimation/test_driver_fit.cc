@@ -8,12 +8,12 @@
 #include <cstdio>
 
 #include "estimation/driver_fit.h"
+#include "formats/errors.h"
+#include "formats/powertrain_file.h"
+#include "formats/truck_file.h"
 #include "problems/default_road.h"
 #include "problems/driver_data.h"
 #include "problems/plant.h"
-#include "problems/powertrain_file.h"
-#include "problems/truck_file.h"
-#include "problems/errors.h"
 
 namespace longhaul {
 namespace {
@@ -63,11 +63,12 @@ TEST(DriverFit, RecoversTheGainsWithHuberAndLeastSquares) {
     EXPECT_LT(RelativeError(fit.Kp, kDriver.Kp), 0.03) << "Kp " << fit.Kp;
     EXPECT_LT(RelativeError(fit.Ki, kDriver.Ki), 0.03) << "Ki " << fit.Ki;
     // I_0 is the true integrator at the first sample.
-    EXPECT_NEAR(fit.I0, log.Column("I_true").front(), 0.03 * std::abs(log.Column("I_true").front()));
+    EXPECT_NEAR(fit.I0, log.Column("I_true").front(),
+                0.03 * std::abs(log.Column("I_true").front()));
     EXPECT_GT(fit.saturated_samples, 0);
     std::printf("%s: Kp %.5g (%.2f %%), Ki %.5g (%.2f %%), I0 %.4g, rms %.4g W, a %.4g W\n",
-                robust ? "huber" : "least squares", fit.Kp, 100 * (fit.Kp / kDriver.Kp - 1),
-                fit.Ki, 100 * (fit.Ki / kDriver.Ki - 1), fit.I0, fit.rms, fit.huber_scale);
+                robust ? "huber" : "least squares", fit.Kp, 100 * (fit.Kp / kDriver.Kp - 1), fit.Ki,
+                100 * (fit.Ki / kDriver.Ki - 1), fit.I0, fit.rms, fit.huber_scale);
   }
 }
 
@@ -86,8 +87,9 @@ TEST(DriverFit, HuberResistsGrossOutliersLeastSquaresDoesNot) {
   ASSERT_TRUE(plain_fit.summary.converged()) << plain_fit.summary.FullReport();
   EXPECT_LT(RelativeError(robust_fit.Kp, kDriver.Kp), 0.05) << robust_fit.Kp;
   EXPECT_LT(RelativeError(robust_fit.Ki, kDriver.Ki), 0.05) << robust_fit.Ki;
-  EXPECT_GT(std::max(RelativeError(plain_fit.Kp, kDriver.Kp), RelativeError(plain_fit.Ki, kDriver.Ki)),
-            0.05)
+  EXPECT_GT(
+      std::max(RelativeError(plain_fit.Kp, kDriver.Kp), RelativeError(plain_fit.Ki, kDriver.Ki)),
+      0.05)
       << "least squares Kp " << plain_fit.Kp << ", Ki " << plain_fit.Ki;
   std::printf("outliers: huber Kp %+.2f %% Ki %+.2f %% | least squares Kp %+.2f %% Ki %+.2f %%\n",
               100 * (robust_fit.Kp / kDriver.Kp - 1), 100 * (robust_fit.Ki / kDriver.Ki - 1),

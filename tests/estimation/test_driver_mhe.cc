@@ -12,8 +12,8 @@
 
 #include "estimation/driver_mhe.h"
 #include "estimation/kkt.h"
+#include "formats/errors.h"
 #include "problems/driver_data.h"
-#include "problems/errors.h"
 #include "tests/support/allocation_counter.h"
 #include "window_fixtures.h"
 

@@ -5,8 +5,8 @@
 #include <limits>
 #include <vector>
 
+#include "formats/errors.h"
 #include "problems/constructed.h"
-#include "problems/errors.h"
 #include "problems/mhe_window.h"
 
 namespace longhaul::testing {

@@ -11,14 +11,14 @@
 #include <string>
 #include <vector>
 
-#include "prediction/driver_file.h"
+#include "formats/atomic_file.h"
+#include "formats/driver_file.h"
+#include "formats/measurement_log.h"
+#include "formats/powertrain_file.h"
+#include "formats/road.h"
+#include "formats/truck_file.h"
+#include "formats/vecto_trace.h"
 #include "prediction/road_plan.h"
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
-#include "problems/powertrain_file.h"
-#include "problems/road.h"
-#include "problems/truck_file.h"
-#include "problems/vecto_trace.h"
 #include "tests/support/input_error_testing.h"
 
 namespace longhaul {

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "formats/road.h"
 #include "prediction/prediction.h"
-#include "problems/road.h"
 #include "tests/support/allocation_counter.h"
 #include "tests/support/appendix_a.h"
 
@@ -95,7 +95,7 @@ inline std::string Describe(const Deviation& d) {
 }
 
 // Heap allocations made by this process so far (tests/support/allocation_counter.h).
-using longhaul::testing::AllocationCount;
 using longhaul::testing::AllocatedBytes;
+using longhaul::testing::AllocationCount;
 
 }  // namespace longhaul::prediction::testing

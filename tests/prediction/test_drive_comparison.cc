@@ -10,13 +10,13 @@
 #include <numbers>
 #include <vector>
 
+#include "formats/powertrain_file.h"
+#include "formats/truck_file.h"
 #include "prediction/drive_comparison.h"
 #include "prediction/drive_evaluation.h"
 #include "problems/default_road.h"
 #include "problems/plant.h"
-#include "problems/powertrain_file.h"
 #include "problems/random.h"
-#include "problems/truck_file.h"
 
 namespace longhaul::prediction {
 namespace {

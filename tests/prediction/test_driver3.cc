@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "formats/powertrain_file.h"
 #include "prediction/drive_evaluation.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/thesis_integrator.h"
-#include "problems/powertrain_file.h"
 #include "tests/prediction/prediction_testing.h"
 
 namespace longhaul::prediction {

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "formats/powertrain_file.h"
 #include "prediction/monte_carlo3.h"
-#include "problems/powertrain_file.h"
 #include "tests/prediction/prediction_testing.h"
 #include "tests/support/allocation_counter.h"
 

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "formats/errors.h"
+#include "formats/road.h"
 #include "prediction/road_plan.h"
 #include "problems/default_road.h"
-#include "problems/errors.h"
-#include "problems/road.h"
 #include "tests/prediction/prediction_testing.h"
 
 namespace longhaul::prediction {

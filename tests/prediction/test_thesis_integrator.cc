@@ -9,9 +9,9 @@
 #include <cstdio>
 #include <vector>
 
+#include "formats/road.h"
 #include "prediction/fast_integrator.h"
 #include "prediction/thesis_integrator.h"
-#include "problems/road.h"
 #include "tests/prediction/prediction_testing.h"
 
 namespace longhaul::prediction {

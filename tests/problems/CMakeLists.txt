@@ -1,14 +1,8 @@
-longhaul_add_test(test_formats
-  SOURCES test_measurement_log.cc test_road.cc test_truck_file.cc
-  LIBS longhaul_problems)
 longhaul_add_test(test_constructed
   SOURCES test_constructed.cc
   LIBS longhaul_problems)
 longhaul_add_test(test_default_road
   SOURCES test_default_road.cc
-  LIBS longhaul_problems)
-longhaul_add_test(test_powertrain_file
-  SOURCES test_powertrain_file.cc
   LIBS longhaul_problems)
 longhaul_add_test(test_plant
   SOURCES test_plant.cc test_plant_vecto.cc

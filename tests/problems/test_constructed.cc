@@ -6,9 +6,9 @@
 #include <cmath>
 #include <string>
 
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
 #include "problems/constructed.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 
 namespace longhaul {
 namespace {

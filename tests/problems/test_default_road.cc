@@ -13,9 +13,9 @@
 #include <map>
 #include <string>
 
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
+#include "formats/road.h"
 #include "problems/default_road.h"
-#include "problems/road.h"
 
 namespace longhaul {
 namespace {

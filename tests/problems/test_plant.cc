@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "formats/errors.h"
+#include "formats/measurement_log.h"
 #include "models/powertrain.h"
 #include "models/truck.h"
 #include "problems/default_road.h"
-#include "problems/errors.h"
-#include "problems/measurement_log.h"
 #include "problems/plant.h"
 #include "tests/support/plant_checks.h"
 

@@ -21,11 +21,11 @@
 #include <string>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/road.h"
 #include "problems/plant.h"
-#include "problems/road.h"
-#include "problems/vecto_trace.h"
+#include "problems/vecto_comparison.h"
 #include "tests/support/plant_checks.h"
 
 namespace longhaul {
@@ -248,7 +248,7 @@ TEST(VectoValidation, OtherLongHaulCyclesDriveToTheirEnd) {
   }
 }
 
-// The library's comparison (problems/vecto_trace.h, used by the demo report) gives the figures
+// The library's comparison (problems/vecto_comparison.h, used by the demo report) gives the figures
 // computed above: the same speed difference (the same rule, to rounding), energies from the
 // plant's own sums within the energy-balance bound of those from the log, the same shares.
 TEST(VectoValidation, TheLibrarysComparisonGivesTheseFigures) {

@@ -1,4 +1,4 @@
-// Appendix A of the thesis, the Road_Matrix text the road reader parses (problems/road.h), for
+// Appendix A of the thesis, the Road_Matrix text the road reader parses (formats/road.h), for
 // the reader's own tests and the prediction tests that drive on it.
 #pragma once
 

@@ -17,7 +17,7 @@
 #include <system_error>
 #include <vector>
 
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
 
 namespace longhaul::testing {
 

@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul::testing {
 

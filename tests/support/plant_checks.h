@@ -19,10 +19,10 @@
 #include <string>
 #include <vector>
 
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
+#include "formats/road.h"
 #include "models/truck.h"
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
-#include "problems/road.h"
 
 namespace longhaul::testing {
 

@@ -1,4 +1,4 @@
-// A small valid plant truck as JSON text (problems/powertrain_file.h), which the validation tests
+// A small valid plant truck as JSON text (formats/powertrain_file.h), which the validation tests
 // of the reader and of `longhaul simulate` change one part at a time.
 #pragma once
 

@@ -1,6 +1,6 @@
 // Internal helpers shared by the text readers (measurement log, road, truck file): splitting a
 // file into lines and fields robustly, and parsing one field as a finite number with an error
-// that says where and why. Not a public API: only the readers in problems/ include it.
+// that says where and why. Not a public API: only the readers in formats/ include it.
 //
 // Robustness rules applied everywhere: a UTF-8 byte order mark at the start is dropped, "\r\n"
 // and "\n" both end a line, a missing final newline is fine, and spaces and tabs around a field
@@ -16,7 +16,7 @@
 #include <system_error>
 #include <vector>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul::text {
 

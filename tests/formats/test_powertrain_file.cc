@@ -1,4 +1,4 @@
-// The plant's truck files (problems/powertrain_file.h):
+// The plant's truck files (formats/powertrain_file.h):
 //  - data/trucks/vecto-40t-reference.json against the VECTO 3.0.1 files it was read from (the
 //    .vfld, .veng, .vgbx, .vveh, .vgbs, the .vtlm loss maps row by row, Truck.vacc, the
 //    declaration tables) and against the effective coefficients that VECTO's own reference
@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/powertrain_file.h"
+#include "formats/atomic_file.h"
+#include "formats/powertrain_file.h"
 #include "tests/support/input_error_testing.h"
 #include "tests/support/plant_truck_text.h"
 

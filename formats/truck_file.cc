@@ -4,7 +4,7 @@
 // by a small scan of the text that records where each top-level key starts (it tracks strings,
 // escapes and nesting, so a key of the same name inside "powertrain" is not mistaken for it).
 // Parse errors carry a byte offset, converted here to line and column.
-#include "problems/truck_file.h"
+#include "formats/truck_file.h"
 
 #include <algorithm>
 #include <array>
@@ -13,10 +13,10 @@
 #include <optional>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/json_text.h"
-#include "problems/text_fields.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/json_text.h"
+#include "formats/text_fields.h"
 
 namespace longhaul {
 namespace {

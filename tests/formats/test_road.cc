@@ -1,4 +1,4 @@
-// Tests of the road loader (problems/road.h): the thesis's Road_Matrix (Appendix A), the VECTO
+// Tests of the road loader (formats/road.h): the thesis's Road_Matrix (Appendix A), the VECTO
 // Long Haul cycles checked against an independent reading of the same files, the CSV round trip,
 // detection by content, and one test per validation rule with its file, line and column.
 #include <gtest/gtest.h>
@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/road.h"
+#include "formats/atomic_file.h"
+#include "formats/road.h"
 #include "tests/support/appendix_a.h"
 #include "tests/support/input_error_testing.h"
 

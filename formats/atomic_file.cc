@@ -1,4 +1,4 @@
-#include "problems/atomic_file.h"
+#include "formats/atomic_file.h"
 
 #include <unistd.h>
 
@@ -6,7 +6,7 @@
 #include <sstream>
 #include <system_error>
 
-#include "problems/errors.h"
+#include "formats/errors.h"
 
 namespace longhaul {
 
@@ -24,8 +24,8 @@ void WriteFileAtomically(const std::filesystem::path& path,
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
     if (!out) {
-      throw InputError(path.string(), 0, 0, "cannot write: cannot create a file in '" +
-                                                folder.string() + "'");
+      throw InputError(path.string(), 0, 0,
+                       "cannot write: cannot create a file in '" + folder.string() + "'");
     }
     try {
       write(out);

@@ -21,7 +21,7 @@ inline constexpr double kUniformStepTolerance = 1e-6;
 
 // The columns each consumer needs.
 inline const std::vector<std::string> kTruckEstimationColumns = {"t", "s", "v", "tau", "theta"};
-inline const std::vector<std::string> kDriverIdentificationColumns = {"t", "s",   "v",   "tau",
+inline const std::vector<std::string> kDriverIdentificationColumns = {"t",     "s", "v",   "tau",
                                                                       "theta", "p", "vref"};
 
 class MeasurementLog {

@@ -1,4 +1,4 @@
-// Tests of the measurement log reader and writer (problems/measurement_log.h): bit-exact round
+// Tests of the measurement log reader and writer (formats/measurement_log.h): bit-exact round
 // trips, the freedoms of the format (column order, unknown columns, comments, BOM, CRLF), and
 // one test per validation rule that checks the file, line, column and message of the error.
 #include <gtest/gtest.h>
@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/measurement_log.h"
+#include "formats/atomic_file.h"
+#include "formats/measurement_log.h"
 #include "tests/support/input_error_testing.h"
 
 namespace longhaul {

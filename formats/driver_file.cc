@@ -1,15 +1,15 @@
 // Driver files; see driver_file.h.
-#include "prediction/driver_file.h"
+#include "formats/driver_file.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/json_text.h"
-#include "problems/text_fields.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/json_text.h"
+#include "formats/text_fields.h"
 
 namespace longhaul::prediction {
 namespace {

@@ -4,7 +4,7 @@
 // is the header, and every later line is a row whose fields are checked as they are parsed, so an
 // error names the exact line and field. Writing prints 17 significant digits, which is enough for
 // any double to read back to the same bits.
-#include "problems/measurement_log.h"
+#include "formats/measurement_log.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,9 +12,9 @@
 #include <stdexcept>
 #include <utility>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/text_fields.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/text_fields.h"
 
 namespace longhaul {
 namespace {

@@ -1,9 +1,9 @@
-// The `powertrain` object of a truck file (problems/powertrain_file.h).
+// The `powertrain` object of a truck file (formats/powertrain_file.h).
 //
 // nlohmann-json gives no positions, so a small scan of the file's text (already known to be
 // valid JSON) records where each key and array element starts, by its JSON pointer; errors are
 // located from it.
-#include "problems/powertrain_file.h"
+#include "formats/powertrain_file.h"
 
 #include <algorithm>
 #include <cctype>
@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/text_fields.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/text_fields.h"
 
 namespace longhaul {
 namespace {

@@ -4,7 +4,7 @@
 // Each format parser hands its points, with the place each came from, to a RoadBuilder that
 // applies the checks every format shares (positions strictly increasing, vlim > 0 except at a
 // stop, stop times not negative), so a bad value is reported at its own line and column.
-#include "problems/road.h"
+#include "formats/road.h"
 
 #include <algorithm>
 #include <cctype>
@@ -13,9 +13,9 @@
 #include <optional>
 #include <stdexcept>
 
-#include "problems/atomic_file.h"
-#include "problems/errors.h"
-#include "problems/text_fields.h"
+#include "formats/atomic_file.h"
+#include "formats/errors.h"
+#include "formats/text_fields.h"
 
 namespace longhaul {
 namespace {

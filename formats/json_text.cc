@@ -1,11 +1,11 @@
 // JSON text helpers shared by the JSON readers; see json_text.h.
-#include "problems/json_text.h"
+#include "formats/json_text.h"
 
 #include <algorithm>
 #include <cctype>
 
-#include "problems/errors.h"
-#include "problems/text_fields.h"
+#include "formats/errors.h"
+#include "formats/text_fields.h"
 
 namespace longhaul::json_text {
 

@@ -7,17 +7,16 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "models/truck.h"
 
 namespace longhaul {
 
 struct TruckFile {
-  models::TruckParams params;  // what the models use (CdAf = C_d·A_f unless given)
+  models::TruckParams params;              // what the models use (CdAf = C_d·A_f unless given)
   double A_f = models::kTable61FrontArea;  // as given or defaulted, for reports
   double C_d = models::kTable61DragCoeff;
   std::string description;

@@ -1,4 +1,4 @@
-// The reference plant's truck: the truck file (problems/truck_file.h) plus its `powertrain`
+// The reference plant's truck: the truck file (formats/truck_file.h) plus its `powertrain`
 // object, parsed and validated here (docs/formats.md, "The powertrain object").
 //
 // A truck file without `powertrain` gets DefaultPowertrain(): the generic VECTO 40 t long-haul
@@ -17,9 +17,9 @@
 #include <string_view>
 #include <vector>
 
+#include "formats/truck_file.h"
 #include "models/powertrain.h"
 #include "models/shift_strategy.h"
-#include "problems/truck_file.h"
 
 namespace longhaul {
 

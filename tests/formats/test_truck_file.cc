@@ -1,4 +1,4 @@
-// Tests of the truck parameter files (problems/truck_file.h): the Table 6.1 defaults, the drag
+// Tests of the truck parameter files (formats/truck_file.h): the Table 6.1 defaults, the drag
 // area rule, the nested powertrain object, the round trip, and the errors with their line and
 // column (parse errors converted from nlohmann's byte offset; key errors found in the text).
 #include <gtest/gtest.h>
@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <string>
 
-#include "problems/atomic_file.h"
-#include "problems/truck_file.h"
+#include "formats/atomic_file.h"
+#include "formats/truck_file.h"
 #include "tests/support/input_error_testing.h"
 
 namespace longhaul {
