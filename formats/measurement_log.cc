@@ -77,7 +77,197 @@ void AppendNumber(double value, std::string* out) {
   }
 }
 
+// The text after "sampling:" if `line` is a sampling line (a comment whose text after '#' and
+// blanks starts with kSamplingKey), else an empty optional-like null view.
+bool SamplingText(std::string_view line, std::string_view* rest) {
+  std::string_view text = text::Trim(line);
+  if (text.empty() || text.front() != '#') return false;
+  text = text::Trim(text.substr(1));
+  if (text.substr(0, kSamplingKey.size()) != kSamplingKey) return false;
+  *rest = text.substr(kSamplingKey.size());
+  return true;
+}
+
+constexpr const char* kSpeedNames[] = {"instant", "step_mean"};
+constexpr const char* kPositionNames[] = {"instant", "step_start", "step_end"};
+
+// The residual RMS_k(d_k − reading) of the three readings of the positions (see ParseLog).
+struct PositionReadings {
+  double end = 0.0, start = 0.0, mid = 0.0, scale = 0.0;  // scale: RMS(d) [m]
+};
+
+PositionReadings ReadPositions(const std::vector<double>& t, const std::vector<double>& s,
+                               const std::vector<double>& v) {
+  PositionReadings r;
+  const double dt = t[1] - t[0];
+  for (std::size_t k = 1; k < s.size(); ++k) {
+    const double d = s[k] - s[k - 1];
+    r.end += (d - dt * v[k]) * (d - dt * v[k]);
+    r.start += (d - dt * v[k - 1]) * (d - dt * v[k - 1]);
+    const double mid = d - 0.5 * dt * (v[k - 1] + v[k]);
+    r.mid += mid * mid;
+    r.scale += d * d;
+  }
+  const double n = static_cast<double>(s.size() - 1);
+  r.end = std::sqrt(r.end / n);
+  r.start = std::sqrt(r.start / n);
+  r.mid = std::sqrt(r.mid / n);
+  r.scale = std::sqrt(r.scale / n);
+  return r;
+}
+
+// Throws InputError at (line, column) if the positions contradict `sampling` (see ParseLog).
+void CheckSamplingAgainstPositions(const LogSampling& sampling, const std::vector<double>& t,
+                                   const std::vector<double>& s, const std::vector<double>& v,
+                                   const std::string& source, std::size_t line,
+                                   std::size_t column) {
+  const PositionReadings r = ReadPositions(t, s, v);
+  struct Reading {
+    double residual;
+    const char* what;  // the sampling the reading belongs to
+  };
+  const Reading end{r.end, "v=step_mean, s=step_end (s[k] - s[k-1] = dt*v[k])"};
+  const Reading start{r.start, "v=step_mean, s=step_start (s[k+1] - s[k] = dt*v[k])"};
+  const Reading mid{r.mid, "s=instant (s[k] - s[k-1] = dt*(v[k-1] + v[k])/2)"};
+  double stated = 0.0;
+  std::vector<Reading> others;
+  if (sampling.speed == SpeedSampling::kInstant) {
+    stated = std::min(r.mid, r.start);
+    others = {end};
+  } else if (sampling.position == PositionSampling::kStepEnd) {
+    stated = r.end;
+    others = {start, mid};
+  } else if (sampling.position == PositionSampling::kStepStart) {
+    stated = r.start;
+    others = {end, mid};
+  } else {
+    stated = r.mid;
+    others = {end, start};
+  }
+  const double rounding = 1e-6 * r.scale + 1e-9;
+  for (const Reading& other : others) {
+    if (stated > kSamplingContradiction * other.residual + rounding) {
+      throw InputError(source, line, column,
+                       "the positions contradict the sampling line 'v=" +
+                           std::string(kSpeedNames[static_cast<int>(sampling.speed)]) + ", s=" +
+                           kPositionNames[static_cast<int>(sampling.position)] + "': they follow " +
+                           other.what + " to " + text::FormatShortest(other.residual) +
+                           " m RMS against " + text::FormatShortest(stated) +
+                           " m for the stated sampling; state the sampling the log was made "
+                           "with");
+    }
+  }
+}
+
+// The log's sampling line, if any: parsed, with where its s= value is (for the position check).
+struct SamplingLine {
+  bool present = false;
+  LogSampling sampling;
+  std::size_t line = 0, column = 0;
+};
+
+// Scans the comments: at most one sampling line, and only before the header (line `header`).
+SamplingLine FindSamplingLine(const std::vector<text::Line>& lines, std::size_t header,
+                              const std::string& source) {
+  SamplingLine found;
+  for (const text::Line& line : lines) {
+    std::string_view rest;
+    if (!IsComment(line.text) || !SamplingText(line.text, &rest)) continue;
+    const std::size_t column = text::ColumnOf(line.text, rest);
+    if (line.number > header) {
+      throw InputError(source, line.number, 1,
+                       "the sampling line comes after the header; move it above the header");
+    }
+    if (found.present) {
+      throw InputError(source, line.number, 1,
+                       "a second sampling line (the first is line " + std::to_string(found.line) +
+                           "); keep one");
+    }
+    found.present = true;
+    found.sampling = ParseSampling(rest, source, line.number, column);
+    found.line = line.number;
+    const std::size_t s_at = rest.find("s=");
+    found.column = s_at == std::string_view::npos ? column : column + s_at;
+  }
+  return found;
+}
+
 }  // namespace
+
+std::string FormatSampling(const LogSampling& sampling) {
+  return std::string("v=") + kSpeedNames[static_cast<int>(sampling.speed)] +
+         ", s=" + kPositionNames[static_cast<int>(sampling.position)];
+}
+
+LogSampling ParseSampling(std::string_view text, const std::string& source, std::size_t line,
+                          std::size_t column) {
+  LogSampling sampling;
+  bool has_speed = false, has_position = false;
+  std::size_t position_column = column;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    if (text[i] == ',' || text::IsBlankChar(text[i])) {
+      ++i;
+      continue;
+    }
+    std::size_t end = i;
+    while (end < text.size() && text[end] != ',' && !text::IsBlankChar(text[end])) ++end;
+    const std::string_view item = text.substr(i, end - i);
+    const std::size_t at = text::ColumnOf(text, item) - 1 + column;
+    const std::size_t equals = item.find('=');
+    const std::string_view key = item.substr(0, equals);
+    const std::string_view value =
+        equals == std::string_view::npos ? std::string_view() : item.substr(equals + 1);
+    if (key != "v" && key != "s") {
+      throw InputError(source, line, at,
+                       "unknown sampling key '" + std::string(key) +
+                           "' (the sampling line is '# sampling: v=instant|step_mean, "
+                           "s=instant|step_start|step_end')");
+    }
+    if ((key == "v" && has_speed) || (key == "s" && has_position)) {
+      throw InputError(source, line, at, "the sampling line gives " + std::string(key) + " twice");
+    }
+    const std::size_t value_at = at + key.size() + 1;
+    bool known = false;
+    if (key == "v") {
+      for (int n = 0; n < 2; ++n) {
+        if (value == kSpeedNames[n]) {
+          sampling.speed = static_cast<SpeedSampling>(n);
+          known = true;
+        }
+      }
+      has_speed = true;
+    } else {
+      for (int n = 0; n < 3; ++n) {
+        if (value == kPositionNames[n]) {
+          sampling.position = static_cast<PositionSampling>(n);
+          known = true;
+        }
+      }
+      has_position = true;
+      position_column = value_at;
+    }
+    if (!known) {
+      throw InputError(
+          source, line, value_at,
+          "unknown sampling " + std::string(key) + "='" + std::string(value) + "' (allowed: " +
+              (key == "v" ? "instant, step_mean" : "instant, step_start, step_end") + ")");
+    }
+    i = end;
+  }
+  if (!has_speed || !has_position) {
+    throw InputError(source, line, column,
+                     std::string("the sampling line lacks ") + (has_speed ? "s=" : "v=") +
+                         " (write e.g. '# sampling: v=step_mean, s=step_end')");
+  }
+  if (sampling.speed == SpeedSampling::kInstant &&
+      sampling.position != PositionSampling::kInstant) {
+    throw InputError(source, line, position_column,
+                     "v=instant takes s=instant (a position at a step's start or end belongs to "
+                     "v=step_mean)");
+  }
+  return sampling;
+}
 
 void MeasurementLog::AddColumn(std::string name, std::vector<double> values) {
   if (Has(name)) {
@@ -139,6 +329,7 @@ MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
                          " and at least two data rows)");
   }
   const text::Line& header_line = lines[index++];
+  const SamplingLine sampling = FindSamplingLine(lines, header_line.number, source);
   const std::vector<std::string_view> header_fields = text::SplitFields(header_line.text);
   if (std::all_of(header_fields.begin(), header_fields.end(), [](std::string_view field) {
         double ignored = 0.0;
@@ -274,6 +465,13 @@ MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
     log.AddColumn(std::move(names[column]), std::move(columns[column]));
   }
   log.set_source(source);
+  if (sampling.present) {
+    log.set_sampling(sampling.sampling);
+    if (log.Has("t") && log.Has("s") && log.Has("v")) {
+      CheckSamplingAgainstPositions(sampling.sampling, log.Column("t"), log.Column("s"),
+                                    log.Column("v"), source, sampling.line, sampling.column);
+    }
+  }
   return log;
 }
 
@@ -286,8 +484,16 @@ std::string FormatLog(const MeasurementLog& log, const std::vector<std::string>&
   std::string out;
   for (const std::string& comment : comments) {
     for (const std::string_view line : text::SplitFields(comment, '\n')) {
+      std::string_view ignored;
+      if (SamplingText("# " + std::string(line), &ignored)) {
+        throw std::invalid_argument("FormatLog: the comment '" + std::string(line) +
+                                    "' would read as the log's sampling line");
+      }
       out += line.empty() ? "#\n" : "# " + std::string(line) + "\n";
     }
+  }
+  if (log.sampling() != LogSampling{}) {
+    out += "# " + std::string(kSamplingKey) + " " + FormatSampling(log.sampling()) + "\n";
   }
   for (const std::string& name : log.names()) {
     if (name.empty() || BadNameCharacter(name) != std::string_view::npos ||

@@ -46,6 +46,7 @@ MeasurementLog AddMeasurementNoise(const MeasurementLog& log, const NoiseDeviati
     noisy.AddColumn(name, std::move(values));
   }
   noisy.set_source(log.source());
+  noisy.set_sampling(log.sampling());
   return noisy;
 }
 

@@ -277,5 +277,107 @@ TEST(MeasurementLogWrite, OverAnExistingFileReplacesItWhole) {
   EXPECT_EQ(folder.EntryCount(), 1u);  // no temporary left beside it
 }
 
+// A noise-free drive sampled as VECTO samples it (issue 21): over each 1 s step a constant
+// acceleration a_k, v[k] the step's mean speed and s[k] the position at its end, so
+// s[k] − s[k−1] = Δt·v[k] exactly. The acceleration changes every step (a launch, then a
+// shift), so the three readings of the positions differ by Δt·|Δv|/2 ≈ 0.1–0.5 m per step.
+std::string VectoLikeText(const std::string& sampling_line) {
+  std::string text = sampling_line.empty() ? "" : sampling_line + "\n";
+  text += kHeader;
+  double v_start = 0.0, s_end = 0.0;
+  for (int k = 0; k < 12; ++k) {
+    const double a = k < 6 ? 1.0 : (k % 2 == 0 ? -0.3 : 0.4);
+    const double mean = v_start + 0.5 * a;
+    s_end += mean;
+    text +=
+        std::to_string(k) + "," + std::to_string(s_end) + "," + std::to_string(mean) + ",1000,0\n";
+    v_start += a;
+  }
+  return text;
+}
+
+TEST(LogSampling, DefaultIsInstantAndTheLineRoundTrips) {
+  EXPECT_EQ(Parse(std::string(kHeader) + "0,0,20,100,0\n0.1,2,20,100,0\n").sampling(),
+            LogSampling{});
+  const MeasurementLog vecto = Parse(VectoLikeText("# sampling: v=step_mean, s=step_end"));
+  EXPECT_EQ(vecto.sampling().speed, SpeedSampling::kStepMean);
+  EXPECT_EQ(vecto.sampling().position, PositionSampling::kStepEnd);
+  // Spaces instead of the comma, and extra blanks, read the same.
+  EXPECT_EQ(Parse(VectoLikeText("#sampling:  s=step_end   v=step_mean")).sampling(),
+            vecto.sampling());
+  // Written with its line after the comments; read back the same, bit for bit.
+  const std::string written = FormatLog(vecto, {"from a test"});
+  EXPECT_NE(written.find("# from a test\n# sampling: v=step_mean, s=step_end\nt,"),
+            std::string::npos);
+  const MeasurementLog again = Parse(written);
+  EXPECT_EQ(again.sampling(), vecto.sampling());
+  ExpectBitIdentical(vecto, again);
+  // The default writes no line (logs written before issue 21 keep their bytes).
+  EXPECT_EQ(FormatLog(AwkwardLog(3)).find("sampling"), std::string::npos);
+  EXPECT_THROW(FormatLog(vecto, {"sampling: v=instant, s=instant"}), std::invalid_argument);
+}
+
+TEST(LogSamplingErrors, UnknownKeysAndValuesAreLocated) {
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=average, s=step_end")); },
+                               kFile, 1, 15,
+                               "unknown sampling v='average' (allowed: instant, "
+                               "step_mean)"));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=step_mean, s=middle")); },
+                               kFile, 1, 28, "unknown sampling s='middle'"));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=step_mean, x=1")); }, kFile,
+                               1, 26, "unknown sampling key 'x'"));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=step_mean")); }, kFile, 1,
+                               12, "the sampling line lacks s="));
+  EXPECT_TRUE(ThrowsInputError(
+      [] { Parse(VectoLikeText("# sampling: v=step_mean, v=instant, s=step_end")); }, kFile, 1, 26,
+      "gives v twice"));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=instant, s=step_end")); },
+                               kFile, 1, 26, "v=instant takes s=instant"));
+  EXPECT_TRUE(ThrowsInputError(
+      [] {
+        Parse("# sampling: v=step_mean, s=step_end\n# sampling: v=step_mean, s=step_end\n" +
+              VectoLikeText(""));
+      },
+      kFile, 2, 1, "a second sampling line (the first is line 1)"));
+  EXPECT_TRUE(
+      ThrowsInputError([] { Parse(VectoLikeText("") + "# sampling: v=step_mean, s=step_end\n"); },
+                       kFile, 14, 1, "comes after the header"));
+}
+
+// The positions of the VECTO-like drive follow s=step_end to rounding; every other statement
+// is contradicted at its s= value, and the right one passes.
+TEST(LogSamplingErrors, PositionsThatContradictTheLineAreLocated) {
+  EXPECT_NO_THROW(Parse(VectoLikeText("# sampling: v=step_mean, s=step_end")));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=instant, s=instant")); },
+                               kFile, 1, 24,
+                               "the positions contradict the sampling line 'v=instant, "
+                               "s=instant': they follow v=step_mean, s=step_end"));
+  EXPECT_TRUE(
+      ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=step_mean, s=step_start")); }, kFile,
+                       1, 26, "they follow v=step_mean, s=step_end"));
+  EXPECT_TRUE(ThrowsInputError([] { Parse(VectoLikeText("# sampling: v=step_mean, s=instant")); },
+                               kFile, 1, 26, "they follow v=step_mean, s=step_end"));
+  // Without the line the log is read as instantaneous, unchecked (as before issue 21).
+  EXPECT_EQ(Parse(VectoLikeText("")).sampling(), LogSampling{});
+}
+
+// Forward Euler data (constructed logs: s[k+1] = s[k] + Δt·v[k]) are an instantaneous log, and
+// noisy positions contradict nothing: white noise adds the same to every reading's residual.
+TEST(LogSampling, EulerDataAreInstantaneousAndNoiseContradictsNothing) {
+  std::string euler = "# sampling: v=instant, s=instant\n" + std::string(kHeader);
+  std::string noisy = "# sampling: v=step_mean, s=step_start\n" + std::string(kHeader);
+  double s = 0.0, v = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const double noise = 7.0 * std::sin(12.9898 * k);  // a deterministic ±7 m "noise"
+    euler += std::to_string(k) + "," + std::to_string(s) + "," + std::to_string(v) + ",1,0\n";
+    noisy +=
+        std::to_string(k) + "," + std::to_string(s + noise) + "," + std::to_string(v) + ",1,0\n";
+    s += v;
+    v += (k % 3 == 0 ? 0.8 : -0.2);
+  }
+  EXPECT_NO_THROW(Parse(euler));
+  EXPECT_NO_THROW(Parse(noisy));
+}
+
 }  // namespace
 }  // namespace longhaul
