@@ -24,6 +24,9 @@ struct ConstructArguments {
   std::string out;
   double speed_noise = -1.0;  // driver kinds; < 0: the kind's default
   std::string saturation;     // driver kinds; empty: the kind's default
+  int stops = 0;
+  double stop_duration = 30.0;
+  std::string sampling = "v=instant, s=instant";
 };
 
 std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFile& truck) {
@@ -33,11 +36,20 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
           FormatNumber(a.dt) + " --seed " + std::to_string(a.seed) + " --noise " + a.noise +
           (a.truck.empty() ? "" : " --truck " + a.truck) +
           (a.speed_noise >= 0.0 ? " --speed-noise " + FormatNumber(a.speed_noise) : "") +
-          (a.saturation.empty() ? "" : " --saturation " + a.saturation),
-      "truth: truck model (2.4), forward Euler (2.5); m=" + FormatNumber(p.m) +
-          " J_wheel=" + FormatNumber(p.J_wheel) + " r_wheel=" + FormatNumber(p.r_wheel) +
-          " CdAf=" + FormatNumber(p.CdAf) + " C_roll=" + FormatNumber(p.C_roll) +
-          " rho_a=" + FormatNumber(p.rho_a) + " g=" + FormatNumber(p.g) + " W=" + FormatNumber(p.W),
+          (a.saturation.empty() ? "" : " --saturation " + a.saturation) +
+          (a.stops > 0 ? " --stops " + std::to_string(a.stops) + " --stop-duration " +
+                             FormatNumber(a.stop_duration)
+                       : "") +
+          (a.sampling != "v=instant, s=instant" ? " --sampling '" + a.sampling + "'" : ""),
+      std::string(a.stops > 0 ? "truth: truck model (2.4s) with stops"
+                              : "truth: truck model (2.4)") +
+          (a.sampling != "v=instant, s=instant"
+               ? ", forward Euler (2.5) sub-steps written as step means"
+               : ", forward Euler (2.5)") +
+          "; m=" + FormatNumber(p.m) + " J_wheel=" + FormatNumber(p.J_wheel) +
+          " r_wheel=" + FormatNumber(p.r_wheel) + " CdAf=" + FormatNumber(p.CdAf) +
+          " C_roll=" + FormatNumber(p.C_roll) + " rho_a=" + FormatNumber(p.rho_a) +
+          " g=" + FormatNumber(p.g) + " W=" + FormatNumber(p.W),
   };
 }
 
@@ -50,6 +62,9 @@ void Run(const ConstructArguments& a) {
   }
   const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   if (a.kind == "driver1" || a.kind == "driver2") {
+    if (a.stops > 0 || a.sampling != "v=instant, s=instant") {
+      throw OptionError("--stops and --sampling apply to --kind rich and poor");
+    }
     const bool second = a.kind == "driver2";
     // Driver #2 is the Fig. 6.19 setup: the MHE's own model, speed noise 0.05 m/s.
     DriverDataOptions driver_options = second ? Fig619DataOptions() : DriverDataOptions{};
@@ -85,6 +100,13 @@ void Run(const ConstructArguments& a) {
   options.dt = a.dt;
   options.seed = a.seed;
   options.add_noise = a.noise == "table63";
+  options.stops = a.stops;
+  options.stop_duration = a.stop_duration;
+  try {
+    options.sampling = ParseSampling(a.sampling, "--sampling", 0, 1);
+  } catch (const InputError& error) {
+    throw OptionError("--sampling: " + error.message());
+  }
   const MeasurementLog log = ConstructData(truck.params, options);
   WriteLog(a.out, log, DescribeRun(a, truck));
 }
@@ -127,6 +149,20 @@ void AddConstructCommand(CLI::App& app) {
                    "driver kinds: hard (a real limit) or smooth ((4.17), a = 5e-6 1/W: the "
                    "MHE's own model) (default: hard for driver1, smooth for driver2, Fig. 6.19)")
       ->check(CLI::IsMember({"hard", "smooth"}));
+  command
+      ->add_option("--stops", arguments->stops,
+                   "rich, poor: stops in the log (brake to 0, stand, launch; issue 21)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  command->add_option("--stop-duration", arguments->stop_duration, "how long each stop stands [s]")
+      ->check(CLI::Range(1e-3, 1e5))
+      ->capture_default_str();
+  command
+      ->add_option("--sampling", arguments->sampling,
+                   "rich, poor: how the log samples the drive, as its '# sampling:' line "
+                   "(docs/formats.md): 'v=instant, s=instant' or VECTO's 'v=step_mean, "
+                   "s=step_end'")
+      ->capture_default_str();
   command->add_option("--out", arguments->out, "the measurement log to write (CSV)")->required();
   command->callback([arguments] { Run(*arguments); });
 }

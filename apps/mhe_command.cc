@@ -373,7 +373,7 @@ nlohmann::json WindowObject(const Setup& setup, const SolveWindowArguments& a,
 MheWindow MakeCommandWindow(const Setup& setup, const SolveWindowArguments& a) {
   if (a.start < 0) throw OptionError("--start must be non-negative");
   MheWindow window(setup.truck.params, setup.estimated, a.horizon, setup.log.dt(), setup.sigma);
-  window.SetMeasurements(setup.log, static_cast<std::size_t>(a.start));
+  window.SetMeasurements(ModelSamples(setup.log), static_cast<std::size_t>(a.start));
   window.SetArrival(ArrivalCost::OnParameters(setup.initial, setup.arrival_weight));
   return window;
 }

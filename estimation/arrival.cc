@@ -50,7 +50,7 @@ bool UpdatedArrival(const MheWindow& window, const MheVariables& z, ArrivalCost*
   for (int j = 0; j < np; ++j) rho[j] = Jet(z.rho(j), 2 + j);
   const models::TruckState<Jet> x0(Jet(z.x[0](0), 0), Jet(z.x[0](1), 1));
   const models::TruckState<Jet> x1 =
-      window.Transition<Jet>(x0, Jet(z.u[0](0), nx), Jet(z.u[0](1), nx + 1), rho);
+      window.StageTransition<Jet>(0, x0, Jet(z.u[0](0), nx), Jet(z.u[0](1), nx + 1), rho);
   MapMatrix M = MapMatrix::Zero(nx, nw);
   AugmentedVector f_bar(nx);
   for (int i = 0; i < 2; ++i) {

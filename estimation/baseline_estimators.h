@@ -156,9 +156,11 @@ class ExtendedKalmanFilter {
   ExtendedKalmanFilter(const models::TruckParams& truck, double dt, const KalmanOptions& options);
   // ξ̂_0 = (y_0, ρ̄), P_0 as above.
   void Reset(const Eigen::Vector2d& first_measurement);
-  // Predicts with the measured input u^m = (τ, θ) and updates with y = (s, v) of the next row.
-  // Returns false (state unchanged) if a value is not finite or the innovation is singular.
-  bool Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement);
+  // Predicts with the measured input u^m = (τ, θ) over a step of which the truck rolls the
+  // fraction `rolling` (2.4s; 0: it stands, the prediction keeps the state and learns nothing of
+  // ρ) and updates with y = (s, v) of the next row. Returns false (state unchanged) if a value is
+  // not finite or the innovation is singular.
+  bool Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement, double rolling = 1.0);
   // Sets ρ̂ and its covariance block (a restart after a failed step keeps them).
   void SetParameters(const ParameterVector& rho, const ParameterMatrix& covariance);
 

@@ -49,10 +49,11 @@ bool BatchOptions::IsValid(std::string* why) const {
   return solver_options.IsValid(why);
 }
 
-MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
+MheResult RunBatch(const MeasurementLog& data, const models::TruckParams& truck,
                    const BatchOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
   if (log.rows() < 2) {
     throw InputError(log.source(), 0, 0,
                      "the log has " + std::to_string(log.rows()) + " samples; batch needs 2");

@@ -8,9 +8,12 @@
 
 namespace longhaul {
 
-InnovationCheck CheckInnovations(const MeasurementLog& log, const models::TruckParams& truck,
+InnovationCheck CheckInnovations(const MeasurementLog& data, const models::TruckParams& truck,
                                  const NoiseDeviations& sigma) {
   InnovationCheck check;
+  if (data.rows() < 2) return check;
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
+  const std::vector<double>& rolling = log.Column(kRollingFractionColumn);
   const std::vector<double>& t = log.Column("t");
   const std::vector<double>& s = log.Column("s");
   const std::vector<double>& v = log.Column("v");
@@ -23,8 +26,8 @@ InnovationCheck CheckInnovations(const MeasurementLog& log, const models::TruckP
   for (std::size_t k = 0; k + 1 < log.rows(); ++k) {
     const double dt = t[k + 1] - t[k];
     if (!(dt > 0.0)) continue;
-    const Jet f =
-        models::TruckAcceleration(jet_truck, Jet(v[k], 0), Jet(tau[k], 1), Jet(theta[k], 2));
+    const Jet f = rolling[k] * models::TruckAcceleration(jet_truck, Jet(v[k], 0), Jet(tau[k], 1),
+                                                         Jet(theta[k], 2));
     const double e_s = s[k + 1] - s[k] - dt * v[k];
     const double e_v = v[k + 1] - v[k] - dt * f.a;
     const double var_s = 2.0 * sigma.s * sigma.s + dt * dt * sigma.v * sigma.v;

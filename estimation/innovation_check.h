@@ -7,8 +7,10 @@
 // innovations of sample k are
 //
 //   e_s = s̃_{k+1} − s̃_k − Δt_k ṽ_k
-//   e_v = ṽ_{k+1} − ṽ_k − Δt_k f(ṽ_k, τ̃_k, θ̃_k; ρ̂)          f = v̇ of (2.4)
+//   e_v = ṽ_{k+1} − ṽ_k − Δt_k f(ṽ_k, τ̃_k, θ̃_k; ρ̂)          f = v̇ of (2.4s)
 //
+// on the log in the model's sampling (problems/model_sampling.h: a log of step means is read at
+// the steps' middles, and f is φ_k times (2.4)'s, 0 where the truck stands).
 // where ˜ marks a measured value (true value plus white noise of Table 6.3's kind). To first
 // order in the noise, and with the model's own error (discretization, ρ̂ − ρ) left out:
 //
@@ -29,6 +31,7 @@
 #include "formats/measurement_log.h"
 #include "models/truck.h"
 #include "problems/measurement_noise.h"
+#include "problems/model_sampling.h"
 
 namespace longhaul {
 

@@ -111,6 +111,7 @@ MheResult RunFilter(const MeasurementLog& log, const std::vector<TruckParameter>
   const auto& v = log.Column("v");
   const auto& tau = log.Column("tau");
   const auto& theta = log.Column("theta");
+  const auto& rolling = log.Column(kRollingFractionColumn);
   const int np = static_cast<int>(estimated.size());
   MheResult result;
   result.samples.reserve(log.rows() - 1);
@@ -118,7 +119,7 @@ MheResult RunFilter(const MeasurementLog& log, const std::vector<TruckParameter>
   filter.Reset({s[0], v[0]});
   for (std::size_t k = 0; k + 1 < log.rows(); ++k) {
     const auto begin = Clock::now();
-    const bool ok = filter.Step({tau[k], theta[k]}, {s[k + 1], v[k + 1]});
+    const bool ok = filter.Step({tau[k], theta[k]}, {s[k + 1], v[k + 1]}, rolling[k]);
     const double step_us = std::chrono::duration<double, std::micro>(Clock::now() - begin).count();
     if (!ok) {
       ++result.failed_steps;
@@ -201,9 +202,10 @@ class UnscentedKalmanFilter {
     covariance_.bottomRightCorner(np, np) = parameters;
   }
 
-  bool Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement) {
+  bool Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement, double rolling) {
     const int np = window_.num_parameters();
     const int n = 2 + np;
+    rolling_ = rolling;
     // The augmented mean (ξ̂, 0) and covariance blockdiag(P, Σ_u).
     UnscentedMatrix joint = UnscentedMatrix::Zero(size_, size_);
     joint.topLeftCorner(n, n) = covariance_;
@@ -250,7 +252,7 @@ class UnscentedKalmanFilter {
                             const Eigen::Vector2d& input) const {
     const int np = window_.num_parameters();
     const models::TruckState<double> next = window_.Transition<double>(
-        xi.head<2>(), input(0) - noise(0), input(1) - noise(1), xi.data() + 2);
+        xi.head<2>(), input(0) - noise(0), input(1) - noise(1), xi.data() + 2, rolling_);
     AugmentedVector out(2 + np);
     out << next, xi.tail(np);
     return out;
@@ -264,6 +266,7 @@ class UnscentedKalmanFilter {
   double mean_weight_0_ = 0.0;
   double covariance_weight_0_ = 0.0;
   double weight_ = 0.0;
+  double rolling_ = 1.0;  // φ of the step being taken (2.4s)
   AugmentedMatrix process_parameter_;
   AugmentedVector state_;
   AugmentedMatrix covariance_;
@@ -281,7 +284,9 @@ struct EkfAdapter {
     filter.Reset(y);
     filter.SetParameters(rho, parameters);
   }
-  bool Step(const Eigen::Vector2d& u, const Eigen::Vector2d& y) { return filter.Step(u, y); }
+  bool Step(const Eigen::Vector2d& u, const Eigen::Vector2d& y, double rolling) {
+    return filter.Step(u, y, rolling);
+  }
   const AugmentedVector& state() const { return filter.state(); }
   const AugmentedMatrix& covariance() const { return filter.covariance(); }
 };
@@ -316,14 +321,15 @@ void ExtendedKalmanFilter::SetParameters(const ParameterVector& rho,
   covariance_.bottomRightCorner(np, np) = covariance;
 }
 
-bool ExtendedKalmanFilter::Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement) {
+bool ExtendedKalmanFilter::Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement,
+                                double rolling) {
   const int np = window_.num_parameters();
   const int n = 2 + np;
   Jet rho[kMaxEstimated];
   for (int j = 0; j < np; ++j) rho[j] = Jet(state_(2 + j), 4 + j);
   const models::TruckState<Jet> x(Jet(state_(0), 0), Jet(state_(1), 1));
   const models::TruckState<Jet> next =
-      window_.Transition<Jet>(x, Jet(input(0), 2), Jet(input(1), 3), rho);
+      window_.Transition<Jet>(x, Jet(input(0), 2), Jet(input(1), 3), rho, rolling);
   // Φ = [∂F/∂x ∂F/∂ρ; 0 I], Γ = [∂F/∂u; 0].
   AugmentedMatrix phi = AugmentedMatrix::Identity(n, n);
   Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxAugmented, 2> gamma =
@@ -354,9 +360,10 @@ MheResult RunEkf(const MeasurementLog& log, const models::TruckParams& truck,
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
   ValidateLog(log, 2);
-  ExtendedKalmanFilter filter(truck, log.dt(), options);
+  const MeasurementLog samples = ModelSamples(log);
+  ExtendedKalmanFilter filter(truck, samples.dt(), options);
   EkfAdapter adapter{filter, filter.num_parameters()};
-  return RunFilter(log, options.estimated, adapter, "EKF");
+  return RunFilter(samples, options.estimated, adapter, "EKF");
 }
 
 MheResult RunUkf(const MeasurementLog& log, const models::TruckParams& truck,
@@ -364,8 +371,9 @@ MheResult RunUkf(const MeasurementLog& log, const models::TruckParams& truck,
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
   ValidateLog(log, 2);
-  UnscentedKalmanFilter filter(truck, log.dt(), options);
-  return RunFilter(log, options.estimated, filter, "UKF");
+  const MeasurementLog samples = ModelSamples(log);
+  UnscentedKalmanFilter filter(truck, samples.dt(), options);
+  return RunFilter(samples, options.estimated, filter, "UKF");
 }
 
 }  // namespace longhaul

@@ -21,7 +21,8 @@ void Shift(const MheWindow& window, const MeasurementLog& log, std::size_t new_l
   for (int k = 0; k < n; ++k) z->x[k] = z->x[k + 1];
   for (int k = 0; k + 1 < n; ++k) z->u[k] = z->u[k + 1];
   z->u[n - 1] = {log.Column("tau")[new_last_input_row], log.Column("theta")[new_last_input_row]};
-  z->x[n] = window.Transition<double>(z->x[n - 1], z->u[n - 1](0), z->u[n - 1](1), z->rho.data());
+  z->x[n] = window.StageTransition<double>(n - 1, z->x[n - 1], z->u[n - 1](0), z->u[n - 1](1),
+                                           z->rho.data());
 }
 
 }  // namespace
@@ -107,11 +108,12 @@ ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckPa
   return values;
 }
 
-MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
+MheResult RunMhe(const MeasurementLog& data, const models::TruckParams& truck,
                  const MheOptions& options,
                  const std::function<void(std::size_t, std::size_t)>& progress) {
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
   const std::size_t n = static_cast<std::size_t>(options.horizon);
   if (log.rows() <= n) {
     throw InputError(log.source(), 0, 0,

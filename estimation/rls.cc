@@ -114,10 +114,11 @@ bool RlsOptions::IsValid(std::string* why) const {
   return true;
 }
 
-MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
+MheResult RunRls(const MeasurementLog& data, const models::TruckParams& truck,
                  const RlsOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
   const std::size_t window = static_cast<std::size_t>(options.window);
   if (log.rows() < window + 1) {
     throw InputError(log.source(), 0, 0,
@@ -134,6 +135,7 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
   const auto& v = log.Column("v");
   const auto& tau = log.Column("tau");
   const auto& theta = log.Column("theta");
+  const auto& rolling = log.Column(kRollingFractionColumn);
 
   // The truck whose acceleration gives the regression's left side: the estimated contributions
   // removed (C_roll → 0; CdAf → 0 if estimated; W → 0 if estimated, leaving CdAf·½ρ_a v²).
@@ -145,8 +147,8 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
                         2.0 * Resistance(truck, 0, 1, 0, 0, 0)) /
                        2.0 / (Resistance(truck, 1, 0, 0, 0, 0) - Resistance(truck, 0, 0, 0, 0, 0));
 
-  // The per-transition left side and regressors.
-  auto row = [&](std::size_t j, double* y, double* phi) {
+  // The per-transition left side and regressors of a rolling truck.
+  auto row_unscaled = [&](std::size_t j, double* y, double* phi) {
     *y = mass * models::TruckAcceleration(known, v[j], tau[j], theta[j]);
     const double g0 = Resistance(truck, 0, 0, 0, v[j], theta[j]);
     const double w = layout.rho_w >= 0 ? 0.0 : truck.W;
@@ -163,6 +165,12 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
                                  2.0 -
                              Resistance(truck, 0, 1, 0, v[j], theta[j]);
     }
+  };  // The per-transition left side and regressors, both times the transition's rolling fraction
+  // φ_j (2.4s: M (v_{j+1} − v_j)/Δt = φ_j (τ_j/r − R_j)), so a standing transition adds nothing.
+  auto row = [&](std::size_t j, double* y, double* phi) {
+    row_unscaled(j, y, phi);
+    *y *= rolling[j];
+    for (int i = 0; i < nb; ++i) phi[i] *= rolling[j];
   };
 
   // σ_e² of a row: the speed difference, and the τ and θ noise averaged over L transitions.

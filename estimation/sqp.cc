@@ -168,7 +168,8 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
         double defects = 0.0;
         for (int k = 0; k < horizon_; ++k) {
           defects +=
-              (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) - v.x[k + 1])
+              (window.StageTransition<double>(k, v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) -
+               v.x[k + 1])
                   .lpNorm<1>();
         }
         return 0.5 * window.Objective(v) + merit_penalty_ * defects;

@@ -15,6 +15,19 @@
 //   (5.2)  dv/ds = (p / v − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
 //              / ((m + J_wheel / r_wheel²) v)
 //
+// Standstill (issue 21): (2.4) describes a rolling truck. A truck that stands is held by its
+// brakes, which supply whatever force keeps it standing (up to their capacity, which a log does
+// not tell), so neither the rolling resistance nor any other force moves it. Over a time step of
+// which the truck rolls the fraction φ ∈ [0, 1] (0: it stands throughout, 1: it rolls
+// throughout), the speed changes by φ times the rolling truck's change:
+//   (2.4s) ṡ = v,  v̇ = φ·(τ / r_wheel − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
+//                       / (m + J_wheel / r_wheel²)
+// φ is a property of the data (problems/model_sampling.h derives it from the measured speeds
+// with kStandstillSpeed, or reads it from the log), never of the estimated state: it is not
+// differentiated, the model stays smooth in every variable that is, and its Jacobians are φ times
+// those of (2.4). A step that stands (φ = 0) has v̇ = 0 whatever ρ: it carries no information on
+// the resistances, in any estimator.
+//
 // Units: SI. s [m], v [m/s], τ [Nm], p [W], θ [rad] (positive uphill), W [m/s].
 // Every function is templated on the scalar so that the same code serves double, ceres::Jet
 // (autodiff) and any other scalar with the usual arithmetic and cos/sin/sqrt overloads.
@@ -64,6 +77,11 @@ inline constexpr double kTable61DragCoeff = 0.53;  // C_d [-]
 template <typename T>
 using TruckState = Eigen::Matrix<T, 2, 1>;
 
+// The speed at or below which a measured truck stands [m/s]: 0.36 km/h, below any rolling speed
+// a drive log holds outside a stop (VECTO writes exactly 0 at its stops and ≥ 0.5 m/s in the
+// first second of a launch), and well above a speed sensor's resolution at rest.
+inline constexpr double kStandstillSpeed = 0.1;
+
 // m + J_wheel / r_wheel²: the mass with the wheel's rotating inertia lumped in [kg].
 template <typename T>
 T EquivalentMass(const BasicTruckParams<T>& p) {
@@ -109,6 +127,16 @@ TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x
   TruckState<T> xdot;
   xdot(0) = x(1);
   xdot(1) = TruckAcceleration(p, x(1), tau, theta);
+  return xdot;
+}
+
+// (2.4s): ẋ = (v, φ·v̇) over a step of which the truck rolls the fraction `rolling` = φ.
+template <typename T>
+TruckState<T> TruckDynamicsRolling(const BasicTruckParams<T>& p, const TruckState<T>& x,
+                                   const T& tau, const T& theta, double rolling) {
+  TruckState<T> xdot;
+  xdot(0) = x(1);
+  xdot(1) = T(rolling) * TruckAcceleration(p, x(1), tau, theta);
   return xdot;
 }
 

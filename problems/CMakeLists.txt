@@ -7,6 +7,7 @@ add_library(longhaul_problems
   driver_mhe_window.cc
   plant.cc
   mhe_window.cc
+  model_sampling.cc
   truck_parameters.cc
   vecto_comparison.cc
 )

@@ -14,6 +14,23 @@
 //  - poor: constant slope θ = 0.01 rad and constant torque, the steady-state torque of 22 m/s, so
 //    that the truth stays at 22 m/s (Fig. 6.7).
 // Columns: t,s,v,tau,theta (measured) and s_true,v_true,tau_true,theta_true.
+//
+// Stops (issue 21, `stops` > 0): the log holds that many stops, the i-th standing from
+// duration·(i+1)/(stops+1) − stop_duration/2 on. Before it the truck brakes from its speed v_b at
+// a constant deceleration near kStopDeceleration, chosen so that the speed reaches 0 exactly at
+// a sample (v_b / (a Δt) whole steps; the torque that gives it is r·(F_r + F_a + m g sin θ − M a)
+// of the step's start); it stands for stop_duration (v = 0, τ = 0: the brakes hold it; (2.4s)
+// with φ = 0); then it launches at kStopDeceleration until it reaches the kind's set speed and
+// drives on as before. The measured speed of a standing truck is 0 (a wheel-speed sensor reads 0
+// at rest; Table 6.3's speed noise is that of a moving truck); s, τ, θ keep their noise.
+//
+// Sampling (issue 21, `sampling`): v=instant, s=instant is the form above. v=step_mean writes the
+// log as VECTO does (formats/measurement_log.h): each row k is the step [t_k − Δt/2, t_k + Δt/2]
+// with its input τ_k, θ_k (the kind's inputs at t_k and the speed at the step's start) held over
+// it; the truth is integrated over the step by kSubsteps sub-steps of constant acceleration (the
+// speed by forward Euler, the distance exact for it, as VECTO integrates a step), v is the step's
+// mean speed (the distance over the step by Δt), s the position at the step's end (or start),
+// and the log carries the `# sampling:` line. The truth columns are in the same sampling.
 #pragma once
 
 #include <cstdint>
@@ -29,15 +46,25 @@ enum class ConstructedKind { kRich, kPoor };
 
 struct ConstructOptions {
   ConstructedKind kind = ConstructedKind::kRich;  // which inputs
-  double duration = 600.0;  // length of the log [s]; rows = round(duration/dt) + 1
-  double dt = 0.1;          // sample step [s]
-  std::uint64_t seed = 1;   // seed of the noise; the same seed gives the same log, bit for bit
-  bool add_noise = true;    // false: the measured columns equal the truth
-  NoiseDeviations noise;    // Table 6.3 deviations
+  double duration = 600.0;      // length of the log [s]; rows = round(duration/dt) + 1
+  double dt = 0.1;              // sample step [s]
+  std::uint64_t seed = 1;       // seed of the noise; the same seed gives the same log, bit for bit
+  bool add_noise = true;        // false: the measured columns equal the truth
+  NoiseDeviations noise;        // Table 6.3 deviations
+  int stops = 0;                // stops in the log (see above)
+  double stop_duration = 30.0;  // how long each stop stands [s]
+  LogSampling sampling;         // how the log is sampled (see above); v=instant, s=instant default
 
   // False, with the reason in *why, if a field is out of range.
   bool IsValid(std::string* why) const;
 };
+
+// The stops' braking and launching acceleration [m/s²] (a gentle stop: VECTO's deceleration
+// limit for the 40 t truck is 0.5 m/s² as well).
+inline constexpr double kStopDeceleration = 0.5;
+// Sub-steps per step of a step_mean log's truth: the Euler truth within a step is then exact to
+// (Δt/20)·|∂v̇/∂v| ≈ 3e-5 relative per step, far below the noise.
+inline constexpr int kSubsteps = 20;
 
 // The poor data's operating point.
 inline constexpr double kPoorSpeed = 22.0;  // [m/s]

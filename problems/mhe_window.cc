@@ -33,6 +33,7 @@ MheWindow::MheWindow(const models::TruckParams& truck, std::vector<TruckParamete
   }
   measured_states_.assign(horizon_ + 1, Eigen::Vector2d::Zero());
   measured_inputs_.assign(horizon_, Eigen::Vector2d::Zero());
+  rolling_.assign(horizon_, 1.0);
   arrival_ = ArrivalCost::OnParameters(TruckValues(), ParameterVector::Zero(num_parameters()));
 }
 
@@ -57,23 +58,42 @@ void MheWindow::SetMeasurements(const MeasurementLog& log, std::size_t start) {
                          std::to_string(log.rows() == 0 ? 0 : log.rows() - 1) +
                          " (use a shorter --horizon or an earlier --start)");
   }
+  if (log.sampling().speed != SpeedSampling::kInstant) {
+    throw InputError(log.source(), 0, 0,
+                     "the log's samples are step means (" + FormatSampling(log.sampling()) +
+                         "); the window reads it through ModelSamples (problems/model_sampling.h)");
+  }
   const auto& s = log.Column("s");
   const auto& v = log.Column("v");
   const auto& tau = log.Column("tau");
   const auto& theta = log.Column("theta");
+  const std::vector<double>* rolling =
+      log.Has(kRollingFractionColumn) ? &log.Column(kRollingFractionColumn) : nullptr;
   for (int k = 0; k <= horizon_; ++k) {
     measured_states_[k] = {s[start + k], v[start + k]};
-    if (k < horizon_) measured_inputs_[k] = {tau[start + k], theta[start + k]};
+    if (k < horizon_) {
+      measured_inputs_[k] = {tau[start + k], theta[start + k]};
+      rolling_[k] = rolling != nullptr
+                        ? (*rolling)[start + k]
+                        : RollingFraction(v[start + k], v[start + k + 1], models::kStandstillSpeed);
+    }
   }
 }
 
 void MheWindow::SetMeasurements(const std::vector<Eigen::Vector2d>& states,
-                                const std::vector<Eigen::Vector2d>& inputs) {
-  if (states.size() != measured_states_.size() || inputs.size() != measured_inputs_.size()) {
+                                const std::vector<Eigen::Vector2d>& inputs,
+                                const std::vector<double>& rolling) {
+  if (states.size() != measured_states_.size() || inputs.size() != measured_inputs_.size() ||
+      (!rolling.empty() && rolling.size() != rolling_.size())) {
     throw std::invalid_argument("MheWindow::SetMeasurements: sizes do not match the horizon");
   }
   measured_states_ = states;
   measured_inputs_ = inputs;
+  if (rolling.empty()) {
+    rolling_.assign(rolling_.size(), 1.0);
+  } else {
+    rolling_ = rolling;
+  }
 }
 
 void MheWindow::SetArrival(const ArrivalCost& arrival) {
@@ -108,10 +128,12 @@ double MheWindow::MaxDefect(const MheVariables& z) const {
   double worst = 0.0;
   const models::TruckParams truck = TruckWith<double>(z.rho.data());
   for (int k = 0; k < horizon_; ++k) {
-    // F of Transition (x + Δt·(v, v̇)) with the slope's sine and cosine of models::SlopeSinCos.
+    // F_k of StageTransition (x + Δt·(v, φ_k v̇)) with the slope's sine and cosine of
+    // models::SlopeSinCos.
     const double v = z.x[k](1);
     const models::SinCos<double> slope = models::SlopeSinCos(z.u[k](1));
-    const double a = models::TruckAccelerationOnSlope(truck, v, z.u[k](0), slope.cos, slope.sin);
+    const double a =
+        rolling_[k] * models::TruckAccelerationOnSlope(truck, v, z.u[k](0), slope.cos, slope.sin);
     worst = std::max({worst, std::abs((z.x[k](0) + dt_ * v) - z.x[k + 1](0)),
                       std::abs((v + dt_ * a) - z.x[k + 1](1))});
   }
@@ -134,10 +156,19 @@ void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
   }
   for (int k = 0; k < horizon_; ++k) {
     const double v = z.x[k](1);
-    const models::TruckAccelerationPartials<double> a =
+    // (2.4s): v̇ and its partials scale with the stage's rolling fraction φ_k.
+    const double phi = rolling_[k];
+    models::TruckAccelerationPartials<double> a =
         models::TruckAccelerationWithPartials(truck, v, z.u[k](0), z.u[k](1));
+    a.value *= phi;
+    a.d_v *= phi;
+    a.d_tau *= phi;
+    a.d_theta *= phi;
+    a.d_C_roll *= phi;
+    a.d_CdAf *= phi;
+    a.d_W *= phi;
     StageLinearization& stage = qp->dynamics[k];
-    // F = x + Δt·(v, v̇) (EulerStep of TruckDynamics, as Transition): A = I + Δt ∂(v, v̇)/∂x, …
+    // F = x + Δt·(v, φ v̇) (EulerStep of TruckDynamicsRolling, as StageTransition): A = I + …
     stage.A(0, 0) = 1.0;
     stage.A(0, 1) = dt_;
     stage.A(1, 0) = 0.0;

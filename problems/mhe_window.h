@@ -6,8 +6,11 @@
 // (3.16); here ρ is stored once, which is the same problem). The parameters not estimated stay at
 // the truck file's values.
 //
-//   Dynamics (3.16), forward Euler (2.5) of (2.4) with the log's step Δt:
-//     x_{k+1} = F(x_k, u_k, ρ) = x_k + Δt·f(x_k, τ_k, θ_k; ρ)
+//   Dynamics (3.16), forward Euler (2.5) of (2.4s) with the log's step Δt:
+//     x_{k+1} = F_k(x_k, u_k, ρ) = x_k + Δt·f(x_k, τ_k, θ_k; ρ, φ_k)
+//   with φ_k the fraction of step k during which the truck rolls (models/truck.h, issue 21: 0
+//   where it stands, so that F_k = (s_k + Δt v_k, v_k) carries nothing of ρ), from the log's
+//   rolling_fraction column or, without one, the standstill rule (problems/model_sampling.h).
 //   Objective (3.13), exactly:
 //     J(z) = Σ_{k<N} [(s_k−s^m_k)²/σ_s² + (v_k−v^m_k)²/σ_v² + (τ_k−τ^m_k)²/σ_τ² +
 //     (θ_k−θ^m_k)²/σ_θ²]
@@ -33,6 +36,7 @@
 #include "models/integrators.h"
 #include "models/truck.h"
 #include "problems/measurement_noise.h"
+#include "problems/model_sampling.h"
 #include "problems/truck_parameters.h"
 
 namespace longhaul {
@@ -93,24 +97,34 @@ class MheWindow {
   MheWindow(const models::TruckParams& truck, std::vector<TruckParameter> estimated, int horizon,
             double dt, const NoiseDeviations& sigma);
 
-  // Copies rows start..start+N of the log's t,s,v,tau,theta as the measurements. Throws
-  // InputError if the window runs past the log's end. Allocates nothing.
+  // Copies rows start..start+N of the log's t,s,v,tau,theta as the measurements, and φ_k from its
+  // rolling_fraction column (or the standstill rule on v). Throws InputError if the window runs
+  // past the log's end or the log is not in the model's sampling (v=instant: a log of step means
+  // goes through ModelSamples first). Allocates nothing.
   void SetMeasurements(const MeasurementLog& log, std::size_t start);
-  // The same from vectors (tests, constructed windows): x^m for k = 0..N, u^m for k = 0..N−1.
+  // The same from vectors (tests, constructed windows): x^m for k = 0..N, u^m for k = 0..N−1,
+  // and φ_k for k = 0..N−1 (empty: rolling throughout, φ_k = 1).
   void SetMeasurements(const std::vector<Eigen::Vector2d>& states,
-                       const std::vector<Eigen::Vector2d>& inputs);
+                       const std::vector<Eigen::Vector2d>& inputs,
+                       const std::vector<double>& rolling = {});
   void SetArrival(const ArrivalCost& arrival);
 
-  // F of (3.16): one forward Euler step (2.5) of (2.4) with the parameters ρ (array of
-  // num_parameters() values) substituted into the truck's.
+  // F_k of (3.16): one forward Euler step (2.5) of (2.4s) with the parameters ρ (array of
+  // num_parameters() values) substituted into the truck's and stage k's rolling fraction φ_k.
+  template <typename T>
+  models::TruckState<T> StageTransition(int k, const models::TruckState<T>& x, const T& tau,
+                                        const T& theta, const T* rho) const {
+    return Transition(TruckWith(rho), x, tau, theta, rolling_[k]);
+  }
+  // The same step for a given rolling fraction (the filters, which hold one stage).
   template <typename T>
   models::TruckState<T> Transition(const models::TruckState<T>& x, const T& tau, const T& theta,
-                                   const T* rho) const {
-    return Transition(TruckWith(rho), x, tau, theta);
+                                   const T* rho, double rolling) const {
+    return Transition(TruckWith(rho), x, tau, theta, rolling);
   }
   // The truck's parameters in the scalar T with the estimated ones replaced by ρ, and F with
-  // them: Transition(x, τ, θ, ρ) = Transition(TruckWith(ρ), x, τ, θ), the cast done once for
-  // many stages.
+  // them: Transition(x, τ, θ, ρ, φ) = Transition(TruckWith(ρ), x, τ, θ, φ), the cast done once
+  // for many stages.
   template <typename T>
   models::BasicTruckParams<T> TruckWith(const T* rho) const {
     models::BasicTruckParams<T> truck = truck_.Cast<T>();
@@ -119,11 +133,11 @@ class MheWindow {
   }
   template <typename T>
   models::TruckState<T> Transition(const models::BasicTruckParams<T>& truck,
-                                   const models::TruckState<T>& x, const T& tau,
-                                   const T& theta) const {
+                                   const models::TruckState<T>& x, const T& tau, const T& theta,
+                                   double rolling) const {
     return models::EulerStep(
         [&](double, const models::TruckState<T>& state) {
-          return models::TruckDynamics(truck, state, tau, theta);
+          return models::TruckDynamicsRolling(truck, state, tau, theta, rolling);
         },
         x, dt_);
   }
@@ -151,6 +165,8 @@ class MheWindow {
   const ArrivalCost& arrival() const { return arrival_; }
   const Eigen::Vector2d& measured_state(int k) const { return measured_states_[k]; }
   const Eigen::Vector2d& measured_input(int k) const { return measured_inputs_[k]; }
+  // φ_k of stage k, k = 0..N−1.
+  double rolling(int k) const { return rolling_[k]; }
   Eigen::Vector2d state_weight() const;
   Eigen::Vector2d input_weight() const;
   // The truck's current values of the estimated parameters.
@@ -164,6 +180,7 @@ class MheWindow {
   NoiseDeviations sigma_;
   std::vector<Eigen::Vector2d> measured_states_;
   std::vector<Eigen::Vector2d> measured_inputs_;
+  std::vector<double> rolling_;  // φ_k, k = 0..N−1
   ArrivalCost arrival_;
 
   // Linearize() with n_ρ = Np known at compile time.

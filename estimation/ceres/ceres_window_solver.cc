@@ -63,9 +63,9 @@ CeresWindowSolver::CeresWindowSolver(int horizon, int num_parameters, const Cere
                                  p.states[k].data());
     }
     for (int k = 0; k < horizon; ++k) {
-      p.problem.AddResidualBlock(internal::MakeDefectResidual(&p.context, num_parameters).release(),
-                                 nullptr, p.states[k].data(), p.inputs[k].data(), rho,
-                                 p.states[k + 1].data());
+      p.problem.AddResidualBlock(
+          internal::MakeDefectResidual(&p.context, k, num_parameters).release(), nullptr,
+          p.states[k].data(), p.inputs[k].data(), rho, p.states[k + 1].data());
     }
     p.solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     p.solver_options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;

@@ -54,14 +54,15 @@ struct ArrivalFunctor {
   }
 };
 
-// diag(1/σ_w) (x_{k+1} − F(x_k, u_k, ρ)).
+// diag(1/σ_w) (x_{k+1} − F_k(x_k, u_k, ρ)).
 struct DefectFunctor {
   const ResidualContext* context;
+  int k;
 
   template <typename T>
   bool operator()(const T* x, const T* u, const T* rho, const T* next, T* residual) const {
     const models::TruckState<T> predicted =
-        context->window->Transition<T>(models::TruckState<T>(x[0], x[1]), u[0], u[1], rho);
+        context->window->StageTransition<T>(k, models::TruckState<T>(x[0], x[1]), u[0], u[1], rho);
     for (int i = 0; i < 2; ++i) {
       residual[i] = T(context->defect_weight(i)) * (next[i] - predicted(i));
     }
@@ -85,7 +86,7 @@ struct TrajectoryFunctor {
       for (int i = 0; i < 2; ++i) residual[2 * k + i] = T(root(i)) * (x(i) - T(measured(i)));
       if (k == horizon) break;
       const T* u = blocks[2 + k];
-      x = window.Transition<T>(x, u[0], u[1], rho);
+      x = window.StageTransition<T>(k, x, u[0], u[1], rho);
     }
     return true;
   }
@@ -99,9 +100,9 @@ std::unique_ptr<ceres::CostFunction> Arrival(const ResidualContext* context) {
 }
 
 template <int kParameters>
-std::unique_ptr<ceres::CostFunction> Defect(const ResidualContext* context) {
+std::unique_ptr<ceres::CostFunction> Defect(const ResidualContext* context, int k) {
   return std::make_unique<ceres::AutoDiffCostFunction<DefectFunctor, 2, 2, 2, kParameters, 2>>(
-      new DefectFunctor{context});
+      new DefectFunctor{context, k});
 }
 
 }  // namespace
@@ -151,17 +152,17 @@ std::unique_ptr<ceres::CostFunction> MakeArrivalResidual(const ResidualContext* 
   return Arrival<3>(context);
 }
 
-std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context,
+std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context, int k,
                                                         int num_parameters) {
   switch (num_parameters) {
     case 1:
-      return Defect<1>(context);
+      return Defect<1>(context, k);
     case 2:
-      return Defect<2>(context);
+      return Defect<2>(context, k);
     default:
       break;
   }
-  return Defect<3>(context);
+  return Defect<3>(context, k);
 }
 
 std::unique_ptr<ceres::CostFunction> MakeTrajectoryResidual(const ResidualContext* context,
@@ -182,8 +183,8 @@ void SimulateStates(const MheWindow& window, const Eigen::Vector2d& x0,
   states->resize(inputs.size() + 1);
   (*states)[0] = x0;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
-    (*states)[k + 1] =
-        window.Transition<double>((*states)[k], inputs[k](0), inputs[k](1), rho.data());
+    (*states)[k + 1] = window.StageTransition<double>(static_cast<int>(k), (*states)[k],
+                                                      inputs[k](0), inputs[k](1), rho.data());
   }
 }
 

@@ -45,7 +45,8 @@ std::unique_ptr<ceres::CostFunction> MakeStateResidual(const ResidualContext* co
 std::unique_ptr<ceres::CostFunction> MakeInputResidual(const ResidualContext* context, int k);
 std::unique_ptr<ceres::CostFunction> MakeArrivalResidual(const ResidualContext* context,
                                                          int num_parameters);
-std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context,
+// Stage k's defect x_{k+1} − F_k(x_k, u_k, ρ), whitened.
+std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context, int k,
                                                         int num_parameters);
 std::unique_ptr<ceres::CostFunction> MakeTrajectoryResidual(const ResidualContext* context,
                                                             int horizon, int num_parameters);

@@ -212,8 +212,8 @@ bool WindowNlp::UpdateFirstOrder(const Number* x, bool new_x) {
     const double* w = x + state_index(k);  // (s, v, τ, θ, ρ) of stage k, contiguous
     FirstOrderJet jets[kMaxStage];
     for (int b = 0; b < ns; ++b) jets[b] = FirstOrderJet(w[b], b);
-    const models::TruckState<FirstOrderJet> next = window_->Transition<FirstOrderJet>(
-        models::TruckState<FirstOrderJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
+    const models::TruckState<FirstOrderJet> next = window_->StageTransition<FirstOrderJet>(
+        k, models::TruckState<FirstOrderJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
     for (int i = 0; i < 2; ++i) {
       predicted_[k](i) = next(i).a;
       jacobian_[k].row(i) = next(i).v.transpose();
@@ -232,8 +232,8 @@ bool WindowNlp::UpdateSecondOrder(const Number* x, bool new_x) {
     const double* w = x + state_index(k);
     HessianJet jets[kMaxStage];
     for (int b = 0; b < ns; ++b) jets[b] = HessianJet::Variable(w[b], b);
-    const models::TruckState<HessianJet> next = window_->Transition<HessianJet>(
-        models::TruckState<HessianJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
+    const models::TruckState<HessianJet> next = window_->StageTransition<HessianJet>(
+        k, models::TruckState<HessianJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
     for (int r = 0; r < kMaxStage; ++r) {
       for (int c = 0; c < kMaxStage; ++c) {
         hessian_s_[k](r, c) = next(0).v(r).v(c);
