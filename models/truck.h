@@ -118,6 +118,9 @@ TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x
 //   ∂v̇/∂v = −CdAf ρ_a (v − W) / M          ∂v̇/∂τ = 1 / (r_wheel M)
 //   ∂v̇/∂θ = m g (C_roll sin θ − cos θ) / M ∂v̇/∂C_roll = −m g cos θ / M
 //   ∂v̇/∂CdAf = −½ ρ_a (v − W)² / M         ∂v̇/∂W = CdAf ρ_a (v − W) / M
+//   ∂v̇/∂m = −(g (C_roll cos θ + sin θ) + v̇) / M   (m enters M and the gravity and rolling
+//           terms: ∂/∂m of N/M with N = τ/r − m g (C_roll cos θ + sin θ) − ½ CdAf ρ_a (v − W)²
+//           is (−g (C_roll cos θ + sin θ) M − N) / M², and N / M = v̇; issue 21)
 // The value is TruckAccelerationOnSlope's at SlopeSinCos(θ) (models/slope_trig.h: within one ulp
 // of the library's cos and sin, so the value is TruckAcceleration's to the rounding of the force
 // balance). The value and derivatives are checked against automatic differentiation of
@@ -131,6 +134,7 @@ struct TruckAccelerationPartials {
   T d_C_roll;  // [m/s²]
   T d_CdAf;    // [1/(m s²)]
   T d_W;       // [1/s]
+  T d_m;       // [m/(kg s²)]
 };
 
 template <typename T>
@@ -151,6 +155,7 @@ TruckAccelerationPartials<T> TruckAccelerationWithPartials(const BasicTruckParam
   out.d_C_roll = -p.m * p.g * cos_theta * inverse_mass;
   out.d_CdAf = T(-0.5) * p.rho_a * relative_air_speed * relative_air_speed * inverse_mass;
   out.d_W = air;
+  out.d_m = -(p.g * (p.C_roll * cos_theta + sin_theta) + out.value) * inverse_mass;
   return out;
 }
 

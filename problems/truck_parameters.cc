@@ -8,9 +8,6 @@
 namespace longhaul {
 namespace {
 
-constexpr TruckParameter kAll[] = {TruckParameter::kRollingResistance, TruckParameter::kDragArea,
-                                   TruckParameter::kWind};
-
 std::string Trim(std::string_view text) {
   const auto first = text.find_first_not_of(" \t");
   if (first == std::string_view::npos) return "";
@@ -40,6 +37,8 @@ std::string JoinAllowed(const std::vector<std::string>& names) {
 
 const char* ParameterName(TruckParameter parameter) {
   switch (parameter) {
+    case TruckParameter::kMass:
+      return "m";
     case TruckParameter::kRollingResistance:
       return "C_roll";
     case TruckParameter::kDragArea:
@@ -50,16 +49,21 @@ const char* ParameterName(TruckParameter parameter) {
   return "W";
 }
 
+std::vector<std::string> AllParameterNames() {
+  std::vector<std::string> names;
+  for (TruckParameter p : kAllTruckParameters) names.push_back(ParameterName(p));
+  return names;
+}
+
 std::vector<TruckParameter> ParseParameterList(std::string_view list) {
-  std::vector<std::string> allowed;
-  for (TruckParameter p : kAll) allowed.push_back(ParameterName(p));
+  const std::vector<std::string> allowed = AllParameterNames();
   if (Trim(list).empty()) {
     throw OptionError("--estimate is empty: name at least one of " + JoinAllowed(allowed));
   }
   std::vector<TruckParameter> parameters;
   for (const std::string& item : SplitCommas(list)) {
     bool found = false;
-    for (TruckParameter p : kAll) {
+    for (TruckParameter p : kAllTruckParameters) {
       if (item == ParameterName(p)) {
         for (TruckParameter q : parameters) {
           if (q == p) throw OptionError("--estimate names '" + item + "' twice");
