@@ -1,6 +1,7 @@
 // `longhaul construct`: constructed data of Section 6.1.
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,10 @@ struct ConstructArguments {
   std::string out;
   double speed_noise = -1.0;  // driver kinds; < 0: the kind's default
   std::string saturation;     // driver kinds; empty: the kind's default
+  // The truck's mass [kg] for the constructed data, a payload that differs from the truck file's
+  // m (issue 21); not given: the truck file's.
+  double mass = std::numeric_limits<double>::quiet_NaN();
+  bool mass_given = false;  // --mass was named (its value may be anything, NaN included)
 };
 
 std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFile& truck) {
@@ -33,7 +38,8 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
           FormatNumber(a.dt) + " --seed " + std::to_string(a.seed) + " --noise " + a.noise +
           (a.truck.empty() ? "" : " --truck " + a.truck) +
           (a.speed_noise >= 0.0 ? " --speed-noise " + FormatNumber(a.speed_noise) : "") +
-          (a.saturation.empty() ? "" : " --saturation " + a.saturation),
+          (a.saturation.empty() ? "" : " --saturation " + a.saturation) +
+          (a.mass_given ? " --mass " + FormatNumber(a.mass) : ""),
       "truth: truck model (2.4), forward Euler (2.5); m=" + FormatNumber(p.m) +
           " J_wheel=" + FormatNumber(p.J_wheel) + " r_wheel=" + FormatNumber(p.r_wheel) +
           " CdAf=" + FormatNumber(p.CdAf) + " C_roll=" + FormatNumber(p.C_roll) +
@@ -48,7 +54,17 @@ void Run(const ConstructArguments& a) {
                     " s (" + FormatNumber(a.duration / a.dt + 1.0, 3) + " rows)",
                 "use a larger --dt or a shorter --duration");
   }
-  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  if (a.mass_given && !(a.mass > 0.0 && std::isfinite(a.mass))) {
+    throw OptionError("--mass must be a positive, finite mass in kg, not " + FormatNumber(a.mass));
+  }
+  TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  std::string payload;
+  if (a.mass_given) {
+    payload = "payload: m=" + FormatNumber(a.mass) +
+              " kg, not the truck file's m=" + FormatNumber(truck.params.m) +
+              " kg (the truth line above has the mass used)";
+    truck.params.m = a.mass;
+  }
   if (a.kind == "driver1" || a.kind == "driver2") {
     const bool second = a.kind == "driver2";
     // Driver #2 is the Fig. 6.19 setup: the MHE's own model, speed noise 0.05 m/s.
@@ -86,7 +102,9 @@ void Run(const ConstructArguments& a) {
   options.seed = a.seed;
   options.add_noise = a.noise == "table63";
   const MeasurementLog log = ConstructData(truck.params, options);
-  WriteLog(a.out, log, DescribeRun(a, truck));
+  std::vector<std::string> description = DescribeRun(a, truck);
+  if (!payload.empty()) description.push_back(payload);
+  WriteLog(a.out, log, description);
 }
 
 }  // namespace
@@ -127,8 +145,15 @@ void AddConstructCommand(CLI::App& app) {
                    "driver kinds: hard (a real limit) or smooth ((4.17), a = 5e-6 1/W: the "
                    "MHE's own model) (default: hard for driver1, smooth for driver2, Fig. 6.19)")
       ->check(CLI::IsMember({"hard", "smooth"}));
+  CLI::Option* mass = command->add_option(
+      "--mass", arguments->mass,
+      "the truck's mass for the data [kg]: a payload other than the truck file's "
+      "m (the log's truth line records it)");
   command->add_option("--out", arguments->out, "the measurement log to write (CSV)")->required();
-  command->callback([arguments] { Run(*arguments); });
+  command->callback([arguments, mass] {
+    arguments->mass_given = mass->count() > 0;
+    Run(*arguments);
+  });
 }
 
 }  // namespace longhaul::apps

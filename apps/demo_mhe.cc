@@ -25,6 +25,8 @@ double InitialGuess(const models::TruckParams& truck, TruckParameter p) {
 
 const char* Unit(TruckParameter p) {
   switch (p) {
+    case TruckParameter::kMass:
+      return "[kg]";
     case TruckParameter::kRollingResistance:
       return "[-]";
     case TruckParameter::kDragArea:
@@ -37,7 +39,8 @@ const char* Unit(TruckParameter p) {
 
 // Writes t, the estimates, std_<name> and the truth of `result` as CSV.
 void WriteEstimates(const std::filesystem::path& path, const MheResult& result,
-                    const std::vector<TruckParameter>& estimated, const models::TruckParams& truck) {
+                    const std::vector<TruckParameter>& estimated,
+                    const models::TruckParams& truck) {
   MeasurementLog table;
   std::vector<double> t;
   for (const MheSample& s : result.samples) t.push_back(s.t);
@@ -59,8 +62,12 @@ void WriteEstimates(const std::filesystem::path& path, const MheResult& result,
 
 PlotSeries Band(const std::string& csv, const std::string& name, const std::string& title,
                 const std::string& color) {
-  PlotSeries band{csv, "t", "(column(\"" + name + "\")-column(\"std_" + name + "\"))", title,
-                  "filledcurves fs transparent solid 0.25 noborder", color};
+  PlotSeries band{csv,
+                  "t",
+                  "(column(\"" + name + "\")-column(\"std_" + name + "\"))",
+                  title,
+                  "filledcurves fs transparent solid 0.25 noborder",
+                  color};
   band.y2 = "(column(\"" + name + "\")+column(\"std_" + name + "\"))";
   return band;
 }
@@ -81,7 +88,8 @@ std::string DemoMhe(const DemoContext& context) {
     construct.seed = context.seed;
     const MeasurementLog log = ConstructData(truck, construct);
     PlotFigure figure;
-    figure.title = "Separate estimation on " + name + " data, N = 70, one RTI step per sample (cf. Fig. " +
+    figure.title = "Separate estimation on " + name +
+                   " data, N = 70, one RTI step per sample (cf. Fig. " +
                    (name == "rich" ? "6.2" : "6.8") + "); bands: ±1 reported σ";
     figure.xlabel = "time t [s]";
     for (TruckParameter p : kAll) {
@@ -95,8 +103,8 @@ std::string DemoMhe(const DemoContext& context) {
         options.arrival = mode;
         options.initial = ParameterVector::Constant(1, InitialGuess(truck, p));
         const MheResult result = RunMhe(log, truck, options);
-        const std::string csv = "mhe_" + name + "_" + ParameterName(p) + "_" +
-                                ArrivalModeName(mode) + ".csv";
+        const std::string csv =
+            "mhe_" + name + "_" + ParameterName(p) + "_" + ArrivalModeName(mode) + ".csv";
         WriteEstimates(context.out / csv, result, {p}, truck);
         const ErrorStatistics e = ErrorAgainstTruth(result, 0, ParameterField(truck, p));
         table << "| " << name << " | " << ParameterName(p) << " | "
@@ -133,7 +141,8 @@ std::string DemoMhe(const DemoContext& context) {
   const MheResult joint_result = RunMhe(rich, truck, joint);
   WriteEstimates(context.out / "mhe_rich_joint.csv", joint_result, joint.estimated, truck);
   PlotFigure figure;
-  figure.title = "Joint estimation of C_roll, CdAf and W on rich data, updated arrival (cf. Fig. 6.6)";
+  figure.title =
+      "Joint estimation of C_roll, CdAf and W on rich data, updated arrival (cf. Fig. 6.6)";
   figure.xlabel = "time t [s]";
   for (TruckParameter p : kAll) {
     const std::string n = ParameterName(p);

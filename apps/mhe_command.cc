@@ -72,7 +72,8 @@ void AddWindowOptions(CLI::App* command, WindowArguments* a) {
       ->required()
       ->check(CLI::ExistingFile);
   command
-      ->add_option("--estimate", a->estimate, "parameters to estimate, any subset of C_roll,CdAf,W")
+      ->add_option("--estimate", a->estimate,
+                   "parameters to estimate, any subset of m,C_roll,CdAf,W (m: the mass [kg])")
       ->capture_default_str();
   command->add_option("--truck", a->truck, "truck JSON (default: the Table 6.1 truck)")
       ->check(CLI::ExistingFile);
@@ -132,8 +133,7 @@ Setup Resolve(const WindowArguments& a) {
   const int np = static_cast<int>(setup.estimated.size());
   setup.truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   // --init: only estimated parameters.
-  std::vector<std::string> all = {"C_roll", "CdAf", "W"};
-  const auto init = ParseNamedValues(a.init, all, "--init");
+  const auto init = ParseNamedValues(a.init, AllParameterNames(), "--init");
   setup.initial.resize(np);
   for (int j = 0; j < np; ++j) {
     setup.initial(j) = ParameterField(setup.truck.params, setup.estimated[j]);
@@ -142,6 +142,9 @@ Setup Resolve(const WindowArguments& a) {
     bool found = false;
     for (int j = 0; j < np; ++j) {
       if (names[j] == name) {
+        if (setup.estimated[j] == TruckParameter::kMass && !(value > 0.0)) {
+          throw OptionError("--init: the mass m must be positive [kg], not " + FormatNumber(value));
+        }
         setup.initial(j) = value;
         found = true;
       }
@@ -263,8 +266,8 @@ ParameterVector PerParameter(const std::string& list, const std::vector<TruckPar
 void RunMheCommand(const MheArguments& a) {
   if (a.kkt == "dense" && a.horizon > 0) {
     // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
-    // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 3.
-    const double n = static_cast<double>(a.horizon) * (6.0 + 2.0 * 3.0) + 2.0;
+    // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 4.
+    const double n = static_cast<double>(a.horizon) * (6.0 + 2.0 * kMaxEstimated) + 2.0;
     CheckMemory(4.0 * n * n * 8.0, "--horizon " + std::to_string(a.horizon) + " with --kkt dense",
                 "use --kkt riccati or sparse (memory linear in N) or a shorter --horizon");
   }
@@ -311,9 +314,10 @@ void RunMheCommand(const MheArguments& a) {
 
 // One window solved by one back end, `repeat` times from the same initial guess.
 struct WindowResult {
-  SolverSummary summary;  // of the last solve
-  MheVariables solution;
-  ParameterVector deviation;    // σ from (3.33) at the solution (NaN if unavailable)
+  SolverSummary summary;        // of the last solve
+  MheVariables solution;        // in the window's units (m / kMassUnit)
+  ParameterVector estimate;     // the solution's ρ in physical units (kg for m)
+  ParameterVector deviation;    // σ from (3.33) at the solution (NaN if unavailable), physical
   double median_time_us = 0.0;  // over the solves
 };
 
@@ -342,6 +346,8 @@ WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
       covariance_solver.Covariance(window, result.solution, &covariance) == KktStatus::kOk) {
     result.deviation = covariance.diagonal().cwiseSqrt();
   }
+  result.estimate = ToPhysicalUnits(window.estimated(), result.solution.rho);
+  result.deviation = ToPhysicalUnits(window.estimated(), result.deviation);
   return result;
 }
 
@@ -349,7 +355,7 @@ WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
 nlohmann::json WindowObject(const Setup& setup, const SolveWindowArguments& a,
                             WindowSolverKind kind, const WindowResult& r) {
   const SolverSummary& s = r.summary;
-  return {{"estimates", NamedValues(setup.estimated, r.solution.rho)},
+  return {{"estimates", NamedValues(setup.estimated, r.estimate)},
           {"std", NamedValues(setup.estimated, r.deviation)},
           {"objective", s.final_cost},
           {"initial_objective", s.initial_cost},
@@ -374,7 +380,8 @@ MheWindow MakeCommandWindow(const Setup& setup, const SolveWindowArguments& a) {
   if (a.start < 0) throw OptionError("--start must be non-negative");
   MheWindow window(setup.truck.params, setup.estimated, a.horizon, setup.log.dt(), setup.sigma);
   window.SetMeasurements(setup.log, static_cast<std::size_t>(a.start));
-  window.SetArrival(ArrivalCost::OnParameters(setup.initial, setup.arrival_weight));
+  window.SetArrival(ArrivalCost::OnParameters(ToWindowUnits(setup.estimated, setup.initial),
+                                              setup.arrival_weight));
   return window;
 }
 

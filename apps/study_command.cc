@@ -194,7 +194,7 @@ std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest
     double relative = 0.0;
     for (int j = 0; j < np; ++j) {
       md << ' ' << FormatNumber(rmse_mean[j], 3) << " |";
-      const double truth = ParameterField(spec.truck.params, spec.estimated[j]);
+      const double truth = ParameterField(spec.TruthTruck(), spec.estimated[j]);
       relative += std::pow(rmse_mean[j] / truth, 2);
     }
     md << ' ' << FormatNumber(time_mean, 4) << " |\n";

@@ -4,8 +4,9 @@
 //
 //   build/benchmarks/bench_mhe --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
-// Realistic state: a rich constructed log with Table 6.3 noise, all three parameters estimated,
-// the window warm-started from the converged solution of the previous sample (as in the runner).
+// Realistic state: a rich constructed log with Table 6.3 noise, all three parameters estimated
+// (BM_RtiStep/riccati_four: the mass too, issue 21), the window warm-started from the converged
+// solution of the previous sample (as in the runner).
 #include <benchmark/benchmark.h>
 
 #include "benchmarks/mhe_window_fixture.h"
@@ -19,12 +20,12 @@ using namespace longhaul;
 
 using Fixture = benchmarks::MheWindowFixture;
 
-void BM_RtiStep(benchmark::State& state, KktBackend backend) {
+void BM_RtiStep(benchmark::State& state, KktBackend backend, bool with_mass = false) {
   const int horizon = static_cast<int>(state.range(0));
-  Fixture fixture(horizon);
+  Fixture fixture(horizon, with_mass);
   SqpOptions options;
   options.kkt = backend;
-  SqpSolver solver(horizon, 3, options);
+  SqpSolver solver(horizon, fixture.window.num_parameters(), options);
   MheVariables z = fixture.warm;
   SolverSummary summary;
   // The work of a step does not depend on the values, so the iterations continue from each other
@@ -68,7 +69,11 @@ void BM_KktSolve(benchmark::State& state, KktBackend backend) {
 
 BENCHMARK_CAPTURE(BM_KktSolve, riccati, KktBackend::kRiccati)
     ->Name("BM_KktSolve/riccati")
-    ->Arg(50)->Arg(70)->Arg(140)->Arg(280)->Arg(560)
+    ->Arg(50)
+    ->Arg(70)
+    ->Arg(140)
+    ->Arg(280)
+    ->Arg(560)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_KktSolve, sparse, KktBackend::kSparse)
     ->Name("BM_KktSolve/sparse")
@@ -76,19 +81,44 @@ BENCHMARK_CAPTURE(BM_KktSolve, sparse, KktBackend::kSparse)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_RtiStep, dense, KktBackend::kDense)
     ->Name("BM_RtiStep/dense")
-    ->Arg(50)->Arg(70)->Arg(140)->Arg(280)
+    ->Arg(50)
+    ->Arg(70)
+    ->Arg(140)
+    ->Arg(280)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_RtiStep, dense_long, KktBackend::kDense)
     ->Name("BM_RtiStep/dense")
-    ->Arg(560)->Iterations(2)
+    ->Arg(560)
+    ->Iterations(2)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_RtiStep, sparse, KktBackend::kSparse)
     ->Name("BM_RtiStep/sparse")
-    ->Arg(50)->Arg(70)->Arg(140)->Arg(280)->Arg(560)
+    ->Arg(50)
+    ->Arg(70)
+    ->Arg(140)
+    ->Arg(280)
+    ->Arg(560)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_RtiStep, riccati, KktBackend::kRiccati)
     ->Name("BM_RtiStep/riccati")
-    ->Arg(50)->Arg(70)->Arg(140)->Arg(280)->Arg(560)
+    ->Arg(50)
+    ->Arg(70)
+    ->Arg(140)
+    ->Arg(280)
+    ->Arg(560)
+    ->Unit(benchmark::kMicrosecond);
+// Issue 21: the step with the mass as a fourth parameter, against the three-parameter step above
+// (target: ≤ 1.5× BM_RtiStep/riccati/70).
+BENCHMARK_CAPTURE(BM_RtiStep, riccati_mass, KktBackend::kRiccati, true)
+    ->Name("BM_RtiStep/riccati_four")
+    ->Arg(50)
+    ->Arg(70)
+    ->Arg(140)
+    ->Arg(280)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_RtiStep, sparse_mass, KktBackend::kSparse, true)
+    ->Name("BM_RtiStep/sparse_four")
+    ->Arg(70)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BuildConstraints)->Arg(50)->Unit(benchmark::kMicrosecond);
 

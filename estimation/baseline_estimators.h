@@ -31,7 +31,7 @@
 //    Gauss-Newton SQP with the Riccati KKT solver, linear in the log's length; any window back end
 //    can be named), its covariance (3.33) at the solution. ρ is constant, so the estimate and σ
 //    are the same at every sample; the result holds one sample per log row k ≥ 1, all equal.
-//  - RLS with multiple forgetting on the linear-in-parameters form of (2.4):
+//  - RLS with multiple forgetting on the linear-in-parameters form of (2.4) (m known):
 //      τ/r − m g sin θ − M v̇ = C_roll·φ_C + CdAf·[φ_A + W·φ_AW + W²·φ_AW2]
 //    with the regressors read off models::ResistanceForce (it is affine in C_roll and CdAf and
 //    quadratic in W, so φ_C = R(1,0,0) − R(0,0,0), φ_A = R(0,1,0) − R(0,0,0), and the W terms from
@@ -53,6 +53,17 @@
 //    where P is the covariance of β and σ_e² the variance of the regression error propagated from
 //    Table 6.3 (speed noise dominant). λ = 1 (the default) is recursive least squares, equal to the
 //    batch least-squares solution of the regression.
+//    With the mass estimated (issue 21) the left side above holds the unknown M = m + J_wheel/r²,
+//    so the regression is (2.4) divided by M, with the measured acceleration on the left and the
+//    inverse mass as the unknown of the tractive force, as in Vahidi, Stefanopoulou and Peng
+//    (2005): with a = (v_k − v_{k−L})/(LΔt), G = g (C_roll cos θ + sin θ) (C_roll = 0 when
+//    estimated), the box means of the rows and j = J_wheel/r²,
+//      a + G = (1/M)·[τ/r + j·G − F_air,known] − (C_roll m/M)·g cos θ − (CdAf/M)·φ'_A − …
+//    (m/M = 1 − j/M exactly), β = (1/M, C_roll·m/M, CdAf/M, CdAf·W/M, CdAf·W²/M) as the subset
+//    needs; ρ from β (M = 1/β₀, m = M − j, C_roll = β_C·M/m, CdAf = β_A·M, W = β_AW/β_A), the
+//    covariance by the same delta method. The noisy speed difference stays on the left, where it
+//    is equation error, not in a regressor (no errors-in-variables bias); the torque noise enters
+//    the regressor of 1/M at σ_τ/r per row, a relative 10⁻³ of τ/r, and is counted in σ_e².
 #pragma once
 
 #include <functional>
@@ -159,7 +170,9 @@ class ExtendedKalmanFilter {
   // Predicts with the measured input u^m = (τ, θ) and updates with y = (s, v) of the next row.
   // Returns false (state unchanged) if a value is not finite or the innovation is singular.
   bool Step(const Eigen::Vector2d& input, const Eigen::Vector2d& measurement);
-  // Sets ρ̂ and its covariance block (a restart after a failed step keeps them).
+  // Sets ρ̂ and its covariance block (a restart after a failed step keeps them). The filter's
+  // state and covariance are in the window's units (m / kMassUnit; problems/truck_parameters.h);
+  // RunEkf converts its output to physical units.
   void SetParameters(const ParameterVector& rho, const ParameterMatrix& covariance);
 
   const AugmentedVector& state() const { return state_; }

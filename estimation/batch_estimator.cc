@@ -66,8 +66,10 @@ MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
   const auto begin = std::chrono::steady_clock::now();
   MheWindow window(truck, options.estimated, horizon, log.dt(), options.sigma);
   window.SetMeasurements(log, 0);
+  // In the window's units (m / kMassUnit) until the sample is converted below.
   window.SetArrival(
-      ArrivalCost::OnParameters(ResolvedInitial(resolve, truck), ResolvedArrivalWeights(resolve)));
+      ArrivalCost::OnParameters(ToWindowUnits(options.estimated, ResolvedInitial(resolve, truck)),
+                                ResolvedArrivalWeights(resolve)));
   SqpOptions sqp = options.solver_options.sqp;
   SqpSolver solver(horizon, np, sqp);
   MheVariables z = window.InitialGuess();
@@ -94,8 +96,9 @@ MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
   } else {
     result.failed_steps = 1;
     result.first_failure = summary.BriefReport() + ": " + summary.message;
-    sample.estimate = ResolvedInitial(resolve, truck);
+    sample.estimate = ToWindowUnits(options.estimated, ResolvedInitial(resolve, truck));
   }
+  SampleToPhysicalUnits(options.estimated, &sample);
   result.total_time_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
   // One sample per row k ≥ 1, all the same estimate; each with the solve's time per sample

@@ -345,7 +345,7 @@ bool DriverMheOptions::IsValid(std::string* why) const {
   if (!(parameter_drift >= 0.0) || !std::isfinite(parameter_drift)) {
     return fail("the parameter drift must be non-negative");
   }
-  if (estimated.empty() || estimated.size() > static_cast<std::size_t>(kMaxEstimated)) {
+  if (estimated.empty() || estimated.size() > static_cast<std::size_t>(kMaxDriverEstimated)) {
     return fail("estimate between 1 and 3 of Kp, Ki, Kb");
   }
   return sigma.IsValid(why);

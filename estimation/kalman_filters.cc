@@ -33,7 +33,8 @@ ParameterVector Resolved(const ParameterVector& given, int np, double fallback) 
 // constant parameters), for the EKF and the UKF alike.
 AugmentedMatrix ParameterProcessNoise(const KalmanOptions& options, int np, double dt) {
   AugmentedMatrix noise = AugmentedMatrix::Zero(2 + np, 2 + np);
-  const ParameterVector walk = Resolved(options.random_walk, np, 0.0);
+  const ParameterVector walk =
+      ToWindowUnits(options.estimated, Resolved(options.random_walk, np, 0.0));
   for (int j = 0; j < np; ++j) noise(2 + j, 2 + j) = walk(j) * walk(j) * dt;
   return noise;
 }
@@ -48,13 +49,14 @@ AugmentedMatrix InitialCovariance(const KalmanOptions& options, int np) {
   return covariance;
 }
 
+// ρ̄ in the window's units (the filters' state carries m / kMassUnit).
 ParameterVector InitialValues(const std::vector<TruckParameter>& estimated,
                               const ParameterVector& given, const models::TruckParams& truck) {
   const int np = static_cast<int>(estimated.size());
-  if (given.size() == np) return given;
+  if (given.size() == np) return ToWindowUnits(estimated, given);
   ParameterVector values(np);
   for (int j = 0; j < np; ++j) values(j) = ParameterField(truck, estimated[j]);
-  return values;
+  return ToWindowUnits(estimated, values);
 }
 
 // The Kalman update with y = Hξ + e, H = [I₂ 0], R = diag(σ_s², σ_v²), in Joseph form.
@@ -129,8 +131,9 @@ MheResult RunFilter(const MeasurementLog& log, const std::vector<TruckParameter>
       // Restart the states from the data, keep what is known of the parameters.
       filter.Restart({s[k + 1], v[k + 1]});
     }
-    result.samples.push_back(
-        SampleOf(t[k + 1], filter.state(), filter.covariance(), np, ok, step_us));
+    MheSample sample = SampleOf(t[k + 1], filter.state(), filter.covariance(), np, ok, step_us);
+    SampleToPhysicalUnits(estimated, &sample);
+    result.samples.push_back(sample);
   }
   result.total_time_us =
       std::chrono::duration<double, std::micro>(Clock::now() - run_begin).count();

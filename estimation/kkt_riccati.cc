@@ -396,10 +396,12 @@ std::unique_ptr<KktSolver> MakeRiccatiKktSolver(int horizon, int num_parameters)
       return std::make_unique<RiccatiKktSolver<2>>(horizon);
     case 3:
       return std::make_unique<RiccatiKktSolver<3>>(horizon);
+    case 4:
+      return std::make_unique<RiccatiKktSolver<4>>(horizon);
     default:
       break;
   }
-  throw std::invalid_argument("MakeRiccatiKktSolver: between 1 and 3 estimated parameters");
+  throw std::invalid_argument("MakeRiccatiKktSolver: between 1 and 4 estimated parameters");
 }
 
 }  // namespace longhaul::internal

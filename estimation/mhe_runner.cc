@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <utility>
 
 #include "formats/errors.h"
@@ -33,9 +34,16 @@ bool EstimatedAndInitialAreValid(const std::vector<TruckParameter>& estimated,
     return false;
   };
   const int np = static_cast<int>(estimated.size());
-  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 3 of C_roll, CdAf, W");
+  if (np < 1 || np > kMaxEstimated) return fail("estimate between 1 and 4 of m, C_roll, CdAf, W");
   if (initial.size() != 0 && (initial.size() != np || !initial.allFinite())) {
     return fail("one finite initial value per estimated parameter");
+  }
+  for (int j = 0; j < static_cast<int>(initial.size()); ++j) {
+    if (estimated[j] == TruckParameter::kMass && !(initial(j) > 0.0)) {
+      std::ostringstream text;
+      text << initial(j);
+      return fail("the initial mass (--init m) must be a positive number of kg, not " + text.str());
+    }
   }
   return true;
 }
@@ -93,6 +101,12 @@ ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth) 
   return statistics;
 }
 
+void SampleToPhysicalUnits(const std::vector<TruckParameter>& estimated, MheSample* sample) {
+  sample->estimate = ToPhysicalUnits(estimated, sample->estimate);
+  sample->deviation = ToPhysicalUnits(estimated, sample->deviation);
+  sample->covariance = CovarianceToPhysicalUnits(estimated, sample->covariance);
+}
+
 ParameterVector ResolvedArrivalWeights(const MheOptions& options) {
   const int np = static_cast<int>(options.estimated.size());
   if (options.arrival_weight.size() == np) return options.arrival_weight;
@@ -121,7 +135,9 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
   }
   MheWindow window(truck, options.estimated, options.horizon, log.dt(), options.sigma);
   const ParameterVector weights = ResolvedArrivalWeights(options);
-  window.SetArrival(ArrivalCost::OnParameters(ResolvedInitial(options, truck), weights));
+  // The window's units (problems/truck_parameters.h: m / kMassUnit) from here to the output.
+  window.SetArrival(ArrivalCost::OnParameters(
+      ToWindowUnits(options.estimated, ResolvedInitial(options, truck)), weights));
   window.SetMeasurements(log, 0);
 
   SqpOptions sqp_options;
@@ -139,7 +155,8 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
   // Q = Δt·σ_rw² per sample (estimation/arrival.h).
   const ParameterVector walk_variance =
       options.random_walk.size() == window.num_parameters()
-          ? ParameterVector(options.random_walk.cwiseAbs2() * log.dt())
+          ? ParameterVector(ToWindowUnits(options.estimated, options.random_walk).cwiseAbs2() *
+                            log.dt())
           : ParameterVector::Zero(window.num_parameters());
 
   MheResult result;
@@ -194,6 +211,7 @@ MheResult RunMhe(const MeasurementLog& log, const models::TruckParams& truck,
     sample.step_time_us =
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
     sample.estimate = last_good;
+    SampleToPhysicalUnits(options.estimated, &sample);
     result.samples.push_back(sample);
     if (progress && (start % 1000 == 0 || start + 1 == windows)) progress(start + 1, windows);
   }

@@ -35,13 +35,15 @@ struct MheOptions {
   bool converge = false;
   // How the arrival cost is carried forward.
   ArrivalMode arrival = ArrivalMode::kUpdated;
-  // q_A per estimated parameter (Table 6.2: 0.5); empty: 0.5 for each.
+  // q_A per estimated parameter (Table 6.2: 0.5); empty: 0.5 for each. It weighs the window's
+  // variable: for m, (m / kMassUnit)², so 0.5 is a prior σ of 14 t (problems/truck_parameters.h).
   ParameterVector arrival_weight;
-  // ρ̄ of the first window per estimated parameter; empty: the truck file's values.
+  // ρ̄ of the first window per estimated parameter [physical units: kg for m]; empty: the truck
+  // file's values.
   ParameterVector initial;
-  // σ_rw per estimated parameter: the random walk of ρ per √s [unit/√s] applied to the updated
-  // arrival (estimation/arrival.h; the EKF's KalmanOptions::random_walk); empty: zero (constant
-  // parameters). Needs the updated arrival.
+  // σ_rw per estimated parameter: the random walk of ρ per √s [unit/√s, kg/√s for m] applied to the
+  // updated arrival (estimation/arrival.h; the EKF's KalmanOptions::random_walk); empty: zero
+  // (constant parameters). Needs the updated arrival.
   ParameterVector random_walk;
   // The noise deviations behind the stage weights (3.35).
   NoiseDeviations sigma;
@@ -102,7 +104,12 @@ ErrorStatistics ErrorAgainstTruth(const MheResult& result, int j, double truth);
 bool EstimatedAndInitialAreValid(const std::vector<TruckParameter>& estimated,
                                  const ParameterVector& initial, std::string* why);
 
-// q_A, ρ̄ and σ resolved from the options (defaults filled in) for `truck`.
+// A sample's estimate, σ and covariance from the window's units to the physical ones (kg for m;
+// problems/truck_parameters.h). Every Run* function returns physical units.
+void SampleToPhysicalUnits(const std::vector<TruckParameter>& estimated, MheSample* sample);
+
+// q_A (window units), ρ̄ (physical units) resolved from the options (defaults filled in) for
+// `truck`.
 ParameterVector ResolvedArrivalWeights(const MheOptions& options);
 ParameterVector ResolvedInitial(const MheOptions& options, const models::TruckParams& truck);
 

@@ -15,11 +15,13 @@ double Microseconds(Clock::time_point start) {
   return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
 }
 
-// Typical magnitude of each parameter, the unit of its step in the convergence test.
+// Typical magnitude of each parameter in the window's units, the unit of its step in the
+// convergence test (m: one window unit, 10⁴ kg).
 double ParameterScale(TruckParameter parameter) {
   switch (parameter) {
     case TruckParameter::kRollingResistance:
       return 1e-3;
+    case TruckParameter::kMass:
     case TruckParameter::kDragArea:
     case TruckParameter::kWind:
       break;

@@ -222,7 +222,7 @@ StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& s
   spec.source = source;
   if (!root.contains("estimate")) r.Fail("{", "the spec needs 'estimate' (a list of names)");
   if (!root["estimate"].is_array() || root["estimate"].empty()) {
-    r.Fail("\"estimate\"", "'estimate' must be a non-empty list of C_roll, CdAf, W");
+    r.Fail("\"estimate\"", "'estimate' must be a non-empty list of m, C_roll, CdAf, W");
   }
   std::string list;
   for (const json& name : root["estimate"])
@@ -266,7 +266,13 @@ StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& s
   }
   if (data.contains("constructed")) {
     const json& c = r.Object(data, "constructed", "'data'");
-    r.AllowOnly(c, {"kind", "duration", "dt", "seeds"}, "'constructed'");
+    r.AllowOnly(c, {"kind", "duration", "dt", "seeds", "mass"}, "'constructed'");
+    if (c.contains("mass")) {
+      spec.constructed_mass = r.Number(c["mass"], "mass");
+      if (!(spec.constructed_mass > 0.0)) {
+        r.Fail("\"mass\"", "'mass' (the constructed data's payload mass) must be positive [kg]");
+      }
+    }
     if (c.contains("kind")) {
       const std::string kind = r.String(c["kind"], "kind");
       if (kind != "rich" && kind != "poor") {
@@ -521,14 +527,15 @@ RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
   const StudyEstimator& estimator = spec.estimators[index % ne];
   const int np = static_cast<int>(spec.estimated.size());
   ParameterVector truth(np);
-  for (int j = 0; j < np; ++j) truth(j) = ParameterField(spec.truck.params, spec.estimated[j]);
+  const models::TruckParams truth_truck = spec.TruthTruck();
+  for (int j = 0; j < np; ++j) truth(j) = ParameterField(truth_truck, spec.estimated[j]);
   RunScore score;
   try {
     MeasurementLog log;
     if (data.constructed) {
       ConstructOptions options = spec.construct;
       options.seed = data.seed;
-      log = ConstructData(spec.truck.params, options);
+      log = ConstructData(truth_truck, options);
     } else {
       log = ReadLog(data.log, kTruckEstimationColumns);
     }

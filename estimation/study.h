@@ -14,9 +14,11 @@
 #pragma once
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -49,11 +51,22 @@ struct StudySpec {
   ParameterVector initial;     // ρ̄ per estimated parameter
   TruckFile truck;             // the truth of the parameters and the fixed values
   ConstructOptions construct;  // kind, duration, dt (seed set per data set)
+  // 'constructed' {'mass': M}: the constructed data's mass [kg], a payload that differs from the
+  // truck file's m (issue 21); NaN: the truck file's m. The estimators still start from the truck
+  // file (m there is the fleet's guess); the truth of m is M.
+  double constructed_mass = std::numeric_limits<double>::quiet_NaN();
   std::vector<StudyData> data;
   std::vector<StudyEstimator> estimators;
   std::filesystem::path source;  // the spec file, for messages
 
   std::size_t runs() const { return data.size() * estimators.size(); }
+  // The truck that wrote the constructed data and whose parameters the runs are scored against:
+  // the truck file with m = constructed_mass when that is set.
+  models::TruckParams TruthTruck() const {
+    models::TruckParams params = truck.params;
+    if (!std::isnan(constructed_mass)) params.m = constructed_mass;
+    return params;
+  }
 };
 
 // Parses and validates a spec; every error is an InputError naming the file, and the line and

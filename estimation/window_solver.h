@@ -66,7 +66,7 @@ struct CeresOptions {
   double function_tolerance = 1e-15;
   double gradient_tolerance = 1e-13;
   double parameter_tolerance = 1e-13;
-  // Lower bounds C_roll ≥ 0 and CdAf ≥ 0 through Ceres' parameter bounds (W is free).
+  // Lower bounds C_roll ≥ 0, CdAf ≥ 0 and m ≥ 0 through Ceres' parameter bounds (W is free).
   bool bound_parameters = true;
 
   bool IsValid(std::string* why) const;
@@ -90,7 +90,7 @@ struct IpoptOptions {
   double constraint_tolerance = 1e-10;
   // Ipopt's "max_iter".
   int max_iterations = 500;
-  // Lower bounds C_roll ≥ 0 and CdAf ≥ 0 as variable bounds (as for Ceres).
+  // Lower bounds C_roll ≥ 0, CdAf ≥ 0 and m ≥ 0 as variable bounds (as for Ceres).
   bool bound_parameters = true;
   // Scale every variable and constraint by its deviation (σ of the noise, a typical magnitude
   // of each parameter) for Ipopt ("nlp_scaling_method user-scaling"); false: Ipopt's own

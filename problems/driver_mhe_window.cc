@@ -114,7 +114,7 @@ DriverMheWindow::DriverMheWindow(const models::TruckParams& truck,
   if (!Positive(dt_)) throw OptionError("the time step must be positive");
   std::string why;
   if (!sigma_.IsValid(&why)) throw OptionError(why);
-  if (estimated_.empty() || num_parameters() > kMaxEstimated) {
+  if (estimated_.empty() || num_parameters() > kMaxDriverEstimated) {
     throw OptionError("estimate between 1 and 3 of Kp, Ki, Kb");
   }
   for (std::size_t i = 0; i < estimated_.size(); ++i) {

@@ -54,6 +54,8 @@ const char* DriverMheMethodName(DriverMheMethod method);
 DriverMheMethod ParseDriverMheMethod(const std::string& name);
 
 enum class DriverParameter { kKp, kKi, kKb };
+// At most these three are estimated (the truck's kMaxEstimated, which sizes ParameterVector, is 4).
+inline constexpr int kMaxDriverEstimated = 3;
 const char* DriverParameterName(DriverParameter parameter);  // "Kp", "Ki", "Kb"
 // Throws OptionError naming the allowed values.
 DriverParameter ParseDriverParameter(const std::string& name);

@@ -8,6 +8,49 @@
 
 namespace longhaul {
 
+namespace {
+
+ParameterVector Scaled(const std::vector<TruckParameter>& estimated, const ParameterVector& values,
+                       bool to_window) {
+  ParameterVector out = values;
+  for (int j = 0; j < static_cast<int>(values.size()); ++j) {
+    const double unit = WindowUnit(estimated[j]);
+    out(j) = to_window ? values(j) / unit : values(j) * unit;
+  }
+  return out;
+}
+
+ParameterMatrix ScaledCovariance(const std::vector<TruckParameter>& estimated,
+                                 const ParameterMatrix& values, bool to_window) {
+  ParameterMatrix out = values;
+  for (int i = 0; i < static_cast<int>(values.rows()); ++i) {
+    for (int j = 0; j < static_cast<int>(values.cols()); ++j) {
+      const double unit = WindowUnit(estimated[i]) * WindowUnit(estimated[j]);
+      out(i, j) = to_window ? values(i, j) / unit : values(i, j) * unit;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ParameterVector ToWindowUnits(const std::vector<TruckParameter>& estimated,
+                              const ParameterVector& physical) {
+  return Scaled(estimated, physical, true);
+}
+ParameterVector ToPhysicalUnits(const std::vector<TruckParameter>& estimated,
+                                const ParameterVector& window) {
+  return Scaled(estimated, window, false);
+}
+ParameterMatrix CovarianceToPhysicalUnits(const std::vector<TruckParameter>& estimated,
+                                          const ParameterMatrix& window) {
+  return ScaledCovariance(estimated, window, false);
+}
+ParameterMatrix CovarianceToWindowUnits(const std::vector<TruckParameter>& estimated,
+                                        const ParameterMatrix& physical) {
+  return ScaledCovariance(estimated, physical, true);
+}
+
 ArrivalCost ArrivalCost::OnParameters(const ParameterVector& prior,
                                       const ParameterVector& weights) {
   const int np = static_cast<int>(prior.size());
@@ -25,7 +68,7 @@ MheWindow::MheWindow(const models::TruckParams& truck, std::vector<TruckParamete
   if (horizon_ < 1) throw OptionError("the horizon must be at least 1 sample");
   if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw OptionError("the time step must be positive");
   if (estimated_.empty() || num_parameters() > kMaxEstimated) {
-    throw OptionError("estimate between 1 and 3 of C_roll, CdAf, W");
+    throw OptionError("estimate between 1 and 4 of m, C_roll, CdAf, W");
   }
   if (!(sigma_.s > 0.0 && sigma_.v > 0.0 && sigma_.tau > 0.0 && sigma_.theta > 0.0) ||
       !std::isfinite(sigma_.s + sigma_.v + sigma_.tau + sigma_.theta)) {
@@ -38,7 +81,9 @@ MheWindow::MheWindow(const models::TruckParams& truck, std::vector<TruckParamete
 
 ParameterVector MheWindow::TruckValues() const {
   ParameterVector values(num_parameters());
-  for (int j = 0; j < num_parameters(); ++j) values(j) = ParameterField(truck_, estimated_[j]);
+  for (int j = 0; j < num_parameters(); ++j) {
+    values(j) = ParameterField(truck_, estimated_[j]) / WindowUnit(estimated_[j]);
+  }
   return values;
 }
 
@@ -125,12 +170,14 @@ void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
   qp->state_weight = state_weight();
   qp->input_weight = input_weight();
   const models::TruckParams truck = TruckWith<double>(z.rho.data());
-  // Which partial derivative of v̇ is column j of E: 0 C_roll, 1 CdAf, 2 W.
+  // Which partial derivative of v̇ is column j of E: 0 C_roll, 1 CdAf, 2 W, 3 m (the window's
+  // variable m / kMassUnit: ∂v̇/∂m times kMassUnit).
   int partial[Np];
   for (int j = 0; j < Np; ++j) {
     partial[j] = estimated_[j] == TruckParameter::kRollingResistance ? 0
                  : estimated_[j] == TruckParameter::kDragArea        ? 1
-                                                                     : 2;
+                 : estimated_[j] == TruckParameter::kWind            ? 2
+                                                                     : 3;
   }
   for (int k = 0; k < horizon_; ++k) {
     const double v = z.x[k](1);
@@ -147,7 +194,7 @@ void MheWindow::LinearizeFixed(const MheVariables& z, WindowQp* qp) const {
     stage.B(1, 0) = dt_ * a.d_tau;
     stage.B(1, 1) = dt_ * a.d_theta;
     stage.E.resize(2, Np);
-    const double d_rho[3] = {a.d_C_roll, a.d_CdAf, a.d_W};
+    const double d_rho[4] = {a.d_C_roll, a.d_CdAf, a.d_W, a.d_m * kMassUnit};
     for (int j = 0; j < Np; ++j) {
       stage.E(0, j) = 0.0;
       stage.E(1, j) = dt_ * d_rho[partial[j]];
@@ -171,8 +218,10 @@ void MheWindow::Linearize(const MheVariables& z, WindowQp* qp) const {
       return LinearizeFixed<1>(z, qp);
     case 2:
       return LinearizeFixed<2>(z, qp);
-    default:
+    case 3:
       return LinearizeFixed<3>(z, qp);
+    default:
+      return LinearizeFixed<4>(z, qp);
   }
 }
 

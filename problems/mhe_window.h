@@ -1,8 +1,9 @@
 // One window of the truck-parameter MHE (3.17), defined without solving it.
 //
 // Samples k = K..K+N of the log, N = horizon. Decision variables z: the states x_k = (s_k, v_k),
-// k = 0..N, the inputs u_k = (τ_k, θ_k), k = 0..N−1, and the estimated parameters ρ ⊆ {C_roll,
-// CdAf, W}, constant over the window (the thesis writes one ρ_k per stage tied by ρ_{k+1} = ρ_k,
+// k = 0..N, the inputs u_k = (τ_k, θ_k), k = 0..N−1, and the estimated parameters ρ ⊆ {m, C_roll,
+// CdAf, W} in window units (m / kMassUnit, the others as they are: problems/truck_parameters.h),
+// constant over the window (the thesis writes one ρ_k per stage tied by ρ_{k+1} = ρ_k,
 // (3.16); here ρ is stored once, which is the same problem). The parameters not estimated stay at
 // the truck file's values.
 //
@@ -37,7 +38,7 @@
 
 namespace longhaul {
 
-inline constexpr int kMaxEstimated = 3;                  // C_roll, CdAf, W
+inline constexpr int kMaxEstimated = 4;                  // m, C_roll, CdAf, W
 inline constexpr int kMaxAugmented = 2 + kMaxEstimated;  // ξ = (s, v, ρ)
 
 // Sized at run time, never larger than their maximum, so they live on the stack.
@@ -48,6 +49,17 @@ using AugmentedVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxAugmente
 using AugmentedMatrix =
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAugmented, kMaxAugmented>;
 using ParameterJacobian = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxEstimated>;
+
+// Between the physical units of the parameters (kg for m) and the window's (m / kMassUnit): each
+// entry j times or divided by WindowUnit(estimated[j]); a covariance entry (i, j) by both factors.
+ParameterVector ToWindowUnits(const std::vector<TruckParameter>& estimated,
+                              const ParameterVector& physical);
+ParameterVector ToPhysicalUnits(const std::vector<TruckParameter>& estimated,
+                                const ParameterVector& window);
+ParameterMatrix CovarianceToPhysicalUnits(const std::vector<TruckParameter>& estimated,
+                                          const ParameterMatrix& window);
+ParameterMatrix CovarianceToWindowUnits(const std::vector<TruckParameter>& estimated,
+                                        const ParameterMatrix& physical);
 
 // A(ξ_0) = (ξ_0 − ξ̄)ᵀ Π (ξ_0 − ξ̄) on ξ_0 = (s_0, v_0, ρ).
 struct ArrivalCost {
@@ -62,7 +74,7 @@ struct ArrivalCost {
 struct MheVariables {
   std::vector<Eigen::Vector2d> x;  // (s_k, v_k), k = 0..N
   std::vector<Eigen::Vector2d> u;  // (τ_k, θ_k), k = 0..N−1
-  ParameterVector rho;             // the estimated parameters, in the window's order
+  ParameterVector rho;             // the estimated parameters, in the window's order and units
 };
 
 // x_{k+1} ≈ F(x̄_k, ū_k, ρ̄) + A Δx_k + B Δu_k + E Δρ, and defect = F(x̄_k, ū_k, ρ̄) − x̄_{k+1}.
@@ -102,7 +114,7 @@ class MheWindow {
   void SetArrival(const ArrivalCost& arrival);
 
   // F of (3.16): one forward Euler step (2.5) of (2.4) with the parameters ρ (array of
-  // num_parameters() values) substituted into the truck's.
+  // num_parameters() values, window units) substituted into the truck's.
   template <typename T>
   models::TruckState<T> Transition(const models::TruckState<T>& x, const T& tau, const T& theta,
                                    const T* rho) const {
@@ -114,7 +126,9 @@ class MheWindow {
   template <typename T>
   models::BasicTruckParams<T> TruckWith(const T* rho) const {
     models::BasicTruckParams<T> truck = truck_.Cast<T>();
-    for (int j = 0; j < num_parameters(); ++j) ParameterField(truck, estimated_[j]) = rho[j];
+    for (int j = 0; j < num_parameters(); ++j) {
+      ParameterField(truck, estimated_[j]) = rho[j] * T(WindowUnit(estimated_[j]));
+    }
     return truck;
   }
   template <typename T>
@@ -153,7 +167,7 @@ class MheWindow {
   const Eigen::Vector2d& measured_input(int k) const { return measured_inputs_[k]; }
   Eigen::Vector2d state_weight() const;
   Eigen::Vector2d input_weight() const;
-  // The truck's current values of the estimated parameters.
+  // The truck's current values of the estimated parameters, in window units.
   ParameterVector TruckValues() const;
 
  private:

@@ -20,7 +20,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 bool IsBounded(TruckParameter parameter) {
-  return parameter == TruckParameter::kRollingResistance || parameter == TruckParameter::kDragArea;
+  return parameter == TruckParameter::kRollingResistance ||
+         parameter == TruckParameter::kDragArea || parameter == TruckParameter::kMass;
 }
 
 }  // namespace

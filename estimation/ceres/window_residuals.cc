@@ -145,10 +145,12 @@ std::unique_ptr<ceres::CostFunction> MakeArrivalResidual(const ResidualContext* 
       return Arrival<1>(context);
     case 2:
       return Arrival<2>(context);
+    case 3:
+      return Arrival<3>(context);
     default:
       break;
   }
-  return Arrival<3>(context);
+  return Arrival<4>(context);
 }
 
 std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context,
@@ -158,10 +160,12 @@ std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* c
       return Defect<1>(context);
     case 2:
       return Defect<2>(context);
+    case 3:
+      return Defect<3>(context);
     default:
       break;
   }
-  return Defect<3>(context);
+  return Defect<4>(context);
 }
 
 std::unique_ptr<ceres::CostFunction> MakeTrajectoryResidual(const ResidualContext* context,

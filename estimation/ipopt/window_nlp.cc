@@ -116,7 +116,10 @@ bool WindowNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Numb
   if (bound_parameters_) {
     for (int j = 0; j < num_parameters_; ++j) {
       const TruckParameter p = window_->estimated()[j];
-      if (p != TruckParameter::kRollingResistance && p != TruckParameter::kDragArea) continue;
+      if (p != TruckParameter::kRollingResistance && p != TruckParameter::kDragArea &&
+          p != TruckParameter::kMass) {
+        continue;
+      }
       for (int k = 0; k < horizon_; ++k) x_l[parameter_index(k) + j] = 0.0;
     }
   }
@@ -136,7 +139,8 @@ bool WindowNlp::get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling,
                                        Number* g_scaling) {
   // Every variable and constraint in units of its own deviation: σ of the noise for the states
   // and inputs (and the dynamics rows), a typical magnitude for each parameter (C_roll 1e-3,
-  // CdAf 1 m², W 1 m/s, as the SQP's convergence test). J is already dimensionless.
+  // CdAf 1 m², W 1 m/s, m one window unit of 10⁴ kg, as the SQP's convergence test). J is already
+  // dimensionless.
   const NoiseDeviations& sigma = window_->sigma();
   obj_scaling = 1.0;
   use_x_scaling = use_g_scaling = true;

@@ -5,7 +5,7 @@
 //   min f(z) = J(z) of (3.13), with ξ_0 = (x_0, ρ_0) in the arrival cost
 //   s.t. g(z) = [ x_{k+1} − F(x_k, u_k, ρ_k)   (2 rows, k = 0..N−1)            (3.16)
 //                 ρ_{k+1} − ρ_k                (n_ρ rows, k = 0..N−2) ] = 0,   m = 2N + n_ρ (N − 1)
-//   optional bounds C_roll ≥ 0, CdAf ≥ 0 on every copy ρ_k.
+//   optional bounds C_roll ≥ 0, CdAf ≥ 0, m ≥ 0 on every copy ρ_k.
 //
 // Derivatives (F is the window's Transition, the one model):
 //  - ∇f = 2 Q (z − z^m) + 2 Π (ξ_0 − ξ̄) on ξ_0 (J is quadratic).

@@ -9,3 +9,4 @@ longhaul_add_test(test_driver_mhe SOURCES test_driver_mhe.cc ../support/allocati
 longhaul_add_test(test_baseline_estimators SOURCES test_baseline_estimators.cc ../support/allocation_counter.cc LIBS longhaul_estimation)
 longhaul_add_test(test_rti_fixed_size SOURCES test_rti_fixed_size.cc ../support/allocation_counter.cc LIBS longhaul_estimation Ceres::ceres)
 longhaul_add_test(test_innovation_check SOURCES test_innovation_check.cc LIBS longhaul_estimation)
+longhaul_add_test(test_mass_estimation SOURCES test_mass_estimation.cc LIBS longhaul_estimation)

@@ -27,6 +27,7 @@ namespace {
 using testing::ConstructedLog;
 using testing::kA;
 using testing::kC;
+using testing::kM;
 using testing::kW;
 using testing::MakeWindow;
 using testing::TruckWithGuess;
@@ -263,7 +264,33 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"rich_Croll_W", ConstructedKind::kRich, {kC, kW}, {0.006, 3.0}, 40, false},
         Case{"rich_all_full", ConstructedKind::kRich, {kC, kA, kW}, {0.006, 4.0, 3.0}, 140, true},
         Case{"poor_all", ConstructedKind::kPoor, {kC, kA, kW}, {0.005, 4.5, 4.0}, 25, false},
-        Case{"rich_all_long", ConstructedKind::kRich, {kC, kA, kW}, {0.005, 5.0, 4.5}, 560, false}),
+        Case{"rich_all_long", ConstructedKind::kRich, {kC, kA, kW}, {0.005, 5.0, 4.5}, 560, false},
+        // Issue 21: the mass, alone and with the others (the window carries m / kMassUnit).
+        Case{"rich_m", ConstructedKind::kRich, {kM}, {33900.0}, 70, false},
+        Case{"rich_m_Croll_CdAf_full",
+             ConstructedKind::kRich,
+             {kM, kC, kA},
+             {33900.0, 0.006, 4.0},
+             70,
+             true},
+        Case{"rich_four",
+             ConstructedKind::kRich,
+             {kM, kC, kA, kW},
+             {33900.0, 0.006, 4.0, 3.0},
+             70,
+             false},
+        Case{"rich_four_full",
+             ConstructedKind::kRich,
+             {kC, kA, kW, kM},
+             {0.005, 5.0, 4.5, 40000.0},
+             140,
+             true},
+        Case{"poor_four",
+             ConstructedKind::kPoor,
+             {kM, kC, kA, kW},
+             {30000.0, 0.005, 4.5, 4.0},
+             25,
+             false}),
     [](const auto& info) { return std::string(info.param.name); });
 
 // One whole RTI step (linearize, solve, update, the summary) allocates nothing once warm.

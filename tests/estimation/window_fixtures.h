@@ -11,7 +11,8 @@
 
 namespace longhaul::testing {
 
-// The three truck parameters, short, as the tests name them in tables of cases.
+// The four truck parameters, short, as the tests name them in tables of cases.
+inline constexpr TruckParameter kM = TruckParameter::kMass;
 inline constexpr TruckParameter kC = TruckParameter::kRollingResistance;
 inline constexpr TruckParameter kA = TruckParameter::kDragArea;
 inline constexpr TruckParameter kW = TruckParameter::kWind;
@@ -36,7 +37,8 @@ inline models::TruckParams TruckWithGuess(const std::vector<TruckParameter>& est
   return truck;
 }
 
-// A window on rows start..start+N of `log` with the thesis's arrival weights q_A = 0.5.
+// A window on rows start..start+N of `log` with the thesis's arrival weights q_A = 0.5 and the
+// truck's values as the arrival mean (in the window's units: m / kMassUnit).
 inline MheWindow MakeWindow(const MeasurementLog& log, const std::vector<TruckParameter>& estimated,
                             const models::TruckParams& truck, int horizon, std::size_t start = 0,
                             double arrival_weight = 0.5) {
@@ -44,7 +46,7 @@ inline MheWindow MakeWindow(const MeasurementLog& log, const std::vector<TruckPa
   window.SetMeasurements(log, start);
   ParameterVector prior(static_cast<int>(estimated.size()));
   for (std::size_t j = 0; j < estimated.size(); ++j) {
-    prior(static_cast<int>(j)) = ParameterField(truck, estimated[j]);
+    prior(static_cast<int>(j)) = ParameterField(truck, estimated[j]) / WindowUnit(estimated[j]);
   }
   window.SetArrival(ArrivalCost::OnParameters(
       prior, ParameterVector::Constant(static_cast<int>(estimated.size()), arrival_weight)));

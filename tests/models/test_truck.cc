@@ -206,13 +206,14 @@ TEST(TruckParameterDerivative, MatchesTheClosedForms) {
 // the value is the same operations as TruckAcceleration, so it agrees to the rounding of the
 // force balance, 4 eps of its largest term over the mass.
 TEST(TruckAccelerationPartials, MatchAutomaticDifferentiation) {
-  using Jet = ceres::Jet<double, 6>;
+  using Jet = ceres::Jet<double, 7>;
   const TruckParams p = Table61();
   for (const OperatingPoint& point : kTorquePoints) {
     BasicTruckParams<Jet> jet_params = p.Cast<Jet>();
     jet_params.C_roll.v[3] = 1.0;
     jet_params.CdAf.v[4] = 1.0;
     jet_params.W.v[5] = 1.0;
+    jet_params.m.v[6] = 1.0;
     const Jet reference =
         TruckAcceleration(jet_params, Jet(point.v, 0), Jet(point.tau, 1), Jet(point.theta, 2));
     const models::TruckAccelerationPartials<double> partials =
@@ -222,12 +223,55 @@ TEST(TruckAccelerationPartials, MatchAutomaticDifferentiation) {
                                0.5 * p.CdAf * p.rho_a * relative * relative +
                                p.m * p.g * std::abs(std::sin(point.theta));
     EXPECT_NEAR(partials.value, reference.a, 4 * kEps * force_scale / EquivalentMass(p));
-    const double derivatives[6] = {partials.d_v,      partials.d_tau,  partials.d_theta,
-                                   partials.d_C_roll, partials.d_CdAf, partials.d_W};
-    for (int i = 0; i < 6; ++i) {
+    const double derivatives[7] = {partials.d_v,      partials.d_tau,  partials.d_theta,
+                                   partials.d_C_roll, partials.d_CdAf, partials.d_W,
+                                   partials.d_m};
+    for (int i = 0; i < 7; ++i) {
       EXPECT_NEAR(derivatives[i], reference.v[i],
                   kClosedFormRelativeTolerance * std::abs(reference.v[i]))
           << "derivative " << i << " at v = " << point.v;
+    }
+  }
+}
+
+// The closed-form partials, the mass's among them (issue 21: ∂v̇/∂m = −(g (C_roll cos θ + sin θ)
+// + v̇)/M, from m in M and in the gravity and rolling terms), as a given Jacobian through the
+// suite's checker: against central differences of TruckAcceleration in (v, τ, θ, C_roll, CdAf,
+// W, m), under the checker's own tolerances (tests/support/jacobian_check.h), with m's step
+// scaled by its magnitude (s_j = |m| ≈ 3.6e4 kg). And the same checker's autodiff Jacobian of the
+// same function, so that both derivations are seen to agree with one finite-difference reference.
+TEST(TruckAccelerationPartials, MassDerivativePassesTheJacobianChecker) {
+  const auto functor = []<typename T>(const Eigen::Matrix<T, 7, 1>& x) -> T {
+    BasicTruckParams<T> p = TruckParams{}.Cast<T>();
+    p.C_roll = x(3);
+    p.CdAf = x(4);
+    p.W = x(5);
+    p.m = x(6);
+    return TruckAcceleration(p, x(0), x(1), x(2));
+  };
+  JacobianCheckOptions options;
+  options.name = "TruckAccelerationWithPartials (2.4)";
+  options.row_names = {"vdot"};
+  options.col_names = {"v", "tau", "theta", "C_roll", "CdAf", "W", "m"};
+  for (const double mass : {14600.0, 33900.0, 40000.0}) {
+    TruckParams p = Table61();
+    p.m = mass;
+    for (const OperatingPoint& point : kTorquePoints) {
+      const models::TruckAccelerationPartials<double> a =
+          models::TruckAccelerationWithPartials(p, point.v, point.tau, point.theta);
+      Eigen::Matrix<double, 1, 7> analytic;
+      analytic << a.d_v, a.d_tau, a.d_theta, a.d_C_roll, a.d_CdAf, a.d_W, a.d_m;
+      Eigen::Matrix<double, 7, 1> x;
+      x << point.v, point.tau, point.theta, p.C_roll, p.CdAf, p.W, p.m;
+      const JacobianCheckResult given = CheckJacobian(functor, x, analytic, options);
+      EXPECT_TRUE(given.ok) << given.report;
+      const JacobianCheckResult autodiff = CheckJacobian(functor, x, options);
+      EXPECT_TRUE(autodiff.ok) << autodiff.report;
+      // The two derivations of ∂v̇/∂m, each against the other: the closed form is ≈ 10 rounded
+      // operations, autodiff ≈ 20; kClosedFormRelativeTolerance as above.
+      EXPECT_NEAR(a.d_m, autodiff.jacobian(0, 6),
+                  kClosedFormRelativeTolerance * std::abs(autodiff.jacobian(0, 6)))
+          << "m = " << mass << ", v = " << point.v;
     }
   }
 }
