@@ -50,26 +50,10 @@ double LargestError(const DriverMheResult& result, const models::DriverParams& t
   return worst;
 }
 
-}  // namespace
-
-std::string DemoDriverMhe(const DemoContext& context) {
-  const models::DriverParams truth;
-  DriverDataOptions data_options = Fig619DataOptions();
-  data_options.seed = context.seed;
-  const MeasurementLog log = ConstructDriverData(context.truck.params, truth, data_options);
-
-  DriverMheOptions options;
-  options.initial = truth;
-  options.initial.Kp *= 0.9;
-  options.initial.Ki *= 0.9;
-  // The data's own deviations: speed 0.05 m/s, power 2 kW, θ and v_ref exact (tight weights).
-  options.sigma = DriverMheSigma::ForConstructedData(data_options.speed_noise);
-  Progress("demo", "closed-loop driver MHE, augmented and thesis methods (Fig. 6.19, 900 s)");
-  const DriverMheResult augmented = RunDriverMhe(log, context.truck.params, options);
-  DriverMheOptions thesis_options = options;
-  thesis_options.method = DriverMheMethod::kThesis;
-  const DriverMheResult thesis = RunDriverMhe(log, context.truck.params, thesis_options);
-
+// The run's gains against time (driver_mhe.csv) and their figure (fig_driver_mhe.png).
+void WriteDriverMheFigure(const DemoContext& context, const MeasurementLog& log,
+                          const models::DriverParams& truth, const DriverMheResult& augmented,
+                          const DriverMheResult& thesis) {
   MeasurementLog table;
   std::vector<double> t, kp, kp_lo, kp_hi, ki, ki_lo, ki_hi, kp_thesis, ki_thesis, integrator,
       integrator_true;
@@ -131,6 +115,60 @@ std::string DemoDriverMhe(const DemoContext& context) {
         {"driver_mhe.csv", "t", "I_kW", "augmented MHE", "lines lw 1 dt 2", "#e6550d"}}},
   };
   RenderFigure(figure, context.out / "fig_driver_mhe.png");
+}
+
+struct Gains {
+  std::string name;
+  double Kp, Ki;
+};
+
+// The table of predictions along the drive with each set of gains (closed loop #2, the smooth
+// saturation of the data, Function 1 at ds = 1 m), from a start every km.
+void PredictionTable(const DemoContext& context, const MeasurementLog& log,
+                     const models::DriverParams& truth, const std::vector<Gains>& gains,
+                     std::ostringstream* md) {
+  const Road road = RoadOfDriverLog(log);
+  const prediction::ReferenceDrive drive = prediction::ReferenceDrive::FromLog(log);
+  std::vector<double> starts;
+  for (double s0 = drive.start(); s0 + 1000.0 < drive.end(); s0 += 1000.0) starts.push_back(s0);
+  for (const Gains& g : gains) {
+    prediction::ClosedLoop loop;
+    loop.truck = context.truck.params;
+    loop.driver = truth;
+    loop.driver.Kp = g.Kp;
+    loop.driver.Ki = g.Ki;
+    loop.model = models::DriverModel::kModel2;
+    const prediction::TrackingErrors near = prediction::CompareWithDrive(
+        road, loop, drive, starts, 3000.0, 1.0, prediction::IntegratorKind::kThesisSmooth);
+    const prediction::TrackingErrors far = prediction::CompareWithDrive(
+        road, loop, drive, starts, 10000.0, 1.0, prediction::IntegratorKind::kThesisSmooth);
+    *md << "| " << g.name << " | " << FormatNumber(g.Kp, 5) << " | " << FormatNumber(g.Ki, 5)
+        << " | " << FormatNumber(near.v_rmse, 3) << " | " << FormatNumber(near.tau_rmse, 3) << " | "
+        << FormatNumber(far.v_rmse, 3) << " |\n";
+  }
+}
+
+}  // namespace
+
+std::string DemoDriverMhe(const DemoContext& context) {
+  const models::DriverParams truth;
+  DriverDataOptions data_options = Fig619DataOptions();
+  data_options.seed = context.seed;
+  const MeasurementLog log = ConstructDriverData(context.truck.params, truth, data_options);
+
+  DriverMheOptions options;
+  options.initial = truth;
+  options.initial.Kp *= 0.9;
+  options.initial.Ki *= 0.9;
+  // The data's own deviations: speed 0.05 m/s, power 2 kW, θ and v_ref exact (tight weights).
+  options.sigma = DriverMheSigma::ForConstructedData(data_options.speed_noise);
+  Progress("demo", "closed-loop driver MHE, augmented and thesis methods (Fig. 6.19, 900 s)");
+  const DriverMheResult augmented = RunDriverMhe(log, context.truck.params, options);
+  DriverMheOptions thesis_options = options;
+  thesis_options.method = DriverMheMethod::kThesis;
+  const DriverMheResult thesis = RunDriverMhe(log, context.truck.params, thesis_options);
+
+  WriteDriverMheFigure(context, log, truth, augmented, thesis);
 
   // The open-loop fit (4.11) on the same data: speed noise in the regressor (docs/results.md).
   Progress("demo", "open-loop fits and predictions with each set of gains");
@@ -141,16 +179,6 @@ std::string DemoDriverMhe(const DemoContext& context) {
   corrected_options.speed_noise = data_options.speed_noise;
   const DriverFitResult corrected = FitDriver(fit_data, corrected_options);
 
-  // Predictions along the drive with each set of gains (closed loop #2, the smooth saturation
-  // of the data, Function 1 at ds = 1 m), from a start every km.
-  const Road road = RoadOfDriverLog(log);
-  const prediction::ReferenceDrive drive = prediction::ReferenceDrive::FromLog(log);
-  std::vector<double> starts;
-  for (double s0 = drive.start(); s0 + 1000.0 < drive.end(); s0 += 1000.0) starts.push_back(s0);
-  struct Gains {
-    std::string name;
-    double Kp, Ki;
-  };
   const DriverMheSample& final_estimate = augmented.samples.back();
   const std::vector<Gains> gains = {
       {"true", truth.Kp, truth.Ki},
@@ -205,21 +233,7 @@ std::string DemoDriverMhe(const DemoContext& context) {
         "with (4.17) inverted):\n\n"
      << "| gains | K_p | K_i | RMSE v, 3 km [m/s] | RMSE τ, 3 km [Nm] | RMSE v, 10 km [m/s] |\n"
      << "|---|---|---|---|---|---|\n";
-  for (const Gains& g : gains) {
-    prediction::ClosedLoop loop;
-    loop.truck = context.truck.params;
-    loop.driver = truth;
-    loop.driver.Kp = g.Kp;
-    loop.driver.Ki = g.Ki;
-    loop.model = models::DriverModel::kModel2;
-    const prediction::TrackingErrors near = prediction::CompareWithDrive(
-        road, loop, drive, starts, 3000.0, 1.0, prediction::IntegratorKind::kThesisSmooth);
-    const prediction::TrackingErrors far = prediction::CompareWithDrive(
-        road, loop, drive, starts, 10000.0, 1.0, prediction::IntegratorKind::kThesisSmooth);
-    md << "| " << g.name << " | " << FormatNumber(g.Kp, 5) << " | " << FormatNumber(g.Ki, 5)
-       << " | " << FormatNumber(near.v_rmse, 3) << " | " << FormatNumber(near.tau_rmse, 3) << " | "
-       << FormatNumber(far.v_rmse, 3) << " |\n";
-  }
+  PredictionTable(context, log, truth, gains, &md);
   md << "\nWith the true gains only the space-against-time discretization is left (the data are "
         "Euler in time at 0.1 s, the prediction Euler in space at 1 m).\n\n";
   return md.str();

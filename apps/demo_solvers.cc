@@ -89,27 +89,11 @@ std::string Status(const SolverSummary& summary) {
   return summary.converged() ? "converged" : SolverStatusName(summary.status);
 }
 
-}  // namespace
-
-std::string DemoSolvers(const DemoContext& context) {
-  const models::TruckParams& truck = context.truck.params;
-  const ParameterVector truth = Truth(truck);
-  ParameterVector off = truth;  // 150 % of C_roll and CdAf, 50 % of W
-  off(0) *= 1.5;
-  off(1) *= 1.5;
-  off(2) *= 0.5;
-  std::vector<std::pair<std::string, MeasurementLog>> logs;
-  for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
-                                   std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
-    ConstructOptions construct;
-    construct.kind = kind;
-    construct.seed = context.seed;
-    logs.emplace_back(name, ConstructData(truck, construct));
-  }
-  const MeasurementLog& rich = logs.front().second;
-
-  // 1. Every solver on the same window, from the nominal and from the 50 %-off guess (ρ̄ and
-  //    ρ_0 both at the guess, as `solve-window --init` does).
+// 1. Every solver on the same window, from the nominal and from the 50 %-off guess (ρ̄ and ρ_0
+//    both at the guess, as `solve-window --init` does).
+std::string AccuracyTable(const std::vector<std::pair<std::string, MeasurementLog>>& logs,
+                          const models::TruckParams& truck, const ParameterVector& truth,
+                          const ParameterVector& off) {
   std::ostringstream accuracy;
   accuracy << "| data | start | solver | C_roll | CdAf | W | objective J | max rel. Δρ vs sqp | "
               "rel. ΔJ vs sqp | max defect | iterations | time [µs] | time / RTI step |\n"
@@ -146,10 +130,14 @@ std::string DemoSolvers(const DemoContext& context) {
                << Rounded(rti) << " | 1× |\n";
     }
   }
+  return accuracy.str();
+}
 
-  // 2. Scaling with the horizon (rich data, nominal start).
-  Progress("demo", "window solvers at N = 50, 70, 140");
+// 2. Scaling with the horizon (rich data, nominal start).
+std::string ScalingTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                         const ParameterVector& truth) {
   std::ostringstream scaling;
+  Progress("demo", "window solvers at N = 50, 70, 140");
   scaling << "| N | one RTI step [µs] |";
   for (WindowSolverKind kind : kAllWindowSolvers)
     scaling << " " << WindowSolverName(kind) << " [µs] |";
@@ -166,10 +154,14 @@ std::string DemoSolvers(const DemoContext& context) {
     }
     scaling << "\n";
   }
+  return scaling.str();
+}
 
-  // 3. Robustness: the arrival at the truth, ρ_0 = f × truth; every start has the same optimum.
-  Progress("demo", "window solvers from poor initial guesses");
+// 3. Robustness: the arrival at the truth, ρ_0 = f × truth; every start has the same optimum.
+std::string RobustnessTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                            const ParameterVector& truth) {
   std::ostringstream robustness;
+  Progress("demo", "window solvers from poor initial guesses");
   robustness << "| ρ_0 / truth |";
   for (WindowSolverKind kind : kAllWindowSolvers)
     robustness << " " << WindowSolverName(kind) << " |";
@@ -187,6 +179,31 @@ std::string DemoSolvers(const DemoContext& context) {
     }
     robustness << "\n";
   }
+  return robustness.str();
+}
+
+}  // namespace
+
+std::string DemoSolvers(const DemoContext& context) {
+  const models::TruckParams& truck = context.truck.params;
+  const ParameterVector truth = Truth(truck);
+  ParameterVector off = truth;  // 150 % of C_roll and CdAf, 50 % of W
+  off(0) *= 1.5;
+  off(1) *= 1.5;
+  off(2) *= 0.5;
+  std::vector<std::pair<std::string, MeasurementLog>> logs;
+  for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
+                                   std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
+    ConstructOptions construct;
+    construct.kind = kind;
+    construct.seed = context.seed;
+    logs.emplace_back(name, ConstructData(truck, construct));
+  }
+  const MeasurementLog& rich = logs.front().second;
+
+  const std::string accuracy = AccuracyTable(logs, truck, truth, off);
+  const std::string scaling = ScalingTable(rich, truck, truth);
+  const std::string robustness = RobustnessTable(rich, truck, truth);
 
   std::ostringstream md;
   md << "## Window solvers compared (thesis Chapter 3, issue 4)\n\n"
@@ -203,14 +220,14 @@ std::string DemoSolvers(const DemoContext& context) {
      << kRepetitions
      << " solves in this run and vary from run to run (docs/benchmarks.md has the benchmark); "
         "the RTI step is one linearization and one Riccati solve from the same start.\n\n"
-     << accuracy.str() << "\n"
+     << accuracy << "\n"
      << "Time against the horizon (rich data, nominal start; median of 3 solves, iterations in "
         "brackets):\n\n"
-     << scaling.str() << "\n"
+     << scaling << "\n"
      << "Robustness: the same window with the arrival at the truth and the initial guess ρ_0 at "
         "a multiple of the truth (every start has the same optimum); Δρ is the largest relative "
         "difference from the SQP's optimum from the nominal start:\n\n"
-     << robustness.str() << "\n";
+     << robustness << "\n";
   return md.str();
 }
 

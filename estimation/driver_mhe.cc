@@ -351,193 +351,269 @@ bool DriverMheOptions::IsValid(std::string* why) const {
   return sigma.IsValid(why);
 }
 
-DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParams& truck,
-                             const DriverMheOptions& options,
-                             const std::function<void(std::size_t, std::size_t)>& progress) {
-  std::string why;
-  if (!options.IsValid(&why)) throw OptionError(why);
-  DriverMheData data = DriverMheData::FromLog(log);
-  const auto N = static_cast<std::size_t>(options.horizon);
-  if (data.rows() < N + 1) {
-    throw InputError(log.source(), 0, 0,
-                     "the log has " + std::to_string(data.rows()) +
-                         " rows; one window of --horizon " + std::to_string(N) + " needs " +
-                         std::to_string(N + 1));
-  }
-  DriverMheWindow window(truck, options.initial, options.estimated, options.method, options.horizon,
-                         data.dt, options.sigma);
-  const bool thesis = options.method == DriverMheMethod::kThesis;
-  const DriverArrivalMode arrival_mode =
-      options.arrival_given ? options.arrival
-                            : (thesis ? DriverArrivalMode::kFixed : DriverArrivalMode::kUpdated);
-  const int np = window.num_parameters();
-  const double prior_weight = 1.0 / (options.prior_relative_std * options.prior_relative_std);
-  const ParameterVector prior_information = ParameterVector::Constant(np, prior_weight);
-  const ParameterVector drift = ParameterVector::Constant(np, options.parameter_drift);
+namespace {
 
-  // A window's start from its measurements: x_0 = (s^m_0, v^m_0, I_0 by (5.9) with the gains ρ),
-  // and an arrival with the measurement deviations on x_0 and `parameter_information` on ρ.
-  const auto fresh_start = [&](const ParameterVector& rho,
-                               const StageStateMatrix& parameter_information, std::size_t row,
-                               DriverArrival* arrival) {
-    models::DriverParams driver = window.Driver(rho.data());
-    const double error = data.vref[row] - data.v[row];
+// One run of the driver MHE over a log: the windows in order, each started afresh from its
+// measurements or warm from the previous one, solved, and its arrival carried forward.
+class DriverMheRun {
+ public:
+  DriverMheRun(const MeasurementLog& log, const models::TruckParams& truck,
+               const DriverMheOptions& options)
+      : options_(options),
+        data_(CheckedData(log, options)),
+        N_(static_cast<std::size_t>(options.horizon)),
+        window_(truck, options.initial, options.estimated, options.method, options.horizon,
+                data_.dt, options.sigma),
+        thesis_(options.method == DriverMheMethod::kThesis),
+        arrival_mode_(options.arrival_given ? options.arrival
+                      : thesis_             ? DriverArrivalMode::kFixed
+                                            : DriverArrivalMode::kUpdated),
+        np_(window_.num_parameters()),
+        prior_information_(ParameterVector::Constant(
+            np_, 1.0 / (options.prior_relative_std * options.prior_relative_std))),
+        drift_(ParameterVector::Constant(np_, options.parameter_drift)),
+        rho_(ParameterVector::Ones(np_)),
+        restart_information_(prior_information_.asDiagonal()),
+        solver_(SolverOptions(options)) {}
+
+  DriverMheResult Run(const std::function<void(std::size_t, std::size_t)>& progress) {
+    // The first window: ρ = 1 (the initial driver), the prior on each gain.
+    if (thesis_) data_.ExtendThesisIntegrator(N_ + 1, options_.initial);
+    window_.SetMeasurements(data_, 0);
+    const std::size_t windows = data_.rows() - N_;
+    result_.samples.reserve(windows);
+    for (std::size_t start = 0; start < windows; ++start) {
+      Window(start);
+      if (progress &&
+          ((start + 1) % std::max<std::size_t>(1, windows / 10) == 0 || start + 1 == windows)) {
+        progress(start + 1, windows);
+      }
+    }
+    Finish();
+    return std::move(result_);
+  }
+
+ private:
+  static DriverMheData CheckedData(const MeasurementLog& log, const DriverMheOptions& options) {
+    std::string why;
+    if (!options.IsValid(&why)) throw OptionError(why);
+    DriverMheData data = DriverMheData::FromLog(log);
+    const auto N = static_cast<std::size_t>(options.horizon);
+    if (data.rows() < N + 1) {
+      throw InputError(log.source(), 0, 0,
+                       "the log has " + std::to_string(data.rows()) +
+                           " rows; one window of --horizon " + std::to_string(N) + " needs " +
+                           std::to_string(N + 1));
+    }
+    return data;
+  }
+
+  static DriverSqpOptions SolverOptions(const DriverMheOptions& options) {
+    DriverSqpOptions sqp_options;
+    sqp_options.reference_path = options.reference_path;
+    return sqp_options;
+  }
+
+  static ParameterVector NotANumber(int size) {
+    return ParameterVector::Constant(size, std::numeric_limits<double>::quiet_NaN());
+  }
+
+  // A window's start from its measurements: x_0 = (s^m_0, v^m_0, I_0 by (5.9) with the gains
+  // ρ), and an arrival with the measurement deviations on x_0 and `parameter_information` on ρ.
+  Eigen::Vector3d FreshStart(const ParameterVector& rho,
+                             const StageStateMatrix& parameter_information, std::size_t row,
+                             DriverArrival* arrival) const {
+    models::DriverParams driver = window_.Driver(rho.data());
+    const double error = data_.vref[row] - data_.v[row];
     // (5.9) on the power before the smooth saturation (4.17): the measured power is p_sat.
     const double integrator =
-        thesis ? data.integrator[row]
-               : models::Driver2IntegratorFromPower(
-                     driver,
-                     models::SmoothSaturationInverse(data.p[row], driver.pmax, driver.smoothness),
-                     error);
+        thesis_ ? data_.integrator[row]
+                : models::Driver2IntegratorFromPower(
+                      driver,
+                      models::SmoothSaturationInverse(data_.p[row], driver.pmax, driver.smoothness),
+                      error);
     const double integrator_sigma =
-        thesis ? options.sigma.I : std::hypot(options.sigma.p, driver.Kp * options.sigma.v);
-    const Eigen::Vector3d x0(data.s[row], data.v[row], integrator / DriverMheWindow::kPowerScale);
-    arrival->mean = StageStateVector(window.state_size());
+        thesis_ ? options_.sigma.I : std::hypot(options_.sigma.p, driver.Kp * options_.sigma.v);
+    const Eigen::Vector3d x0(data_.s[row], data_.v[row], integrator / DriverMheWindow::kPowerScale);
+    arrival->mean = StageStateVector(window_.state_size());
     arrival->mean << x0, rho;
-    arrival->information = StageStateMatrix::Zero(window.state_size(), window.state_size());
-    const Eigen::Vector3d sigma(options.sigma.s, options.sigma.v,
+    arrival->information = StageStateMatrix::Zero(window_.state_size(), window_.state_size());
+    const Eigen::Vector3d sigma(options_.sigma.s, options_.sigma.v,
                                 integrator_sigma / DriverMheWindow::kPowerScale);
     arrival->information.topLeftCorner<3, 3>() = sigma.cwiseAbs2().cwiseInverse().asDiagonal();
-    arrival->information.bottomRightCorner(np, np) = parameter_information;
+    arrival->information.bottomRightCorner(np_, np_) = parameter_information;
     return x0;
-  };
+  }
+
   // The information on ρ alone of an arrival (the states marginalized out), for a restart.
-  const auto parameter_marginal = [](const DriverArrival& arrival) {
+  static StageStateMatrix ParameterMarginal(const DriverArrival& arrival) {
     const StageStateMatrix marginal =
         TrailingParameterInformation<DriverMheWindow::kStates, StageStateMatrix>(
             arrival.information);
     return StageStateMatrix(0.5 * (marginal + marginal.transpose()));
-  };
+  }
 
-  // The first window: ρ = 1 (the initial driver), the prior on each gain.
-  if (thesis) data.ExtendThesisIntegrator(N + 1, options.initial);
-  DriverArrival arrival;
-  const StageStateMatrix prior = prior_information.asDiagonal();
-  window.SetMeasurements(data, 0);
-  DriverMheVariables z;
-  bool restart = true;  // the next window starts from its measurements
-  ParameterVector rho = ParameterVector::Ones(np);
-  StageStateMatrix restart_information = prior;
-  DriverSqpOptions sqp_options;
-  sqp_options.reference_path = options.reference_path;
-  DriverSqpSolver solver(sqp_options);
-  DriverMheResult result;
-  const std::size_t windows = data.rows() - N;
-  result.samples.reserve(windows);
-  for (std::size_t start = 0; start < windows; ++start) {
-    if (thesis) {
-      models::DriverParams arrival_driver = options.initial;
+  void Window(std::size_t start) {
+    if (thesis_) {
+      models::DriverParams arrival_driver = options_.initial;
       const ParameterVector physical =
-          window.Physical(restart ? rho : ParameterVector(arrival.mean.tail(np)));
-      for (int j = 0; j < np; ++j) {
-        DriverParameterField(arrival_driver, options.estimated[j]) = physical(j);
+          window_.Physical(restart_ ? rho_ : ParameterVector(arrival_.mean.tail(np_)));
+      for (int j = 0; j < np_; ++j) {
+        DriverParameterField(arrival_driver, options_.estimated[j]) = physical(j);
       }
-      data.ExtendThesisIntegrator(start + N + 1, arrival_driver);
+      data_.ExtendThesisIntegrator(start + N_ + 1, arrival_driver);
     }
-    window.SetMeasurements(data, start);
+    window_.SetMeasurements(data_, start);
     DriverMheSample sample;
-    sample.t = data.t[start + N];
+    sample.t = data_.t[start + N_];
     // Space for v → 0: (4.2) divides by v, so windows that come near standstill are skipped.
-    double slowest = data.v[start];
-    for (std::size_t k = start; k <= start + N; ++k) slowest = std::min(slowest, data.v[k]);
-    if (!(slowest >= options.speed_floor)) {
-      if (!restart) restart_information = parameter_marginal(arrival);
-      restart = true;
-      ++result.skipped_windows;
-      sample.skipped = true;
-      sample.status = SolverStatus::kNonFinite;
-      sample.estimate = window.Physical(rho);
-      sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
-      sample.integrator = std::numeric_limits<double>::quiet_NaN();
-      result.samples.push_back(sample);
-      continue;
+    double slowest = data_.v[start];
+    for (std::size_t k = start; k <= start + N_; ++k) slowest = std::min(slowest, data_.v[k]);
+    if (!(slowest >= options_.speed_floor)) {
+      Skip(&sample);
+      return;
     }
-    if (restart) {
-      const Eigen::Vector3d x0 = fresh_start(rho, restart_information, start, &arrival);
-      window.SetArrival(arrival);
-      z = window.Rollout(x0, rho);
-      restart = false;
-    } else {
-      window.SetArrival(arrival);
-      // Warm start: the previous solution shifted by one sample.
-      for (int k = 0; k < options.horizon; ++k) z.x[k] = z.x[k + 1];
-      for (int k = 0; k + 1 < options.horizon; ++k) z.u[k] = z.u[k + 1];
-      z.u[N - 1] = window.measured_input(options.horizon - 1);
-      z.x[N] = window.Transition<double>(z.x[N - 1], z.u[N - 1](0), z.u[N - 1](1), z.rho.data());
+    StartVariables(start);
+    const bool failed = Solve(&sample);
+    result_.samples.push_back(sample);
+    if (!failed) AccumulateResiduals();
+    NextArrival(failed);
+  }
+
+  void Skip(DriverMheSample* sample) {
+    if (!restart_) restart_information_ = ParameterMarginal(arrival_);
+    restart_ = true;
+    ++result_.skipped_windows;
+    sample->skipped = true;
+    sample->status = SolverStatus::kNonFinite;
+    sample->estimate = window_.Physical(rho_);
+    sample->deviation = NotANumber(np_);
+    sample->integrator = std::numeric_limits<double>::quiet_NaN();
+    result_.samples.push_back(*sample);
+  }
+
+  // The window's variables: a rollout from its measurements after a restart, else the previous
+  // solution shifted by one sample (the warm start).
+  void StartVariables(std::size_t start) {
+    if (restart_) {
+      const Eigen::Vector3d x0 = FreshStart(rho_, restart_information_, start, &arrival_);
+      window_.SetArrival(arrival_);
+      z_ = window_.Rollout(x0, rho_);
+      restart_ = false;
+      return;
     }
-    const DriverMheVariables warm = z;
+    window_.SetArrival(arrival_);
+    const int horizon = options_.horizon;
+    for (int k = 0; k < horizon; ++k) z_.x[k] = z_.x[k + 1];
+    for (int k = 0; k + 1 < horizon; ++k) z_.u[k] = z_.u[k + 1];
+    z_.u[N_ - 1] = window_.measured_input(horizon - 1);
+    z_.x[N_] =
+        window_.Transition<double>(z_.x[N_ - 1], z_.u[N_ - 1](0), z_.u[N_ - 1](1), z_.rho.data());
+  }
+
+  // Solves the window; a failed solve keeps the warm start. Returns whether it failed.
+  bool Solve(DriverMheSample* sample) {
+    const DriverMheVariables warm = z_;
     const auto step_start = Clock::now();
-    const SolverSummary summary = options.converge ? solver.Solve(window, &z)
-                                                   : solver.Iterate(window, &z, options.iterations);
-    sample.step_time_us = MicrosecondsSince(step_start);
-    sample.status = summary.status;
-    const bool failed = !summary.usable() || !Finite(z);
+    const SolverSummary summary = options_.converge
+                                      ? solver_.Solve(window_, &z_)
+                                      : solver_.Iterate(window_, &z_, options_.iterations);
+    sample->step_time_us = MicrosecondsSince(step_start);
+    sample->status = summary.status;
+    const bool failed = !summary.usable() || !Finite(z_);
     if (failed) {
-      ++result.failed_steps;
-      if (result.first_failure.empty()) {
-        result.first_failure = "t = " + std::to_string(sample.t) + " s: " +
-                               (summary.message.empty() ? "non-finite estimate" : summary.message);
+      ++result_.failed_steps;
+      if (result_.first_failure.empty()) {
+        result_.first_failure = "t = " + std::to_string(sample->t) + " s: " +
+                                (summary.message.empty() ? "non-finite estimate" : summary.message);
       }
-      z = warm;
+      z_ = warm;
     }
-    if (Finite(z)) rho = z.rho;
-    sample.estimate = window.Physical(rho);
-    sample.integrator = z.x[N](2) * DriverMheWindow::kPowerScale;
+    if (Finite(z_)) rho_ = z_.rho;
+    sample->estimate = window_.Physical(rho_);
+    sample->integrator = z_.x[N_](2) * DriverMheWindow::kPowerScale;
     ParameterMatrix covariance;
-    if (!failed && solver.Covariance(window, z, &covariance) == KktStatus::kOk) {
-      sample.deviation = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+    if (!failed && solver_.Covariance(window_, z_, &covariance) == KktStatus::kOk) {
+      sample->deviation = covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
     } else {
-      sample.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
+      sample->deviation = NotANumber(np_);
     }
-    result.samples.push_back(sample);
-    if (!failed) {
-      double r[DriverMheWindow::kStageResiduals];
-      window.StageResiduals<double>(options.horizon - 1, z.x[N - 1], z.u[N - 1](0), z.u[N - 1](1),
-                                    z.rho.data(), r);
-      for (int c = 0; c < DriverMheWindow::kStageResiduals; ++c) {
-        result.residual_rms[c] += r[c] * r[c];
-      }
-      ++result.residual_windows;
+    return failed;
+  }
+
+  void AccumulateResiduals() {
+    double r[DriverMheWindow::kStageResiduals];
+    window_.StageResiduals<double>(options_.horizon - 1, z_.x[N_ - 1], z_.u[N_ - 1](0),
+                                   z_.u[N_ - 1](1), z_.rho.data(), r);
+    for (int c = 0; c < DriverMheWindow::kStageResiduals; ++c) {
+      result_.residual_rms[c] += r[c] * r[c];
     }
-    // The next window's arrival; after a failure the next window restarts from its measurements
-    // with the information on the gains kept.
-    if (failed || !Finite(z)) {
-      restart_information = parameter_marginal(window.arrival());
-      restart = true;
-    } else if (arrival_mode == DriverArrivalMode::kUpdated) {
-      if (!UpdatedDriverArrival(window, z, drift, &arrival)) {
+    ++result_.residual_windows;
+  }
+
+  // The next window's arrival; after a failure the next window restarts from its measurements
+  // with the information on the gains kept.
+  void NextArrival(bool failed) {
+    if (failed || !Finite(z_)) {
+      restart_information_ = ParameterMarginal(window_.arrival());
+      restart_ = true;
+    } else if (arrival_mode_ == DriverArrivalMode::kUpdated) {
+      if (!UpdatedDriverArrival(window_, z_, drift_, &arrival_)) {
         // Keep what is known of the gains; the next window starts from its measurements.
-        ++result.failed_arrival;
-        restart_information = parameter_marginal(window.arrival());
-        restart = true;
+        ++result_.failed_arrival;
+        restart_information_ = ParameterMarginal(window_.arrival());
+        restart_ = true;
       }
     } else {
-      arrival = FixedDriverArrival(window, z, prior_information);
-    }
-    if (progress &&
-        ((start + 1) % std::max<std::size_t>(1, windows / 10) == 0 || start + 1 == windows)) {
-      progress(start + 1, windows);
+      arrival_ = FixedDriverArrival(window_, z_, prior_information_);
     }
   }
 
-  if (result.residual_windows > 0) {
-    for (double& rms : result.residual_rms) rms = std::sqrt(rms / result.residual_windows);
-  }
-  // Settled: every window solved and the last settle_window seconds within tolerance.
-  result.converged =
-      result.failed_steps == 0 && result.skipped_windows == 0 && !result.samples.empty();
-  const DriverMheSample& last = result.samples.back();
-  for (const DriverMheSample& sample : result.samples) {
-    if (sample.t < last.t - result.settle_window) continue;
-    for (int j = 0; j < np; ++j) {
-      if (!std::isfinite(sample.estimate(j)) ||
-          std::abs(sample.estimate(j) - last.estimate(j)) >
-              result.settle_tolerance * std::abs(last.estimate(j))) {
-        result.converged = false;
+  // The residuals' RMS and the verdict: settled when every window was solved and the last
+  // settle_window seconds stay within tolerance.
+  void Finish() {
+    if (result_.residual_windows > 0) {
+      for (double& rms : result_.residual_rms) rms = std::sqrt(rms / result_.residual_windows);
+    }
+    result_.converged =
+        result_.failed_steps == 0 && result_.skipped_windows == 0 && !result_.samples.empty();
+    const DriverMheSample& last = result_.samples.back();
+    for (const DriverMheSample& sample : result_.samples) {
+      if (sample.t < last.t - result_.settle_window) continue;
+      for (int j = 0; j < np_; ++j) {
+        if (!std::isfinite(sample.estimate(j)) ||
+            std::abs(sample.estimate(j) - last.estimate(j)) >
+                result_.settle_tolerance * std::abs(last.estimate(j))) {
+          result_.converged = false;
+        }
       }
     }
   }
-  return result;
+
+  const DriverMheOptions& options_;
+  DriverMheData data_;
+  const std::size_t N_;
+  DriverMheWindow window_;
+  const bool thesis_;
+  const DriverArrivalMode arrival_mode_;
+  const int np_;
+  const ParameterVector prior_information_;
+  const ParameterVector drift_;
+  ParameterVector rho_;
+  StageStateMatrix restart_information_;
+  DriverSqpSolver solver_;
+  DriverArrival arrival_;
+  DriverMheVariables z_;
+  bool restart_ = true;  // the next window starts from its measurements
+  DriverMheResult result_;
+};
+
+}  // namespace
+
+DriverMheResult RunDriverMhe(const MeasurementLog& log, const models::TruckParams& truck,
+                             const DriverMheOptions& options,
+                             const std::function<void(std::size_t, std::size_t)>& progress) {
+  return DriverMheRun(log, truck, options).Run(progress);
 }
 
 }  // namespace longhaul
