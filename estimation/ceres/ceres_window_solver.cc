@@ -100,6 +100,87 @@ WindowSolverKind CeresWindowSolver::kind() const {
              : WindowSolverKind::kCeres;
 }
 
+MheVariables CeresWindowSolver::Point(const MheWindow& window) const {
+  const Problem& p = *problem_;
+  MheVariables point;
+  point.u = p.inputs;
+  point.rho = p.rho;
+  if (options_.formulation == CeresFormulation::kMultipleShooting) {
+    point.x = p.states;
+  } else {
+    internal::SimulateStates(window, p.states[0], p.inputs, p.rho, &point.x);
+  }
+  return point;
+}
+
+void CeresWindowSolver::Run(SolverSummary* summary) {
+  Problem& p = *problem_;
+  ceres::Solver::Summary ceres_summary;
+  ceres::Solve(p.solver_options, &p.problem, &ceres_summary);
+  summary->iterations += ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
+  summary->linearize_us += 1e6 * (ceres_summary.residual_evaluation_time_in_seconds +
+                                  ceres_summary.jacobian_evaluation_time_in_seconds);
+  summary->kkt_us += 1e6 * ceres_summary.linear_solver_time_in_seconds;
+  summary->backend.status_code = static_cast<int>(ceres_summary.termination_type);
+  summary->backend.status_text = ceres::TerminationTypeToString(ceres_summary.termination_type) +
+                                 std::string(": ") + ceres_summary.message;
+  summary->message.clear();
+  switch (ceres_summary.termination_type) {
+    case ceres::CONVERGENCE:
+    case ceres::USER_SUCCESS:
+      summary->status = SolverStatus::kConverged;
+      break;
+    case ceres::NO_CONVERGENCE:
+      summary->status = SolverStatus::kMaxIterations;
+      break;
+    case ceres::FAILURE:
+    case ceres::USER_FAILURE:
+      summary->status = SolverStatus::kBackendFailure;
+      summary->message = ceres_summary.message;
+      break;
+  }
+}
+
+// Active bounds (see the header): the parameters that ended on their bound are held there and the
+// rest is solved again; if ∂J/∂ρ_j < 0 at a held bound (J decreases into the box: it was not
+// active), the problem is solved once more with every parameter free.
+void CeresWindowSolver::HoldActiveBounds(const MheWindow& window, SolverSummary* summary) {
+  Problem& p = *problem_;
+  std::vector<int> held;
+  if (options_.bound_parameters && p.rho.allFinite()) {
+    for (int j = 0; j < num_parameters_; ++j) {
+      if (IsBounded(window.estimated()[j]) && p.rho(j) <= 0.0) held.push_back(j);
+    }
+  }
+  if (!held.empty() && summary->status != SolverStatus::kBackendFailure) {
+    if (static_cast<int>(held.size()) == num_parameters_) {
+      p.problem.SetParameterBlockConstant(p.rho.data());
+    } else {
+      p.problem.SetManifold(p.rho.data(), new ceres::SubsetManifold(num_parameters_, held));
+    }
+    Run(summary);
+    p.problem.SetParameterBlockVariable(p.rho.data());
+    p.problem.SetManifold(p.rho.data(), nullptr);
+    ceres::Problem::EvaluateOptions evaluate;
+    evaluate.parameter_blocks = {p.rho.data()};
+    double cost = 0.0;
+    std::vector<double> gradient;
+    bool inactive = false;
+    if (p.problem.Evaluate(evaluate, &cost, nullptr, &gradient, nullptr)) {
+      for (int j : held) inactive = inactive || gradient[j] < 0.0;
+    }
+    if (inactive) Run(summary);
+    std::string active;
+    for (int j : held) {
+      if (p.rho(j) <= 0.0) active += std::string(" ") + ParameterName(window.estimated()[j]);
+    }
+    if (!active.empty()) {
+      summary->message += (summary->message.empty() ? "" : "; ") +
+                          ("bound active at the solution:" + active + " = 0");
+    }
+  }
+}
+
 SolverSummary CeresWindowSolver::Solve(const MheWindow& window, MheVariables* z) {
   const auto start = Clock::now();
   if (window.horizon() != horizon_ || window.num_parameters() != num_parameters_ ||
@@ -144,14 +225,7 @@ SolverSummary CeresWindowSolver::Solve(const MheWindow& window, MheVariables* z)
     internal::SimulateStates(window, p.states[0], p.inputs, p.rho, &p.states);
   }
   // J at the start (single shooting: with the states it simulates).
-  MheVariables point;
-  point.u = p.inputs;
-  point.rho = p.rho;
-  if (multiple) {
-    point.x = p.states;
-  } else {
-    internal::SimulateStates(window, p.states[0], p.inputs, p.rho, &point.x);
-  }
+  MheVariables point = Point(window);
   summary.initial_cost = window.Objective(point);
   summary.final_cost = summary.initial_cost;
   if (!std::isfinite(summary.initial_cost)) {
@@ -161,80 +235,12 @@ SolverSummary CeresWindowSolver::Solve(const MheWindow& window, MheVariables* z)
     return summary;
   }
 
-  // One Ceres run, its counts added to the summary and its termination taken as the status.
-  auto run = [&] {
-    ceres::Solver::Summary ceres_summary;
-    ceres::Solve(p.solver_options, &p.problem, &ceres_summary);
-    summary.iterations += ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
-    summary.linearize_us += 1e6 * (ceres_summary.residual_evaluation_time_in_seconds +
-                                   ceres_summary.jacobian_evaluation_time_in_seconds);
-    summary.kkt_us += 1e6 * ceres_summary.linear_solver_time_in_seconds;
-    summary.backend.status_code = static_cast<int>(ceres_summary.termination_type);
-    summary.backend.status_text = ceres::TerminationTypeToString(ceres_summary.termination_type) +
-                                  std::string(": ") + ceres_summary.message;
-    summary.message.clear();
-    switch (ceres_summary.termination_type) {
-      case ceres::CONVERGENCE:
-      case ceres::USER_SUCCESS:
-        summary.status = SolverStatus::kConverged;
-        break;
-      case ceres::NO_CONVERGENCE:
-        summary.status = SolverStatus::kMaxIterations;
-        break;
-      case ceres::FAILURE:
-      case ceres::USER_FAILURE:
-        summary.status = SolverStatus::kBackendFailure;
-        summary.message = ceres_summary.message;
-        break;
-    }
-  };
-  run();
+  Run(&summary);
 
-  // Active bounds (see the header): the parameters that ended on their bound are held there and
-  // the rest is solved again; if ∂J/∂ρ_j < 0 at a held bound (J decreases into the box: it was
-  // not active), the problem is solved once more with every parameter free.
-  std::vector<int> held;
-  if (options_.bound_parameters && p.rho.allFinite()) {
-    for (int j = 0; j < num_parameters_; ++j) {
-      if (IsBounded(window.estimated()[j]) && p.rho(j) <= 0.0) held.push_back(j);
-    }
-  }
-  if (!held.empty() && summary.status != SolverStatus::kBackendFailure) {
-    if (static_cast<int>(held.size()) == num_parameters_) {
-      p.problem.SetParameterBlockConstant(p.rho.data());
-    } else {
-      p.problem.SetManifold(p.rho.data(), new ceres::SubsetManifold(num_parameters_, held));
-    }
-    run();
-    p.problem.SetParameterBlockVariable(p.rho.data());
-    p.problem.SetManifold(p.rho.data(), nullptr);
-    ceres::Problem::EvaluateOptions evaluate;
-    evaluate.parameter_blocks = {p.rho.data()};
-    double cost = 0.0;
-    std::vector<double> gradient;
-    bool inactive = false;
-    if (p.problem.Evaluate(evaluate, &cost, nullptr, &gradient, nullptr)) {
-      for (int j : held) inactive = inactive || gradient[j] < 0.0;
-    }
-    if (inactive) run();
-    std::string active;
-    for (int j : held) {
-      if (p.rho(j) <= 0.0) active += std::string(" ") + ParameterName(window.estimated()[j]);
-    }
-    if (!active.empty()) {
-      summary.message += (summary.message.empty() ? "" : "; ") +
-                         ("bound active at the solution:" + active + " = 0");
-    }
-  }
+  HoldActiveBounds(window, &summary);
 
   // The point reached, unless it is not finite.
-  point.u = p.inputs;
-  point.rho = p.rho;
-  if (multiple) {
-    point.x = p.states;
-  } else {
-    internal::SimulateStates(window, p.states[0], p.inputs, p.rho, &point.x);
-  }
+  point = Point(window);
   const double cost = window.Objective(point);
   if (!std::isfinite(cost) || !point.rho.allFinite()) {
     summary.status = SolverStatus::kNonFinite;

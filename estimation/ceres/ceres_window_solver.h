@@ -49,6 +49,13 @@ class CeresWindowSolver final : public WindowSolver {
 
  private:
   struct Problem;
+  // The problem's variables as a window point (single shooting: with the states it simulates).
+  MheVariables Point(const MheWindow& window) const;
+  // One Ceres run, its counts added to `summary` and its termination taken as the status.
+  void Run(SolverSummary* summary);
+  // The parameters that ended on their bound held there and the rest solved again (see above).
+  void HoldActiveBounds(const MheWindow& window, SolverSummary* summary);
+
   CeresOptions options_;
   int horizon_;
   int num_parameters_;
