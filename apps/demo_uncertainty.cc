@@ -82,32 +82,8 @@ std::string Row(const std::string& name, const DistributionSummary& v,
          Number(tau.jarque_bera_p, 2) + " | " + Number(seconds, 3) + " |\n";
 }
 
-}  // namespace
-
-std::string DemoUncertainty(const DemoContext& context) {
-  const prediction::RoadPlan plan = prediction::MakeRoadPlan(DefaultRoad(), {0.0, 65000.0, 1.0});
-  prediction::ClosedLoop loop;
-  loop.truck = context.truck.params;
-  loop.model = models::DriverModel::kModel2;
-  prediction::InitialState start;
-  start.v = plan.vlim.front();
-  start.I = prediction::IntegratorFromPower(loop, 6e4, 0.0);
-
-  prediction::MonteCarloOptions options;
-  options.seed = context.seed;
-  options.samples = kHardSamples;
-  Progress("demo", "uncertainty: Monte Carlo, 10000 predictions of 64 km (hard saturation)");
-  const MonteCarloResult hard = prediction::RunMonteCarlo(plan, loop, start, {}, options);
-  options.samples = kSmoothSamples;
-  options.saturation = models::Saturation::kSmooth;
-  Progress("demo", "uncertainty: Monte Carlo, 2000 predictions (smooth saturation)");
-  const MonteCarloResult smooth = prediction::RunMonteCarlo(plan, loop, start, {}, options);
-  const FirstOrderResult linear = prediction::PropagateFirstOrder(plan, loop, start);
-  for (const std::string& message : {hard.message, smooth.message, linear.message}) {
-    if (!message.empty()) throw std::runtime_error("the uncertainty demo failed: " + message);
-  }
-
-  // Histograms of the final values (Figs. 5.3-5.4).
+// Histograms of the final values (Figs. 5.3-5.4): their CSVs and figures.
+void WriteHistograms(const DemoContext& context, const MonteCarloResult& hard) {
   WriteHistogram(context.out / "uncertainty_final_v.csv", hard.final_v, "v",
                  "longhaul demo: final speed of 10000 Monte Carlo predictions, 40 bins");
   WriteHistogram(context.out / "uncertainty_final_tau.csv", hard.final_tau, "tau",
@@ -118,22 +94,33 @@ std::string DemoUncertainty(const DemoContext& context) {
   RenderFigure(HistogramFigure("uncertainty_final_tau.csv", "tau", "final torque tau [Nm]",
                                "Final torque at 64 km (cf. Fig. 5.4)", "#a63603"),
                context.out / "fig_uncertainty_final_tau.png");
+}
 
-  // σ along the horizon, every 10 m, and the comparison where unsaturated.
+// The first order against the Monte Carlo of the same model along the horizon.
+struct BandComparison {
+  std::size_t unsaturated = 0;             // rows free of the power limit (and 300 m after it)
+  double worst[4] = {0.0, 0.0, 0.0, 0.0};  // |σ ratio − 1|: v, τ unsaturated; v, τ saturated
+};
+
+// σ along the horizon, every 10 m (uncertainty_bands.csv, fig_uncertainty_bands.png), and the
+// comparison of the first order with the smooth Monte Carlo where unsaturated.
+BandComparison WriteBands(const DemoContext& context, const prediction::RoadPlan& plan,
+                          const MonteCarloResult& hard, const MonteCarloResult& smooth,
+                          const FirstOrderResult& linear) {
   constexpr int kColumns = 15;
   std::vector<double> columns[kColumns];
   const std::size_t rows = plan.s.size();
   const auto settling = static_cast<std::size_t>(kSettling / plan.ds);
-  std::size_t since_saturated = rows, unsaturated = 0;
-  double worst[4] = {0.0, 0.0, 0.0, 0.0};  // v, τ unsaturated; v, τ saturated
+  BandComparison comparison;
+  std::size_t since_saturated = rows;
   for (std::size_t i = 0; i < rows; ++i) {
     since_saturated = smooth.saturated_fraction[i] > 0.0 ? 0 : since_saturated + 1;
     const double v = std::abs(linear.bands.v_std[i] / smooth.bands.v_std[i] - 1.0);
     const double tau = std::abs(linear.bands.tau_std[i] / smooth.bands.tau_std[i] - 1.0);
     const int at = since_saturated > settling ? 0 : 2;
-    unsaturated += at == 0 ? 1 : 0;
-    worst[at] = std::max(worst[at], v);
-    worst[at + 1] = std::max(worst[at + 1], tau);
+    comparison.unsaturated += at == 0 ? 1 : 0;
+    comparison.worst[at] = std::max(comparison.worst[at], v);
+    comparison.worst[at + 1] = std::max(comparison.worst[at + 1], tau);
     if (i % kBandEvery != 0) continue;
     const double values[kColumns] = {plan.s[i],
                                      hard.bands.v_std[i],
@@ -180,9 +167,13 @@ std::string DemoUncertainty(const DemoContext& context) {
        {Line("saturated_fraction", "fraction, MC smooth", "lines lw 1", "#636363")}},
   };
   RenderFigure(bands, context.out / "fig_uncertainty_bands.png");
+  return comparison;
+}
 
-  // The mean ± 2σ bands themselves: the Monte Carlo's (smooth, the model the first order
-  // linearizes) shaded, the first order's around the nominal prediction as lines.
+// The mean ± 2σ bands themselves (fig_uncertainty_mean_bands.png): the Monte Carlo's (smooth,
+// the model the first order linearizes) shaded, the first order's around the nominal
+// prediction as lines.
+void DrawMeanBands(const DemoContext& context) {
   const auto band = [](const std::string& mean, const std::string& std, double sign) {
     return std::string("(column(\"") + mean + "\") " + (sign > 0 ? "+" : "-") + " 2*column(\"" +
            std + "\"))";
@@ -211,6 +202,37 @@ std::string DemoUncertainty(const DemoContext& context) {
         Line(band("tau_nominal", "tau_std_linear", 1), "", "lines dt 2 lw 1", "#3182bd")}},
   };
   RenderFigure(mean_bands, context.out / "fig_uncertainty_mean_bands.png");
+}
+
+}  // namespace
+
+std::string DemoUncertainty(const DemoContext& context) {
+  const prediction::RoadPlan plan = prediction::MakeRoadPlan(DefaultRoad(), {0.0, 65000.0, 1.0});
+  prediction::ClosedLoop loop;
+  loop.truck = context.truck.params;
+  loop.model = models::DriverModel::kModel2;
+  prediction::InitialState start;
+  start.v = plan.vlim.front();
+  start.I = prediction::IntegratorFromPower(loop, 6e4, 0.0);
+
+  prediction::MonteCarloOptions options;
+  options.seed = context.seed;
+  options.samples = kHardSamples;
+  Progress("demo", "uncertainty: Monte Carlo, 10000 predictions of 64 km (hard saturation)");
+  const MonteCarloResult hard = prediction::RunMonteCarlo(plan, loop, start, {}, options);
+  options.samples = kSmoothSamples;
+  options.saturation = models::Saturation::kSmooth;
+  Progress("demo", "uncertainty: Monte Carlo, 2000 predictions (smooth saturation)");
+  const MonteCarloResult smooth = prediction::RunMonteCarlo(plan, loop, start, {}, options);
+  const FirstOrderResult linear = prediction::PropagateFirstOrder(plan, loop, start);
+  for (const std::string& message : {hard.message, smooth.message, linear.message}) {
+    if (!message.empty()) throw std::runtime_error("the uncertainty demo failed: " + message);
+  }
+
+  WriteHistograms(context, hard);
+  const BandComparison comparison = WriteBands(context, plan, hard, smooth, linear);
+  const std::size_t rows = plan.s.size();
+  DrawMeanBands(context);
 
   // How far from normal the final values are, and how the two saturations' σ_v compare where free.
   double largest_moment = 0.0;
@@ -256,14 +278,15 @@ std::string DemoUncertainty(const DemoContext& context) {
      << Number(largest_moment, 2) << " in magnitude.\n\n"
      << "![final speed](fig_uncertainty_final_v.png) ![final torque](fig_uncertainty_final_tau.png)"
         "\n\n"
-     << "**First order against the Monte Carlo of the same model.** On the " << unsaturated
-     << " of " << rows
+     << "**First order against the Monte Carlo of the same model.** On the "
+     << comparison.unsaturated << " of " << rows
      << " rows where no sample is at the power limit at the row or in the 300 m before it, "
         "the propagated σ is within "
-     << Number(100 * worst[0], 2) << " % (speed) and " << Number(100 * worst[1], 2)
+     << Number(100 * comparison.worst[0], 2) << " % (speed) and "
+     << Number(100 * comparison.worst[1], 2)
      << " % (torque) of the Monte Carlo's (its own standard error: 1.6 %). At and just after "
         "the limit they part, up to "
-     << Number(100 * worst[2], 2) << " % and " << Number(100 * worst[3], 2)
+     << Number(100 * comparison.worst[2], 2) << " % and " << Number(100 * comparison.worst[3], 2)
      << " %: there each sample meets and leaves the limit at its own position and the spread "
         "becomes a mixture of saturated and free samples, which the linearization about the one "
         "nominal trajectory cannot represent (at the start, "
