@@ -77,6 +77,30 @@ TEST(MassRls, NormalizedRegressionGivesBackTheMassOnNoiseFreeData) {
   EXPECT_NEAR(last.estimate(1), truth.C_roll, 1e-6 * truth.C_roll);
   EXPECT_NEAR(last.estimate(2), truth.CdAf, 1e-6 * truth.CdAf);
   EXPECT_GT(last.deviation(0), 0.0);
+  // The other subsets with m, W among them (W's terms CdAf·W/M and CdAf·W²/M: a nuisance unknown
+  // without C_roll, exact; lumped into C_roll's coefficient with it, biased by the (1 − cos θ) of
+  // that lumping, ½ρ_a CdAf W² (1 − cos θ_max)/(m g) ≈ 2e-6 on C_roll at θ_max = 0.028 rad, which
+  // the other parameters absorb at ≈ 1e-4 of their values: 1e-3 relative there).
+  struct Subset {
+    std::vector<TruckParameter> estimated;
+    double tolerance;
+  };
+  for (const Subset& subset : std::vector<Subset>{{{kM}, 1e-6},
+                                                  {{kM, testing::kW}, 1e-6},
+                                                  {{kM, kA, testing::kW}, 1e-6},
+                                                  {{kM, kC, kA, testing::kW}, 1e-3}}) {
+    options.estimated = subset.estimated;
+    const int np = static_cast<int>(subset.estimated.size());
+    options.prior_weight = ParameterVector::Constant(np, 1e-8);
+    const MheSample s = RunRls(log, models::TruckParams{}, options).samples.back();
+    models::TruckParams payload;
+    payload.m = kPayload;
+    for (int j = 0; j < np; ++j) {
+      const double value = ParameterField(payload, subset.estimated[j]);
+      EXPECT_NEAR(s.estimate(j), value, subset.tolerance * value)
+          << np << " parameters, " << ParameterName(subset.estimated[j]);
+    }
+  }
 }
 
 // The EKF, the UKF, the MHE and the batch on noise-free data (300 s), from the truck file's
