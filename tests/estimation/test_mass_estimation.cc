@@ -135,10 +135,11 @@ TEST(MassFilters, EveryEstimatorFindsThePayloadOnNoiseFreeData) {
 // the bounds below would be ≈ 2σ of the mean over 10 seeds; at 1800 s they are ≥ 3.5σ). Bounds: the
 // issue's on the mean final error over the 10 seeds (m 1 %, C_roll and CdAf 5 %), m within 1 % on
 // every seed, and the two-sided 95 % band of the mean NEES over the seeds (AverageNeesBand, as the
-// study's report) — for the MHE (RTI) and the UKF. Not asserted, and documented in docs/results.md
-// ("The mass as an estimated parameter"): the EKF, with or without the random walk, leaves its band
-// on seed 9 (an early transient from the 15 %-light start: CdAf −2 m² at 150 s, 30σ), and the RTI
-// does so on seeds 102 and 106 of the tuning set 101–110 (the UKF does not).
+// study's report), for the MHE with a 30 s window (rti-300) and the UKF, which meet them on these
+// seeds and on the tuning seeds 101–110 alike (docs/results.md). The thesis's 7 s window (rti) and
+// the EKF: their mean m only, the bound they meet on both seed sets; the rest is documented in
+// docs/results.md ("The mass as an estimated parameter"): the RTI with N = 70 leaves its band on
+// seeds 102 and 106, the EKF on seed 9 (early transients from the 15 %-light start).
 TEST(MassStudy, ConstructedPayloadWithinTheIssuesBoundsAndNeesInItsBand) {
   StudySpec spec =
       ReadStudySpec(std::filesystem::path(LONGHAUL_SOURCE_DIR) / "docs" / "study_mass.json");
@@ -147,16 +148,18 @@ TEST(MassStudy, ConstructedPayloadWithinTheIssuesBoundsAndNeesInItsBand) {
   EXPECT_EQ(spec.initial(0), models::TruckParams{}.m);
   std::vector<StudyEstimator> chosen;
   for (const StudyEstimator& e : spec.estimators) {
-    if (e.name == "rti" || e.name == "ukf" || e.name == "ekf") chosen.push_back(e);
+    if (e.name == "rti" || e.name == "rti-300" || e.name == "ukf" || e.name == "ekf") {
+      chosen.push_back(e);
+    }
   }
-  ASSERT_EQ(chosen.size(), 3u);
+  ASSERT_EQ(chosen.size(), 4u);
   spec.estimators = chosen;
   const std::vector<RunScore> scores =
       RunStudy(spec, 0, std::filesystem::path(::testing::TempDir()) / "study_mass");
   const models::TruckParams truth;
   const double bound[3] = {0.01 * kPayload, 0.05 * truth.C_roll, 0.05 * truth.CdAf};
-  for (const char* name : {"rti", "ukf", "ekf"}) {
-    const bool consistent = std::string(name) != "ekf";
+  for (const char* name : {"rti-300", "ukf", "rti", "ekf"}) {
+    const bool consistent = std::string(name) == "rti-300" || std::string(name) == "ukf";
     std::vector<double> nees;
     double mean_error[3] = {0.0, 0.0, 0.0};
     for (const RunScore& score : scores) {
@@ -169,7 +172,7 @@ TEST(MassStudy, ConstructedPayloadWithinTheIssuesBoundsAndNeesInItsBand) {
     }
     ASSERT_EQ(nees.size(), 10u);
     for (int j = 0; j < 3; ++j) {
-      if (j > 0 && !consistent) break;  // the EKF: its mean m only
+      if (j > 0 && !consistent) break;  // rti and the EKF: their mean m only
       EXPECT_LT(std::abs(mean_error[j]), bound[j])
           << name << " " << ParameterName(spec.estimated[j]);
     }
