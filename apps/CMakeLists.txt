@@ -13,6 +13,8 @@ add_executable(longhaul
   demo_uncertainty.cc
   driver_mhe_command.cc
   mhe_command.cc
+  option_checks.cc
+  outputs.cc
   plot.cc
   predict_command.cc
   prediction_options.cc

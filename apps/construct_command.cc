@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/size_limits.h"
 #include "formats/errors.h"
 #include "formats/truck_file.h"
@@ -41,7 +42,29 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
   };
 }
 
+// The fastest true speed a constructed log may hold [m/s] (360 km/h, as predict's --v0).
+constexpr double kMaxConstructedSpeed = 100.0;
+
+// The constructed inputs (Section 6.1, the driver kinds' set speeds) are made for a truck; a truck
+// file far from one (m = 1e-9 kg) turns them into NaN rows or a drive at 506 m/s. Such a log is a
+// wrong answer, not data: refused (exit 1) before anything is written.
+void RequireATrucksDrive(const MeasurementLog& log, const TruckFile& truck,
+                         const ConstructArguments& a) {
+  RequireFiniteLog(log, "the constructed data diverged");
+  const std::vector<double>& v = log.Column("v_true");
+  for (std::size_t row = 0; row < v.size(); ++row) {
+    if (std::abs(v[row]) <= kMaxConstructedSpeed) continue;
+    throw std::runtime_error(
+        "the constructed truck's speed reached " + FormatNumber(v[row], 4) + " m/s at t = " +
+        FormatNumber(log.Column("t")[row]) + " s (more than " + FormatNumber(kMaxConstructedSpeed) +
+        " m/s): the inputs of --kind " + a.kind + " are a truck's, and the truck " +
+        (a.truck.empty() ? "(default)" : a.truck) + " with m = " + FormatNumber(truck.params.m) +
+        " kg cannot follow them; give a truck's parameters; nothing was written");
+  }
+}
+
 void Run(const ConstructArguments& a) {
+  CheckOutputs({{"--out", a.out}}, {a.truck});
   if (a.dt > 0.0 && std::isfinite(a.duration)) {  // otherwise the options' own check says why
     CheckMemory((a.duration / a.dt + 1.0) * kBytesPerLogRow,
                 "--duration " + FormatNumber(a.duration) + " s at --dt " + FormatNumber(a.dt) +
@@ -71,7 +94,9 @@ void Run(const ConstructArguments& a) {
         second ? "closed loop #2 in time (4.18): (4.2) with driver #2 (4.15)-(4.16) and " + limit +
                      ", Kb=" + FormatNumber(driver.Kb)
                : "closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5) and " + limit;
-    WriteLog(a.out, ConstructDriverData(truck.params, driver, driver_options),
+    const MeasurementLog log = ConstructDriverData(truck.params, driver, driver_options);
+    RequireATrucksDrive(log, truck, a);
+    WriteLog(a.out, log,
              {DescribeRun(a, truck)[0],
               loop + ", Kp=" + FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
                   " pmax=" + FormatNumber(driver.pmax) + ", power noise " +
@@ -86,6 +111,7 @@ void Run(const ConstructArguments& a) {
   options.seed = a.seed;
   options.add_noise = a.noise == "table63";
   const MeasurementLog log = ConstructData(truck.params, options);
+  RequireATrucksDrive(log, truck, a);
   WriteLog(a.out, log, DescribeRun(a, truck));
 }
 

@@ -12,6 +12,7 @@
 
 #include "apps/commands.h"
 #include "apps/demo.h"
+#include "apps/outputs.h"
 #include "apps/plot.h"
 #include "formats/atomic_file.h"
 #include "formats/errors.h"
@@ -137,15 +138,6 @@ namespace {
 
 void Run(const DemoArguments& a) {
   namespace fs = std::filesystem;
-  DemoContext context;
-  context.out = a.out;
-  context.seed = a.seed;
-  context.truck = DefaultTruck();
-  std::error_code ec;
-  fs::create_directories(context.out, ec);
-  if (ec || !fs::is_directory(context.out)) {
-    throw InputError(a.out, 0, 0, "cannot create the output folder: " + ec.message());
-  }
   std::vector<DemoSection> sections = DemoSections();
   if (!a.only.empty()) {
     std::string names;
@@ -155,6 +147,14 @@ void Run(const DemoArguments& a) {
       throw OptionError("--only: no section '" + a.only + "' (sections: " + names + ")");
     }
   }
+  // Everything is checked before anything is written; the report and its files are written into
+  // a staging folder and moved into --out only when every section has succeeded.
+  RequireGnuplot();
+  StagedFolder folder(a.out);
+  DemoContext context;
+  context.out = folder.path();
+  context.seed = a.seed;
+  context.truck = DefaultTruck();
   std::ostringstream md;
   md << "# longhaul demo report\n\n"
      << "Made by `longhaul demo --out " << a.out << " --seed " << a.seed
@@ -166,7 +166,8 @@ void Run(const DemoArguments& a) {
     md << sections[i].run(context);
   }
   WriteFileAtomically(context.out / "report.md", [&](std::ostream& stream) { stream << md.str(); });
-  Progress("demo", "wrote " + (context.out / "report.md").string());
+  folder.Commit();
+  Progress("demo", "wrote " + (fs::path(a.out) / "report.md").string());
 }
 
 }  // namespace

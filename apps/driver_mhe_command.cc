@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "estimation/driver_mhe.h"
 #include "formats/atomic_file.h"
 #include "formats/errors.h"
@@ -121,7 +122,25 @@ DriverMheOptions Resolve(const DriverMheArguments& a) {
   return options;
 }
 
+// A run in which no window was solved has no estimate: exit 1 with the reason, nothing written
+// (it exited 0 with the initial values as "estimates").
+void RequireASolvedWindow(const DriverMheResult& result, const DriverMheArguments& a) {
+  const int windows = static_cast<int>(result.samples.size());
+  if (windows == 0 || result.skipped_windows + result.failed_steps < windows) return;
+  if (result.skipped_windows == windows) {
+    throw std::runtime_error("every one of the " + std::to_string(windows) +
+                             " windows was skipped: the measured speed of " + a.data +
+                             " stays below --speed-floor " + FormatNumber(a.speed_floor) +
+                             " m/s; no estimate, nothing was written");
+  }
+  throw std::runtime_error("no window was solved (" + std::to_string(result.failed_steps) +
+                           " failed, " + std::to_string(result.skipped_windows) +
+                           " skipped; first failure: " + result.first_failure +
+                           "); no estimate, nothing was written");
+}
+
 void Run(const DriverMheArguments& a) {
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
   const DriverMheOptions options = Resolve(a);
   if (a.solver == "sqp" && a.iterations != 1) {
     throw OptionError(
@@ -144,6 +163,7 @@ void Run(const DriverMheArguments& a) {
       RunDriverMhe(log, truck.params, options, [](std::size_t done, std::size_t all) {
         Progress("driver-mhe", std::to_string(done) + "/" + std::to_string(all) + " windows");
       });
+  RequireASolvedWindow(result, a);
   const int np = static_cast<int>(options.estimated.size());
   if (!a.out.empty()) {
     MeasurementLog table;

@@ -10,7 +10,9 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/prediction_options.h"
+#include "apps/size_limits.h"
 #include "formats/atomic_file.h"
 #include "formats/driver_file.h"
 #include "formats/errors.h"
@@ -47,16 +49,9 @@ struct DriveArguments {
   std::vector<std::string> fit_keys;  // fit-predictor --fit
 };
 
-// A folder that does not exist is refused before any computation.
-void CheckOutput(const std::string& path, const char* option) {
-  if (path.empty()) return;
-  const fs::path p(path);
-  const fs::path folder = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  if (!fs::is_directory(folder)) {
-    throw InputError(path, 0, 0,
-                     std::string("cannot write ") + option + ": folder '" + folder.string() +
-                         "' does not exist");
-  }
+// The files a drive command reads (none may be one of its outputs).
+std::vector<std::string> DriveInputs(const DriveArguments& a) {
+  return {a.data, a.road, a.truck, a.reference, a.driver.driver_file};
 }
 
 void AddDriveOptions(CLI::App* command, DriveArguments* a) {
@@ -148,6 +143,7 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   std::string why;
   if (!p.loop.IsValid(&why)) throw OptionError(why);
   if (file.driver == 3 && !p.loop3.IsValid(&why)) throw OptionError(why);
+  CheckStarts(log_to - log_from, a.every);
   setup.starts = prediction::StartPositions(setup.drive, from, to, a.every, a.horizon);
   if (setup.starts.empty()) {
     throw OptionError("no start: the log from " + FormatNumber(log_from) + " to " +
@@ -225,8 +221,7 @@ void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
 }
 
 void RunEvaluate(const DriveArguments& a) {
-  CheckOutput(a.summary, "--summary");
-  CheckOutput(a.out, "--out");
+  CheckOutputs({{"--summary", a.summary}, {"--out", a.out}}, DriveInputs(a));
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
   const prediction::Evaluation e =
       prediction::EvaluatePredictor(setup.road, setup.predictor, setup.drive, setup.starts,
@@ -244,7 +239,7 @@ void RunEvaluate(const DriveArguments& a) {
 }
 
 void RunFit(const DriveArguments& a) {
-  CheckOutput(a.summary, "--summary");
+  CheckOutputs({{"--summary", a.summary}}, DriveInputs(a));
   if (a.max_evaluations < 1 || a.max_evaluations > 100000) {
     throw OptionError("--max-evaluations must be between 1 and 100000");
   }
@@ -344,9 +339,10 @@ void AddVectoLogCommand(CLI::App& app) {
   command->add_option("--power-noise", a->power_noise, "σ of the noise on p [W]")
       ->capture_default_str();
   command->callback([a] {
-    CheckOutput(a->out, "--out");
-    if (!(a->power_noise >= 0.0) || !std::isfinite(a->power_noise)) {
-      throw OptionError("--power-noise must be finite and not negative");
+    CheckOutputs({{"--out", a->out}}, {a->trace});
+    if (!(a->power_noise >= 0.0 && a->power_noise <= 1e7)) {  // 10 MW: 30 times a truck's power
+      throw OptionError("--power-noise " + FormatNumber(a->power_noise) +
+                        " W must be from 0 to 1e7 W");
     }
     const VectoTrace trace = ReadVectoTrace(a->trace);
     MeasurementLog log = VectoTraceToLog(trace);
@@ -356,6 +352,7 @@ void AddVectoLogCommand(CLI::App& app) {
       noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a->power_noise) +
               " W on p, seed " + std::to_string(a->seed);
     }
+    RequireFiniteLog(log, "the noisy log overflowed (is --power-noise a power in W?)");
     WriteLog(a->out, log,
              {"longhaul vecto-log --trace " + a->trace + "; " + noise,
               "VECTO's trace: t [s] (time less the first row's), s [m] (dist), v [m/s] (v_act), "

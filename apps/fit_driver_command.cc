@@ -1,8 +1,12 @@
 // `longhaul fit-driver`: the open-loop fit of driver model #1 (4.11) on a log with t, v, p, vref.
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "estimation/driver_fit.h"
 #include "formats/atomic_file.h"
 #include "formats/errors.h"
@@ -14,8 +18,8 @@ namespace {
 
 struct FitDriverArguments {
   std::string data;
-  double from = 1.0;  // from > to: the whole log
-  double to = 0.0;
+  std::optional<double> from;  // not given: from the log's start
+  std::optional<double> to;    // not given: to the log's end
   double pmax = 3.5e5;
   double margin = 6000.0;
   std::string huber = "auto";
@@ -25,8 +29,23 @@ struct FitDriverArguments {
 };
 
 void Run(const FitDriverArguments& a) {
+  CheckOutputs({{"--summary", a.summary}}, {a.data});
+  if (a.from && a.to && !(*a.from < *a.to)) {
+    throw OptionError("--from " + FormatNumber(*a.from) + " s must be before --to " +
+                      FormatNumber(*a.to) + " s");
+  }
   const MeasurementLog log = ReadLog(a.data, {"t", "v", "p", "vref"});
-  const DriverFitData data = PrepareDriverFit(log, a.pmax, a.margin, a.from, a.to);
+  // The range must hold samples of the log: a range beside it fitted nothing (or, before issue
+  // 25, silently the whole log).
+  const std::vector<double>& t = log.Column("t");
+  const double from = a.from.value_or(-std::numeric_limits<double>::infinity());
+  const double to = a.to.value_or(std::numeric_limits<double>::infinity());
+  if (from > t.back() || to < t.front()) {
+    throw OptionError("--from/--to: " + FormatNumber(from) + " to " + FormatNumber(to) +
+                      " s holds no sample of " + a.data + ", which runs from " +
+                      FormatNumber(t.front()) + " to " + FormatNumber(t.back()) + " s");
+  }
+  const DriverFitData data = PrepareDriverFit(log, a.pmax, a.margin, from, to);
   DriverFitOptions options;
   options.single_offset = a.single_offset;
   if (a.huber == "none") {
@@ -71,6 +90,7 @@ void Run(const FitDriverArguments& a) {
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
   }
   if (!fit.summary.usable()) {
+    CommitOutputs();  // the summary's status says why
     throw std::runtime_error("the driver fit failed: " + fit.summary.BriefReport());
   }
 }

@@ -10,6 +10,8 @@
 #include <new>
 
 #include "apps/commands.h"
+#include "apps/option_checks.h"
+#include "formats/atomic_file.h"
 #include "formats/errors.h"
 
 namespace longhaul::apps {
@@ -61,6 +63,7 @@ int main(int argc, char** argv) {
   longhaul::apps::AddVectoLogCommand(app);
   longhaul::apps::AddEstimateCommand(app);
   longhaul::apps::AddStudyCommand(app);
+  longhaul::apps::CheckNumberOptions(app);
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;
@@ -73,8 +76,12 @@ int main(int argc, char** argv) {
                          "; see 'longhaul --help')");
     }
   }
+  // The command's outputs as one write (apps/outputs.h): renamed into place when it succeeds,
+  // removed when it throws.
+  longhaul::OutputTransaction outputs;
   try {
     app.parse(argc, argv);
+    outputs.Commit();
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {

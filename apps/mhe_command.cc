@@ -16,8 +16,10 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/size_limits.h"
 #include "estimation/baseline_estimators.h"
+#include "estimation/information_check.h"
 #include "estimation/innovation_check.h"
 #include "estimation/mhe_runner.h"
 #include "estimation/sqp.h"
@@ -199,6 +201,12 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
 void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResult& result,
                           const std::string& out, const std::string& summary_path,
                           const std::string& provenance, const nlohmann::json& keys) {
+  // A run whose every step failed has no estimate (it exited 0 with null deviations).
+  if (!result.samples.empty() && result.failed_steps == static_cast<int>(result.samples.size())) {
+    throw std::runtime_error("every one of the " + std::to_string(result.samples.size()) +
+                             " steps failed (first: " + result.first_failure +
+                             "); no estimate, nothing was written");
+  }
   models::TruckParams estimated_truck = setup.truck.params;
   if (!result.samples.empty()) {
     for (std::size_t j = 0; j < setup.estimated.size(); ++j) {
@@ -207,6 +215,11 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     }
   }
   const InnovationCheck innovations = CheckInnovations(setup.log, estimated_truck, setup.sigma);
+  // Can the data support the estimate? Its information against the prior's.
+  const InformationCheck information =
+      result.samples.empty()
+          ? InformationCheck{}
+          : CheckInformation(result.samples.back().covariance, setup.arrival_weight);
   if (!out.empty()) {
     MeasurementLog table;
     std::vector<double> t;
@@ -250,9 +263,17 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     if (!result.first_failure.empty()) summary["first_failure"] = result.first_failure;
     summary["innovation_rms_over_sigma"] = {{"s", JsonNumber(innovations.s_ratio)},
                                             {"v", JsonNumber(innovations.v_ratio)}};
+    if (information.computed) {
+      summary["information_over_prior"] = {
+          {"min", information.over_prior},
+          {"direction", NamedValues(setup.estimated, information.direction)}};
+    }
     WriteJson(summary_path, summary);
   }
   for (const std::string& warning : InnovationWarnings(innovations, setup.sigma)) {
+    Progress(command, "warning: " + warning);
+  }
+  for (const std::string& warning : InformationWarnings(information, Names(setup.estimated))) {
     Progress(command, "warning: " + warning);
   }
 }
@@ -261,6 +282,7 @@ ParameterVector PerParameter(const std::string& list, const std::vector<TruckPar
                              double fallback, const std::string& option);
 
 void RunMheCommand(const MheArguments& a) {
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
   if (a.kkt == "dense" && a.horizon > 0) {
     // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
     // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 3.
@@ -333,6 +355,11 @@ WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
     result.solution = window.InitialGuess();
     result.summary = solver->Solve(window, &result.solution);
     times.push_back(result.summary.time_us);
+    // Bounded by time: the first solve says how long the rest would take.
+    if (r == 0) {
+      CheckPlannedTime(repeat, 1e-6 * result.summary.time_us, "--repeat",
+                       "ask for fewer repetitions");
+    }
   }
   result.median_time_us = Median(times);
   result.deviation = ParameterVector::Constant(np, std::numeric_limits<double>::quiet_NaN());
@@ -379,6 +406,7 @@ MheWindow MakeCommandWindow(const Setup& setup, const SolveWindowArguments& a) {
 }
 
 void RunSolveWindow(const SolveWindowArguments& a) {
+  CheckOutputs({{"--summary", a.summary}}, {a.data, a.truck});
   Setup setup = Resolve(a);
   const WindowSolverOptions options = ResolveBackends(a, a.kkt);
   const WindowSolverKind kind = ParseWindowSolver(a.solver);
@@ -387,11 +415,13 @@ void RunSolveWindow(const SolveWindowArguments& a) {
   Progress("solve-window", result.summary.BriefReport());
   if (!a.summary.empty()) WriteJson(a.summary, WindowObject(setup, a, kind, result));
   if (!result.summary.usable()) {
+    CommitOutputs();  // the summary says why (docs/cli.md)
     throw std::runtime_error("the window could not be solved: " + result.summary.BriefReport());
   }
 }
 
 void RunCompare(const CompareArguments& a) {
+  CheckOutputs({{"--summary", a.summary}}, {a.data, a.truck});
   Setup setup = Resolve(a);
   const WindowSolverOptions options = ResolveBackends(a, a.kkt);
   std::vector<WindowSolverKind> kinds;
@@ -428,6 +458,10 @@ void RunCompare(const CompareArguments& a) {
     MheVariables z = window.InitialGuess();
     step = rti.Iterate(window, &z, 1);
     times.push_back(step.time_us);
+    if (r == 0) {
+      CheckPlannedTime(a.rti_repeat, 1e-6 * step.time_us, "--rti-repeat",
+                       "ask for fewer repetitions");
+    }
   }
   const double rti_time = Median(times);
   nlohmann::json summary = {{"solvers", solvers},
@@ -466,7 +500,10 @@ void RunCompare(const CompareArguments& a) {
   if (!a.summary.empty()) WriteJson(a.summary, summary);
   Progress("compare", "one RTI step: " + FormatNumber(rti_time, 4) + " us (median of " +
                           std::to_string(a.rti_repeat) + ")");
-  if (!failures.empty()) throw std::runtime_error("the window could not be solved by " + failures);
+  if (!failures.empty()) {
+    CommitOutputs();  // the summary names the failed solvers (docs/cli.md)
+    throw std::runtime_error("the window could not be solved by " + failures);
+  }
 }
 
 // `longhaul estimate`: the mhe options plus the method and the baselines' own.
@@ -478,24 +515,6 @@ struct EstimateArguments : MheArguments {
   int rls_window = 50;
   std::string forgetting;
 };
-
-// Throws InputError unless `path`'s folder exists and is writable (checked before computing, so
-// that a failing command writes nothing and wastes no time).
-void CheckOutputPath(const std::string& path, const std::string& option) {
-  if (path.empty()) return;
-  const std::filesystem::path folder =
-      std::filesystem::absolute(std::filesystem::path(path)).parent_path();
-  std::error_code error;
-  if (!std::filesystem::is_directory(folder, error)) {
-    throw InputError(path, 0, 0, option + ": the folder " + folder.string() + " does not exist");
-  }
-  if (std::filesystem::is_directory(path, error)) {
-    throw InputError(path, 0, 0, option + ": is a folder, not a file");
-  }
-  if (::access(folder.c_str(), W_OK) != 0) {
-    throw InputError(path, 0, 0, option + ": the folder " + folder.string() + " is not writable");
-  }
-}
 
 // Per-parameter values NAME=VAL of `list` in the order of `estimated`; `fallback` where unnamed.
 ParameterVector PerParameter(const std::string& list, const std::vector<TruckParameter>& estimated,
@@ -538,8 +557,7 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     throw OptionError(
         "--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
   }
-  CheckOutputPath(a.out, "--out");
-  CheckOutputPath(a.summary, "--summary");
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
   if (mhe) {
     RunMheCommand(a);
     return;

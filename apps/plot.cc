@@ -1,5 +1,6 @@
 #include "apps/plot.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -8,6 +9,21 @@
 #include "formats/atomic_file.h"
 
 namespace longhaul::apps {
+
+std::string GnuplotQuoted(const std::string& text) {
+  std::string quoted = "'";
+  for (char c : text) {
+    if (c == '\'') {
+      quoted += "''";
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      quoted += ' ';
+    } else {
+      quoted += c;
+    }
+  }
+  return quoted + "'";
+}
+
 namespace {
 
 // Single-quoted for the shell.
@@ -23,19 +39,26 @@ std::string ShellQuote(const std::string& text) {
   return quoted + "'";
 }
 
-// Double-quoted gnuplot string.
-std::string GnuplotString(const std::string& text) {
-  std::string quoted = "\"";
-  for (char c : text) {
-    if (c == '"' || c == '\\') quoted += '\\';
-    quoted += c;
+// Throws std::invalid_argument unless `code` (a style or an expression, the program's own gnuplot
+// code) is free of what could run a command or end the line: a backquote (command substitution),
+// an @ (macro expansion), a control character, or a call of system().
+void RequireInertCode(const std::string& code, const char* what) {
+  const bool control = std::any_of(code.begin(), code.end(), [](char c) {
+    return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+  });
+  if (control || code.find_first_of("`@") != std::string::npos ||
+      code.find("system") != std::string::npos) {
+    throw std::invalid_argument("a figure's " + std::string(what) +
+                                " is not plain gnuplot code: " + GnuplotQuoted(code));
   }
-  return quoted + "\"";
 }
 
 std::string ColumnSpec(const std::string& column) {
-  if (!column.empty() && column.front() == '(') return column;
-  return "(column(" + GnuplotString(column) + "))";
+  if (!column.empty() && column.front() == '(') {
+    RequireInertCode(column, "expression");
+    return column;
+  }
+  return "(column(" + GnuplotQuoted(column) + "))";
 }
 
 }  // namespace
@@ -43,31 +66,40 @@ std::string ColumnSpec(const std::string& column) {
 std::string GnuplotScript(const PlotFigure& figure, const std::string& output_name) {
   std::ostringstream gp;
   const int panels = static_cast<int>(figure.panels.size());
-  gp << "# Drawn by longhaul; run `gnuplot " << output_name << ".gp` in this folder to redraw.\n"
+  gp << "# Drawn by longhaul; run gnuplot on this script in its folder to redraw.\n"
      << "set datafile separator ','\n"
      << "set terminal pngcairo size " << figure.width << ',' << figure.panel_height * panels + 40
      << " font 'Sans,10' noenhanced\n"
-     << "set output " << GnuplotString(output_name) << "\n"
+     << "set output " << GnuplotQuoted(output_name) << "\n"
      << "set grid\nset key outside right top\nset lmargin 12\nset rmargin 22\n"
-     << "set multiplot layout " << panels << ",1 title " << GnuplotString(figure.title) << "\n";
+     << "set multiplot layout " << panels << ",1 title " << GnuplotQuoted(figure.title) << "\n";
   for (int i = 0; i < panels; ++i) {
     const PlotPanel& panel = figure.panels[i];
-    gp << "set ylabel " << GnuplotString(panel.ylabel) << "\n";
-    gp << "set xlabel " << (i + 1 == panels ? GnuplotString(figure.xlabel) : "\"\"") << "\n";
+    gp << "set ylabel " << GnuplotQuoted(panel.ylabel) << "\n";
+    gp << "set xlabel " << (i + 1 == panels ? GnuplotQuoted(figure.xlabel) : "''") << "\n";
     gp << "plot ";
     for (std::size_t j = 0; j < panel.series.size(); ++j) {
       const PlotSeries& s = panel.series[j];
       if (j > 0) gp << ", \\\n     ";
-      gp << GnuplotString(s.data) << " using " << ColumnSpec(s.x) << ':' << ColumnSpec(s.y);
+      gp << GnuplotQuoted(s.data) << " using " << ColumnSpec(s.x) << ':' << ColumnSpec(s.y);
       if (!s.y2.empty()) gp << ':' << ColumnSpec(s.y2);
+      RequireInertCode(s.style, "style");
       gp << " with " << s.style;
-      if (!s.color.empty()) gp << " lc rgb " << GnuplotString(s.color);
-      gp << " title " << GnuplotString(s.title);
+      if (!s.color.empty()) gp << " lc rgb " << GnuplotQuoted(s.color);
+      gp << " title " << GnuplotQuoted(s.title);
     }
     gp << "\n";
   }
   gp << "unset multiplot\n";
   return gp.str();
+}
+
+void RequireGnuplot() {
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+    throw std::runtime_error(
+        "gnuplot is not installed, so figures cannot be drawn (install the Debian package "
+        "gnuplot-nox, or run scripts/install-deps)");
+  }
 }
 
 void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png) {
@@ -85,11 +117,7 @@ void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png) {
   std::error_code ec;
   if (status != 0) {
     fs::remove(folder / temporary, ec);
-    if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-      throw std::runtime_error(
-          "gnuplot is not installed, so figures cannot be drawn (install the Debian package "
-          "gnuplot-nox, or run scripts/install-deps)");
-    }
+    RequireGnuplot();
     throw std::runtime_error("gnuplot failed drawing " + png.string() + "; see " +
                              (folder / log_name).string());
   }
@@ -102,7 +130,7 @@ PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const 
                            const std::string& style, const std::string& color) {
   PlotSeries series;
   series.data = data;
-  series.x = "(column(\"s\")/1000)";
+  series.x = "(column('s')/1000)";
   series.y = y;
   series.title = title;
   series.style = style;

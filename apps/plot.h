@@ -3,6 +3,15 @@
 // A figure is a column of panels sharing the x axis; each panel draws series read by column name
 // from CSV files in the figure's folder. The gnuplot script is kept beside the PNG (NAME.gp) so a
 // reader can restyle it; the PNG is drawn beside and renamed, never left partial.
+//
+// Text reaches the script only through GnuplotQuoted: gnuplot runs `...` (backquotes) as a shell
+// command inside double-quoted strings and expands @macros outside strings, but takes a
+// single-quoted string literally (a quote in it doubled). Every text of a figure (titles, labels,
+// file and column names, colors, the output's name) is such a string; a line break (which would
+// end the command) becomes a space. The two fields that are gnuplot code, a series' style and an
+// expression in parentheses for x or y, are the program's own; RenderFigure and GnuplotScript
+// refuse them (std::invalid_argument) where they hold a backquote, an @, a line break or
+// `system`.
 #pragma once
 
 #include <filesystem>
@@ -38,11 +47,20 @@ struct PlotFigure {
 PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const std::string& title,
                            const std::string& style, const std::string& color);
 
+// Throws std::runtime_error unless gnuplot can be run (for a command that draws figures to check
+// before it writes anything).
+void RequireGnuplot();
+
 // Draws `figure` into `png` (its folder must exist and hold the data files). Throws
 // std::runtime_error naming the log file if gnuplot is missing or fails.
 void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png);
 
-// The gnuplot script RenderFigure runs (drawing into `output_name`), for tests and reuse.
+// `text` as a gnuplot string literal that gnuplot reads back as the text itself: single-quoted,
+// each ' doubled, each control character (line breaks, tabs) replaced by a space.
+std::string GnuplotQuoted(const std::string& text);
+
+// The gnuplot script RenderFigure runs (drawing into `output_name`), for tests and reuse. Throws
+// std::invalid_argument for a style or expression that could run a command (see above).
 std::string GnuplotScript(const PlotFigure& figure, const std::string& output_name);
 
 }  // namespace longhaul::apps

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/prediction_options.h"
 #include "formats/errors.h"
 #include "formats/measurement_log.h"
@@ -51,6 +52,7 @@ std::vector<std::string> DescribeRun(const PredictArguments& a, const Prediction
 }
 
 void Run(const PredictArguments& a) {
+  CheckOutputs({{"--out", a.out}}, PredictionInputs(a.prediction));
   const PredictionSetup setup = SetUpPrediction(a.prediction, "predict");
   prediction::Prediction out;
   prediction::Driver3Trace trace;

@@ -13,6 +13,10 @@
 namespace longhaul::apps {
 namespace {
 
+// The fastest start speed a prediction accepts [m/s] (360 km/h): beyond any road vehicle, so a
+// larger --v0 is a typo (1e6 was accepted and integrated).
+constexpr double kMaxStartSpeed = 100.0;
+
 void RequireFinite(const char* name, double value) {
   if (!std::isfinite(value)) {
     throw OptionError(std::string(name) + " must be a finite number, not " + FormatNumber(value));
@@ -184,6 +188,10 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
   if (a.p0 && setup.driver == 1 && loop.driver.Ki == 0.0) {
     throw OptionError("--p0 needs Ki > 0 for driver #1 ((5.9) divides by Ki); give --I0 instead");
   }
+  if (a.v0 > kMaxStartSpeed) {
+    throw OptionError("--v0 " + FormatNumber(a.v0) + " m/s is beyond any road speed (at most " +
+                      FormatNumber(kMaxStartSpeed) + " m/s, 360 km/h); give the speed in m/s");
+  }
   if (a.v0 < a.speed_floor) {
     throw OptionError("--v0 " + FormatNumber(a.v0) + " m/s is below the speed floor " +
                       FormatNumber(a.speed_floor) +
@@ -247,6 +255,10 @@ std::string PredictionCommandLine(const PredictionArguments& a, const Prediction
   }
   if (!a.truck.empty()) line += " --truck " + a.truck;
   return line;
+}
+
+std::vector<std::string> PredictionInputs(const PredictionArguments& a) {
+  return {a.road, a.truck, a.driver_file};
 }
 
 std::string DescribeTruck(const models::TruckParams& p) {

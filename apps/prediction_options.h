@@ -7,6 +7,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "formats/driver_file.h"
 #include "formats/truck_file.h"
@@ -70,6 +71,9 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
 // `--road R --s0 .. --v0 .. (--p0|--I0) .. --horizon .. --ds .. --driver .. --Kp .. --Ki ..
 // --Kb .. --pmax ..` and `--truck F` when given: the options that reproduce the setup.
 std::string PredictionCommandLine(const PredictionArguments& a, const PredictionSetup& setup);
+
+// The files the options name (road, truck, driver file), for CheckOutputs (apps/outputs.h).
+std::vector<std::string> PredictionInputs(const PredictionArguments& a);
 
 // "truck m=.. J_wheel=.. ..." for file comments.
 std::string DescribeTruck(const models::TruckParams& p);

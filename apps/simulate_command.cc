@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/size_limits.h"
 #include "formats/atomic_file.h"
 #include "formats/errors.h"
@@ -93,6 +94,7 @@ nlohmann::ordered_json SummaryJson(const PlantResult& result, const SimulateArgu
 }
 
 void Run(const SimulateArguments& a) {
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.road, a.truck});
   PlantOptions options;
   options.dt = a.dt;
   options.seed = a.seed;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/plot.h"
 #include "apps/study_mpi.h"
 #include "estimation/study.h"
@@ -280,9 +281,9 @@ void RunStudyCommand(const StudyArguments& a) {
   // --threads 0 (the default): one per core, as `uncertainty`; the runs.csv is the same for any
   // count (the runs are independent and written in their order).
   const int threads = WorkerThreads(a.threads);
-  const fs::path scratch =
-      fs::temp_directory_path() / ("longhaul-study-" + std::to_string(::getpid()));
-  fs::create_directories(scratch);
+  // A private scratch folder (mkdtemp): never one someone made beforehand, removed when done.
+  const ScratchFolder scratch_folder("longhaul-study-");
+  const fs::path& scratch = scratch_folder.path();
   if (root) {
     Progress("study", std::to_string(spec.runs()) + " runs (" + std::to_string(spec.data.size()) +
                           " data sets x " + std::to_string(spec.estimators.size()) +
@@ -302,7 +303,6 @@ void RunStudyCommand(const StudyArguments& a) {
   } else {
     scores = RunStudy(spec, threads, scratch, progress);
   }
-  fs::remove_all(scratch, error);
   if (!root) return;
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();

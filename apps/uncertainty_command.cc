@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/prediction_options.h"
 #include "apps/size_limits.h"
 #include "formats/atomic_file.h"
@@ -51,6 +52,8 @@ nlohmann::json Moments(const prediction::DistributionSummary& d) {
 }
 
 void Run(const UncertaintyArguments& a) {
+  CheckOutputs({{"--summary", a.summary}, {"--out", a.out}, {"--finals", a.finals}},
+               PredictionInputs(a.prediction));
   const bool linear = a.method == "linear";
   const std::string saturation = a.saturation.empty() ? (linear ? "smooth" : "hard") : a.saturation;
   if (linear && saturation == "hard") {

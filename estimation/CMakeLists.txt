@@ -8,6 +8,7 @@ add_library(longhaul_estimation
   driver_fit.cc
   driver_riccati.cc
   driver_mhe.cc
+  information_check.cc
   innovation_check.cc
   ipopt/ipopt_window_solver.cc
   ipopt/window_nlp.cc

@@ -27,6 +27,10 @@ using nlohmann::json;
 
 constexpr double kRpm = std::numbers::pi / 30.0;  // rad/s per rpm
 constexpr double kKmh = 1.0 / 3.6;                // m/s per km/h
+// The most points of any curve or table of the file (full-load curve, shift polygons, gear
+// ratios, ...): VECTO's have a few dozen; each is searched at every step of the plant and the
+// predictor, so a 100 000-point curve cost 33 s in `simulate`.
+constexpr std::size_t kMaxCurvePoints = 1000;
 
 // ---- Where each key and element starts in the text ----------------------------------------
 
@@ -231,6 +235,12 @@ class Node {
   std::vector<double> Numbers(std::size_t minimum, const std::string& meaning) const {
     if (!value_.is_array()) {
       Fail(path_ + " must be an array of numbers (" + meaning + "), not " + Describe(value_));
+    }
+    if (value_.size() > kMaxCurvePoints) {
+      Element(kMaxCurvePoints)
+          .Fail(path_ + " has " + std::to_string(value_.size()) + " values; at most " +
+                std::to_string(kMaxCurvePoints) + " are read (" + meaning +
+                "; a curve this long is not a measured one: thin it out)");
     }
     if (value_.size() < minimum) {
       Fail(path_ + " has " + std::to_string(value_.size()) + " value(s); it needs at least " +

@@ -35,6 +35,7 @@ void Clear(RoadPlan* plan) {
   plan->theta.clear();
   plan->segments.clear();
   plan->requested_steps = 0;
+  plan->horizon = 0.0;
   plan->cut = HorizonCut::kNone;
   plan->cut_position = 0.0;
 }
@@ -87,10 +88,6 @@ bool RoadPlanOptions::IsValid(std::string* why) const {
     return fail("the horizon " + NumberText(horizon) + " m is shorter than half a step (ds = " +
                 NumberText(ds) + " m); make it at least one step long");
   }
-  if (steps > 1e9) {
-    return fail("the horizon " + NumberText(horizon) + " m needs " + NumberText(steps) +
-                " steps of ds = " + NumberText(ds) + " m (more than 1e9); use a larger step");
-  }
   return true;
 }
 
@@ -101,7 +98,7 @@ bool IsStop(const Road& road, std::size_t point) {
 
 std::string RoadPlan::Describe() const {
   const double planned = end() - s0;
-  const double requested = static_cast<double>(requested_steps) * ds;
+  const double requested = std::round(horizon / ds) * ds;
   if (cut == HorizonCut::kNone) {
     return "horizon " + NumberText(requested) + " m planned in full (" + std::to_string(steps()) +
            " steps of " + NumberText(ds) + " m)";
@@ -170,14 +167,24 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
   // converted to an integer only once known to be at most the requested count.
   const double requested_steps = std::round(options.horizon / ds);
   const double reachable_steps = std::floor((limit - s0) / ds + kCutTolerance);
-  const auto requested = static_cast<std::size_t>(requested_steps);
   const bool cut = requested_steps > reachable_steps;
+  // Cut first, then counted: the steps that will be planned, bounded by kMaxPlanSteps.
+  const double planned_steps = cut ? reachable_steps : requested_steps;
+  if (planned_steps > kMaxPlanSteps) {
+    return Refuse(RoadPlanStatus::kInvalidOptions,
+                  "the horizon " + NumberText(std::min(options.horizon, limit - s0)) + " m needs " +
+                      NumberText(planned_steps) + " steps of ds = " + NumberText(ds) +
+                      " m (more than " + NumberText(kMaxPlanSteps) + "); use a larger step",
+                  plan, why);
+  }
+  const auto requested = static_cast<std::size_t>(std::min(requested_steps, 9.2e18));  // below 2^63
   const std::size_t n = cut ? static_cast<std::size_t>(reachable_steps) : requested;
 
   plan->s0 = s0;
   plan->ds = ds;
   plan->source = road.source;
   plan->requested_steps = requested;
+  plan->horizon = options.horizon;
   plan->cut = cut ? limit_kind : HorizonCut::kNone;
   plan->cut_position = plan->cut == HorizonCut::kNone ? 0.0 : limit;
   plan->s.resize(n + 1);

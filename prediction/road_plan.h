@@ -40,9 +40,14 @@ inline constexpr double kCutTolerance = 1e-9;  // [steps]
 // 36 t truck by 3.5e-4 N, eight orders of magnitude below the forces of the model.
 inline constexpr double kSlopeMergeTolerance = 1e-9;  // [-] (dalt/ds)
 
+// The most steps a plan holds (after the cut at the road's end or a stop: a horizon of 1e12 m on
+// a 65 km road plans the road). 1e9 steps of the plan's four columns are 32 GB.
+inline constexpr double kMaxPlanSteps = 1e9;
+
 struct RoadPlanOptions {
   double s0 = 0.0;        // where the prediction starts [m]
-  double horizon = 3000;  // H, how far ahead [m]; n = round(H/ds) steps
+  double horizon = 3000;  // H, how far ahead [m]; n = round(H/ds) steps, cut at the road's end
+                          // or a stop first, then bounded (at most kMaxPlanSteps)
   double ds = 1.0;        // the grid step [m]
 
   // True if the options are usable; otherwise says why in `why` (if given).
@@ -75,7 +80,8 @@ struct RoadPlan {
   std::vector<double> theta;          // θ_i, n values [rad]
   std::vector<RoadSegment> segments;  // the road's pieces covering [s_0, s_n], in order
 
-  std::size_t requested_steps = 0;  // round(H/ds)
+  std::size_t requested_steps = 0;  // round(H/ds), at most 2^63 (a horizon beyond: that many)
+  double horizon = 0.0;             // H as requested [m]
   HorizonCut cut = HorizonCut::kNone;
   double cut_position = 0.0;  // the road's end or the stop's position, when cut [m]
   std::string source;         // the road's source, for messages

@@ -20,3 +20,9 @@ if(LONGHAUL_WITH_MPI AND LONGHAUL_MPIEXEC)
   target_compile_definitions(test_study_cli PRIVATE LONGHAUL_MPIEXEC="${LONGHAUL_MPIEXEC}")
 endif()
 longhaul_add_cli_test(test_size_limits_cli longhaul_problems)
+
+# Issue 25: the gnuplot escaping of apps/plot.cc, tested on its own (and run by gnuplot).
+longhaul_add_test(test_plot SOURCES test_plot.cc ${PROJECT_SOURCE_DIR}/apps/plot.cc
+  LIBS longhaul_formats)
+# Issue 25: the README's promises under abuse (outputs, sizes, wrong answers, bad usage).
+longhaul_add_cli_test(test_abuse_cli longhaul_formats)
