@@ -67,7 +67,7 @@ void CheckOutputs(const std::vector<OutputOption>& outputs,
   for (const OutputOption& output : outputs) {
     if (output.path.empty()) continue;
     const fs::path destination = WriteDestination(output.path);
-    if (!IsSpecialFile(destination)) {
+    if (!IsSpecialFile(output.path)) {
       CheckWritableFile(output, destination);
       for (const std::string& input : inputs) {
         if (!input.empty() && SameFile(destination, input)) {

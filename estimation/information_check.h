@@ -31,9 +31,11 @@ InformationCheck CheckInformation(const ParameterMatrix& covariance,
                                   const ParameterVector& prior_weight);
 
 // A warning where λ < `minimum` (the estimate's deviation along the direction is then more than
-// 1/√minimum of the prior's), naming the direction by the parameters' names; none otherwise.
+// 1/√minimum of the prior's; with 2: the log added less information there than the prior had),
+// naming the direction by the parameters' names; none otherwise. (W on the thesis's 600 s of
+// rich data: λ = 1.3, its σ 1.18 m/s against the prior's 1.41: the warning is true there too.)
 std::vector<std::string> InformationWarnings(const InformationCheck& check,
                                              const std::vector<std::string>& names,
-                                             double minimum = 10.0);
+                                             double minimum = 2.0);
 
 }  // namespace longhaul

@@ -55,17 +55,19 @@ bool IsSpecialFile(const fs::path& path) {
 void WriteFileAtomically(const fs::path& path, const std::function<void(std::ostream&)>& write) {
   OutputTransaction* transaction = OutputTransaction::Current();
   const bool deferred = transaction != nullptr && transaction->Holds(path);
-  const fs::path destination = WriteDestination(path);
-  if (IsSpecialFile(destination)) {
+  // A device or FIFO, also through links (/dev/stdout -> /proc/self/fd/1 -> pipe:[...], whose
+  // last link names no file: stat() follows it, the chain of names does not).
+  if (IsSpecialFile(path)) {
     std::ostringstream content;
     write(content);
     if (deferred) {
-      transaction->KeepDeviceContent(destination, content.str());
+      transaction->KeepDeviceContent(path, content.str());
     } else {
-      WriteInPlace(path, destination, content.str());
+      WriteInPlace(path, path, content.str());
     }
     return;
   }
+  const fs::path destination = WriteDestination(path);
   const fs::path folder = destination.has_parent_path() ? destination.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {

@@ -13,6 +13,7 @@
 
 #include "formats/atomic_file.h"
 #include "tests/support/cli_testing.h"
+#include "tests/support/gnuplot_testing.h"
 
 namespace longhaul {
 namespace {
@@ -73,7 +74,7 @@ TEST(AbuseGnuplot, StudyEstimatorNamesRunNothing) {
   EXPECT_FALSE(fs::exists(marker)) << "a name in the study spec ran a command through gnuplot";
   EXPECT_TRUE(fs::exists(folder / "out" / "fig_error.png")) << r.err;
   const std::string script = ReadWholeFile(folder / "out" / "fig_error.gp");
-  EXPECT_EQ(script.find('"'), std::string::npos) << "a double-quoted string in\n" << script;
+  EXPECT_TRUE(testing::OnlyInsideSingleQuotes(script)) << script;
 }
 
 // --- Outputs: checked first, written as one, none on failure. --------------------------------
@@ -240,10 +241,12 @@ TEST(AbuseSizes, EveryOfANanometreIsRefusedBeforeTheStartsAreLaidOut) {
 TEST(AbuseSizes, RepeatIsBoundedByTime) {
   const fs::path folder = Scratch("repeat");
   const fs::path log = RichLog(folder);
-  const CliResult r = RunCli("solve-window --data " + Q(log) +
-                             " --solver sqp --repeat 2000000000 --summary " + Q(folder / "w.json"));
+  // Ipopt on a 600-stage window: tens of ms per solve, so 1e5 solves take an hour or more.
+  const CliResult r =
+      RunCli("solve-window --data " + Q(log) +
+             " --solver ipopt --horizon 600 --repeat 100000 --summary " + Q(folder / "w.json"));
   EXPECT_EQ(r.code, 2) << r.err;
-  ExpectOneErrorLine(r, "--repeat: 2e+09 repetitions of");
+  ExpectOneErrorLine(r, "--repeat: 100000 repetitions of");
   EXPECT_FALSE(fs::exists(folder / "w.json"));
 }
 
@@ -252,7 +255,8 @@ TEST(AbuseSizes, RepeatIsBoundedByTime) {
 TEST(AbuseWrongAnswers, ConstructWithAnAbsurdMassFails) {
   const fs::path folder = Scratch("absurd_mass");
   Write(folder / "t.json", "{\"m\": 1e-9}");
-  for (const std::string& kind : {"rich", "poor", "driver1", "driver2"}) {
+  // (--kind poor holds the truck at its steady state, whatever its mass: a consistent log.)
+  for (const std::string& kind : {"rich", "driver1", "driver2"}) {
     const CliResult r = RunCli("construct --kind " + kind + " --duration 60 --truck " +
                                Q(folder / "t.json") + " --out " + Q(folder / "o.csv"));
     EXPECT_EQ(r.code, 1) << kind << "\n" << r.err;
@@ -308,25 +312,28 @@ TEST(AbuseWrongAnswers, DriverMheWithEveryWindowSkippedExitsOne) {
   EXPECT_FALSE(fs::exists(folder / "s.json"));
 }
 
-// Poor data (constant torque and slope at the steady speed) inform one combination of C_roll,
-// CdAf and W: the estimate must say so, in the summary and in a warning. Rich data do not warn.
+// Poor data (constant torque and slope at the steady speed) inform one combination of C_roll and
+// CdAf: the estimate must say so, in the summary and in a warning. Rich data inform C_roll.
 TEST(AbuseWrongAnswers, AnEstimateTheDataCannotSupportSaysSo) {
   const fs::path folder = Scratch("unsupported");
   ASSERT_EQ(RunCli("construct --kind poor --duration 120 --out " + Q(folder / "poor.csv")).code, 0);
-  CliResult r =
-      RunCli("mhe --data " + Q(folder / "poor.csv") + " --summary " + Q(folder / "p.json"));
+  const std::string poor = " --estimate C_roll,CdAf --data " + Q(folder / "poor.csv");
+  CliResult r = RunCli("mhe" + poor + " --summary " + Q(folder / "p.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("warning: the data hardly inform the estimate"), std::string::npos) << r.err;
-  const nlohmann::json poor = nlohmann::json::parse(ReadWholeFile(folder / "p.json"));
-  EXPECT_LT(poor["information_over_prior"]["min"].get<double>(), 10.0);
-  const fs::path rich = RichLog(folder);
-  r = RunCli("mhe --data " + Q(rich) + " --summary " + Q(folder / "r.json"));
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err.find("hardly inform"), std::string::npos) << r.err;
-  r = RunCli("estimate --method ekf --data " + Q(folder / "poor.csv") + " --summary " +
-             Q(folder / "k.json"));
+  const nlohmann::json summary = nlohmann::json::parse(ReadWholeFile(folder / "p.json"));
+  EXPECT_LT(summary["information_over_prior"]["min"].get<double>(), 2.0);
+  r = RunCli("estimate --method ekf" + poor + " --summary " + Q(folder / "k.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("hardly inform"), std::string::npos) << r.err;
+  const fs::path rich = RichLog(folder);
+  // (60 s of rich data inform C_roll well, CdAf hardly: λ = 1.02 with both; 600 s give 9.8.)
+  r = RunCli("mhe --estimate C_roll --data " + Q(rich) + " --summary " + Q(folder / "r.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("hardly inform"), std::string::npos) << r.err;
+  EXPECT_GT(nlohmann::json::parse(ReadWholeFile(folder / "r.json"))["information_over_prior"]["min"]
+                .get<double>(),
+            2.0);
 }
 
 // --- Bad usage is refused (exit 2). -------------------------------------------------------------

@@ -15,6 +15,7 @@
 
 #include "apps/plot.h"
 #include "formats/atomic_file.h"
+#include "tests/support/gnuplot_testing.h"
 
 namespace longhaul::apps {
 namespace {
@@ -59,7 +60,12 @@ TEST(GnuplotScript, HostileTextInEveryFieldRunsNothing) {
     for (char& c : file) {
       if (c == '\n' || c == '\r') c = ' ';
     }
+    // gnuplot's CSV reader takes a double quote in a header as the field's quoting and a
+    // backslash as an escape, so a column so named cannot be found (not a matter of the script's
+    // quoting); the column name carries the rest of the text.
     std::string column = "col " + text;
+    std::erase(column, '"');
+    std::erase(column, '\\');
     for (char& c : column) {
       if (c == '\n' || c == '\r') c = ' ';
     }
@@ -69,7 +75,7 @@ TEST(GnuplotScript, HostileTextInEveryFieldRunsNothing) {
     figure.xlabel = "x " + text;
     figure.panels = {{"y " + text, {{file, "x", column, "legend " + text, "lines", "#1f77b4"}}}};
     const std::string script = GnuplotScript(figure, "out.png");
-    EXPECT_EQ(script.find('"'), std::string::npos) << "a double-quoted string:\n" << script;
+    EXPECT_TRUE(testing::OnlyInsideSingleQuotes(script)) << script;
     RenderFigure(figure, folder / "fig.png");
     EXPECT_FALSE(fs::exists(marker)) << "gnuplot ran a command from the text " << text << ":\n"
                                      << ReadWholeFile(folder / "fig.gp");

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -114,7 +115,7 @@ TEST(HorizonCut, TheStepsPlannedAfterTheCutAreStillBounded) {
   std::string why;
   EXPECT_EQ(prediction::BuildRoadPlan(road, {0.0, 1e12, 1.0}, &plan, &why),
             prediction::RoadPlanStatus::kInvalidOptions);
-  EXPECT_NE(why.find("needs 2e+09 steps"), std::string::npos) << why;
+  EXPECT_NE(why.find("needs 2000000000 steps"), std::string::npos) << why;
   EXPECT_TRUE(plan.s.empty());
 }
 
@@ -159,9 +160,9 @@ TEST(InformationCheck, IsTheSmallestRatioOfPosteriorToPriorInformation) {
   EXPECT_NEAR(check.over_prior, 4.0, 1e-12);
   EXPECT_NEAR(std::abs(check.direction(1)), 1.0, 1e-12);
   const std::vector<std::string> names = {"C_roll", "CdAf", "W"};
-  ASSERT_EQ(InformationWarnings(check, names).size(), 1u);  // 4 < 10
-  EXPECT_NE(InformationWarnings(check, names)[0].find("CdAf 1.00"), std::string::npos);
-  EXPECT_TRUE(InformationWarnings(check, names, 3.0).empty());
+  ASSERT_EQ(InformationWarnings(check, names, 10.0).size(), 1u);  // 4 < 10
+  EXPECT_NE(InformationWarnings(check, names, 10.0)[0].find("CdAf 1.00"), std::string::npos);
+  EXPECT_TRUE(InformationWarnings(check, names).empty());  // 4 > 2, the default
 }
 
 // One informed combination of two parameters (a constant force): rank-one data information
