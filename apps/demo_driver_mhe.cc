@@ -50,26 +50,11 @@ double LargestError(const DriverMheResult& result, const models::DriverParams& t
   return worst;
 }
 
-}  // namespace
-
-std::string DemoDriverMhe(const DemoContext& context) {
-  const models::DriverParams truth;
-  DriverDataOptions data_options = Fig619DataOptions();
-  data_options.seed = context.seed;
-  const MeasurementLog log = ConstructDriverData(context.truck.params, truth, data_options);
-
-  DriverMheOptions options;
-  options.initial = truth;
-  options.initial.Kp *= 0.9;
-  options.initial.Ki *= 0.9;
-  // The data's own deviations: speed 0.05 m/s, power 2 kW, θ and v_ref exact (tight weights).
-  options.sigma = DriverMheSigma::ForConstructedData(data_options.speed_noise);
-  Progress("demo", "closed-loop driver MHE, augmented and thesis methods (Fig. 6.19, 900 s)");
-  const DriverMheResult augmented = RunDriverMhe(log, context.truck.params, options);
-  DriverMheOptions thesis_options = options;
-  thesis_options.method = DriverMheMethod::kThesis;
-  const DriverMheResult thesis = RunDriverMhe(log, context.truck.params, thesis_options);
-
+// driver_mhe.csv (both methods' gains relative to the truth, the augmented ±2σ and integrator)
+// and its figure, fig_driver_mhe.png (cf. Fig. 6.19).
+void WriteAndDrawEstimates(const DemoContext& context, const MeasurementLog& log,
+                           const DriverMheResult& augmented, const DriverMheResult& thesis,
+                           const models::DriverParams& truth) {
   MeasurementLog table;
   std::vector<double> t, kp, kp_lo, kp_hi, ki, ki_lo, ki_hi, kp_thesis, ki_thesis, integrator,
       integrator_true;
@@ -131,6 +116,29 @@ std::string DemoDriverMhe(const DemoContext& context) {
         {"driver_mhe.csv", "t", "I_kW", "augmented MHE", "lines lw 1 dt 2", "#e6550d"}}},
   };
   RenderFigure(figure, context.out / "fig_driver_mhe.png");
+}
+
+}  // namespace
+
+std::string DemoDriverMhe(const DemoContext& context) {
+  const models::DriverParams truth;
+  DriverDataOptions data_options = Fig619DataOptions();
+  data_options.seed = context.seed;
+  const MeasurementLog log = ConstructDriverData(context.truck.params, truth, data_options);
+
+  DriverMheOptions options;
+  options.initial = truth;
+  options.initial.Kp *= 0.9;
+  options.initial.Ki *= 0.9;
+  // The data's own deviations: speed 0.05 m/s, power 2 kW, θ and v_ref exact (tight weights).
+  options.sigma = DriverMheSigma::ForConstructedData(data_options.speed_noise);
+  Progress("demo", "closed-loop driver MHE, augmented and thesis methods (Fig. 6.19, 900 s)");
+  const DriverMheResult augmented = RunDriverMhe(log, context.truck.params, options);
+  DriverMheOptions thesis_options = options;
+  thesis_options.method = DriverMheMethod::kThesis;
+  const DriverMheResult thesis = RunDriverMhe(log, context.truck.params, thesis_options);
+
+  WriteAndDrawEstimates(context, log, augmented, thesis, truth);
 
   // The open-loop fit (4.11) on the same data: speed noise in the regressor (docs/results.md).
   Progress("demo", "open-loop fits and predictions with each set of gains");

@@ -91,6 +91,62 @@ double VariationPerKm(const std::vector<double>& x, const std::vector<double>& s
   return sum / ((s.back() - s.front()) / 1000.0);
 }
 
+// Section 6.5.1: the Fig. 6.20 gains and four perturbations, predicting the whole road against
+// the plant's drive; the report's Markdown (figures and data written into the demo's folder).
+std::string SensitivitySection(const DemoContext& context, const Road& road, const ClosedLoop& loop,
+                               const ReferenceDrive& drive,
+                               const prediction::RoadPlan& whole_plan) {
+  std::ostringstream md;
+  struct Case {
+    std::string name, figure, thesis;
+    double kp, ki;
+  };
+  const std::vector<Case> cases = {
+      {"Fig. 6.20 gains", "fig_sensitivity_nominal.png", "Fig. 6.20: good predictions", 1, 1},
+      {"K_p ×0.1", "fig_sensitivity_kp_low.png", "Fig. 6.21: the predictions oscillate", 0.1, 1},
+      {"K_p ×10", "fig_sensitivity_kp_high.png", "Fig. 6.22: speed fluctuates less", 10, 1},
+      {"K_i ×1e-4", "fig_sensitivity_ki_low.png",
+       "Fig. 6.23: a little more fluctuation, no significant impact", 1, 1e-4},
+      {"K_i ×10", "fig_sensitivity_ki_high.png", "Fig. 6.24: speed fluctuates less, torque more", 1,
+       10},
+  };
+  md << "### Sensitivity to the driver's gains (Section 6.5.1)\n\n"
+     << "Predictions of the whole road from its start with the Fig. 6.20 gains (K_p = 7.5832e5, "
+        "K_i = 2.6019e5, p_max = 350 kW) and with each perturbed, against the plant's drive. "
+        "Fluctuation is the total variation per km of the predicted speed and torque on a 10 m "
+        "grid. (The captions of Figs. 6.22 and 6.24 print K_p = 2.5832e6 and 2.5832e5; the text "
+        "says ×10 and unchanged, which is what is used here.)\n\n"
+     << "| gains | speed variation [m/s per km] | torque variation [Nm per km] | RMSE v [m/s] | "
+        "RMSE τ [Nm] | thesis |\n|---|---|---|---|---|---|\n";
+  for (const Case& c : cases) {
+    ClosedLoop perturbed = loop;
+    perturbed.driver.Kp *= c.kp;
+    perturbed.driver.Ki *= c.ki;
+    const DrivePrediction d = prediction::PredictAlongDrive(road, perturbed, drive, 0.0, kWholeRoad,
+                                                            1.0, IntegratorKind::kThesis);
+    const prediction::Prediction& p = d.predicted;
+    double v2 = 0.0, tau2 = 0.0;
+    for (std::size_t i = 0; i < p.rows(); ++i) {
+      v2 += (p.v[i] - d.drive_v[i]) * (p.v[i] - d.drive_v[i]);
+      tau2 += (p.tau[i] - d.drive_tau[i]) * (p.tau[i] - d.drive_tau[i]);
+    }
+    const double n = static_cast<double>(p.rows());
+    md << "| " << c.name << " | " << Number(VariationPerKm(p.v, p.s), 3) << " | "
+       << Number(VariationPerKm(p.tau, p.s), 4) << " | " << Number(std::sqrt(v2 / n), 3) << " | "
+       << Number(std::sqrt(tau2 / n), 4) << " | " << c.thesis << " |\n";
+    const std::string csv = c.figure.substr(0, c.figure.size() - 4) + ".csv";
+    WriteComparison(context.out / csv, d, whole_plan,
+                    "longhaul demo: Section 6.5.1, " + c.name + ", every 10 m");
+    Progress("demo", "prediction: drawing " + c.figure);
+    RenderFigure(ComparisonFigure(csv, "Prediction with " + c.name + " (cf. " +
+                                           c.thesis.substr(0, c.thesis.find(':')) + ")"),
+                 context.out / c.figure);
+  }
+  md << "\n";
+  for (const Case& c : cases) md << "![" << c.name << "](" << c.figure << ")\n\n";
+  return md.str();
+}
+
 }  // namespace
 
 std::string DemoPrediction(const DemoContext& context) {
@@ -165,54 +221,7 @@ std::string DemoPrediction(const DemoContext& context) {
      << "Data: [`prediction_65km.csv`](prediction_65km.csv) (every 10 m: s, predicted and plant "
         "speed, torque, power, and the limit).\n\n";
 
-  // Section 6.5.1: the Fig. 6.20 gains and four perturbations.
-  struct Case {
-    std::string name, figure, thesis;
-    double kp, ki;
-  };
-  const std::vector<Case> cases = {
-      {"Fig. 6.20 gains", "fig_sensitivity_nominal.png", "Fig. 6.20: good predictions", 1, 1},
-      {"K_p ×0.1", "fig_sensitivity_kp_low.png", "Fig. 6.21: the predictions oscillate", 0.1, 1},
-      {"K_p ×10", "fig_sensitivity_kp_high.png", "Fig. 6.22: speed fluctuates less", 10, 1},
-      {"K_i ×1e-4", "fig_sensitivity_ki_low.png",
-       "Fig. 6.23: a little more fluctuation, no significant impact", 1, 1e-4},
-      {"K_i ×10", "fig_sensitivity_ki_high.png", "Fig. 6.24: speed fluctuates less, torque more", 1,
-       10},
-  };
-  md << "### Sensitivity to the driver's gains (Section 6.5.1)\n\n"
-     << "Predictions of the whole road from its start with the Fig. 6.20 gains (K_p = 7.5832e5, "
-        "K_i = 2.6019e5, p_max = 350 kW) and with each perturbed, against the plant's drive. "
-        "Fluctuation is the total variation per km of the predicted speed and torque on a 10 m "
-        "grid. (The captions of Figs. 6.22 and 6.24 print K_p = 2.5832e6 and 2.5832e5; the text "
-        "says ×10 and unchanged, which is what is used here.)\n\n"
-     << "| gains | speed variation [m/s per km] | torque variation [Nm per km] | RMSE v [m/s] | "
-        "RMSE τ [Nm] | thesis |\n|---|---|---|---|---|---|\n";
-  for (const Case& c : cases) {
-    ClosedLoop perturbed = loop;
-    perturbed.driver.Kp *= c.kp;
-    perturbed.driver.Ki *= c.ki;
-    const DrivePrediction d = prediction::PredictAlongDrive(road, perturbed, drive, 0.0, kWholeRoad,
-                                                            1.0, IntegratorKind::kThesis);
-    const prediction::Prediction& p = d.predicted;
-    double v2 = 0.0, tau2 = 0.0;
-    for (std::size_t i = 0; i < p.rows(); ++i) {
-      v2 += (p.v[i] - d.drive_v[i]) * (p.v[i] - d.drive_v[i]);
-      tau2 += (p.tau[i] - d.drive_tau[i]) * (p.tau[i] - d.drive_tau[i]);
-    }
-    const double n = static_cast<double>(p.rows());
-    md << "| " << c.name << " | " << Number(VariationPerKm(p.v, p.s), 3) << " | "
-       << Number(VariationPerKm(p.tau, p.s), 4) << " | " << Number(std::sqrt(v2 / n), 3) << " | "
-       << Number(std::sqrt(tau2 / n), 4) << " | " << c.thesis << " |\n";
-    const std::string csv = c.figure.substr(0, c.figure.size() - 4) + ".csv";
-    WriteComparison(context.out / csv, d, whole_plan,
-                    "longhaul demo: Section 6.5.1, " + c.name + ", every 10 m");
-    Progress("demo", "prediction: drawing " + c.figure);
-    RenderFigure(ComparisonFigure(csv, "Prediction with " + c.name + " (cf. " +
-                                           c.thesis.substr(0, c.thesis.find(':')) + ")"),
-                 context.out / c.figure);
-  }
-  md << "\n";
-  for (const Case& c : cases) md << "![" << c.name << "](" << c.figure << ")\n\n";
+  md << SensitivitySection(context, road, loop, drive, whole_plan);
   return md.str();
 }
 

@@ -89,6 +89,58 @@ std::string Status(const SolverSummary& summary) {
   return summary.converged() ? "converged" : SolverStatusName(summary.status);
 }
 
+// 2. Scaling with the horizon (rich data, nominal start): the table's Markdown.
+std::string ScalingTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                         const ParameterVector& truth) {
+  Progress("demo", "window solvers at N = 50, 70, 140");
+  std::ostringstream scaling;
+  scaling << "| N | one RTI step [µs] |";
+  for (WindowSolverKind kind : kAllWindowSolvers)
+    scaling << " " << WindowSolverName(kind) << " [µs] |";
+  scaling << "\n|---|---|";
+  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) scaling << "---|";
+  scaling << "\n";
+  for (int horizon : {50, 70, 140}) {
+    const MheWindow window = Window(rich, truck, horizon, truth);
+    scaling << "| " << horizon << " | " << Rounded(RtiStepUs(window, truth)) << " |";
+    for (WindowSolverKind kind : kAllWindowSolvers) {
+      const Solved s = Solve(window, kind, truth, 3);
+      scaling << " " << Rounded(s.median_us) << " (" << s.summary.iterations << " it."
+              << (s.summary.converged() ? "" : ", " + Status(s.summary)) << ") |";
+    }
+    scaling << "\n";
+  }
+
+  return scaling.str();
+}
+
+// 3. Robustness: the arrival at the truth, ρ_0 = f × truth; the table's Markdown.
+std::string RobustnessTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                            const ParameterVector& truth) {
+  // Every start has the same optimum.
+  Progress("demo", "window solvers from poor initial guesses");
+  std::ostringstream robustness;
+  robustness << "| ρ_0 / truth |";
+  for (WindowSolverKind kind : kAllWindowSolvers)
+    robustness << " " << WindowSolverName(kind) << " |";
+  robustness << "\n|---|";
+  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) robustness << "---|";
+  robustness << "\n";
+  const MheWindow window = Window(rich, truck, 70, truth);
+  const Solved optimum = Solve(window, WindowSolverKind::kSqp, truth, 1);
+  for (double factor : {0.1, 0.25, 0.5, 2.0, 4.0, 10.0}) {
+    robustness << "| " << FormatNumber(factor, 3) << " |";
+    for (WindowSolverKind kind : kAllWindowSolvers) {
+      const Solved s = Solve(window, kind, factor * truth, 1);
+      robustness << " " << Status(s.summary) << ", " << s.summary.iterations << " it., Δρ "
+                 << FormatNumber(RelativeDifference(s.z.rho, optimum.z.rho), 2) << " |";
+    }
+    robustness << "\n";
+  }
+
+  return robustness.str();
+}
+
 }  // namespace
 
 std::string DemoSolvers(const DemoContext& context) {
@@ -147,46 +199,8 @@ std::string DemoSolvers(const DemoContext& context) {
     }
   }
 
-  // 2. Scaling with the horizon (rich data, nominal start).
-  Progress("demo", "window solvers at N = 50, 70, 140");
-  std::ostringstream scaling;
-  scaling << "| N | one RTI step [µs] |";
-  for (WindowSolverKind kind : kAllWindowSolvers)
-    scaling << " " << WindowSolverName(kind) << " [µs] |";
-  scaling << "\n|---|---|";
-  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) scaling << "---|";
-  scaling << "\n";
-  for (int horizon : {50, 70, 140}) {
-    const MheWindow window = Window(rich, truck, horizon, truth);
-    scaling << "| " << horizon << " | " << Rounded(RtiStepUs(window, truth)) << " |";
-    for (WindowSolverKind kind : kAllWindowSolvers) {
-      const Solved s = Solve(window, kind, truth, 3);
-      scaling << " " << Rounded(s.median_us) << " (" << s.summary.iterations << " it."
-              << (s.summary.converged() ? "" : ", " + Status(s.summary)) << ") |";
-    }
-    scaling << "\n";
-  }
-
-  // 3. Robustness: the arrival at the truth, ρ_0 = f × truth; every start has the same optimum.
-  Progress("demo", "window solvers from poor initial guesses");
-  std::ostringstream robustness;
-  robustness << "| ρ_0 / truth |";
-  for (WindowSolverKind kind : kAllWindowSolvers)
-    robustness << " " << WindowSolverName(kind) << " |";
-  robustness << "\n|---|";
-  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) robustness << "---|";
-  robustness << "\n";
-  const MheWindow window = Window(rich, truck, 70, truth);
-  const Solved optimum = Solve(window, WindowSolverKind::kSqp, truth, 1);
-  for (double factor : {0.1, 0.25, 0.5, 2.0, 4.0, 10.0}) {
-    robustness << "| " << FormatNumber(factor, 3) << " |";
-    for (WindowSolverKind kind : kAllWindowSolvers) {
-      const Solved s = Solve(window, kind, factor * truth, 1);
-      robustness << " " << Status(s.summary) << ", " << s.summary.iterations << " it., Δρ "
-                 << FormatNumber(RelativeDifference(s.z.rho, optimum.z.rho), 2) << " |";
-    }
-    robustness << "\n";
-  }
+  const std::string scaling = ScalingTable(rich, truck, truth);
+  const std::string robustness = RobustnessTable(rich, truck, truth);
 
   std::ostringstream md;
   md << "## Window solvers compared (thesis Chapter 3, issue 4)\n\n"
@@ -206,11 +220,11 @@ std::string DemoSolvers(const DemoContext& context) {
      << accuracy.str() << "\n"
      << "Time against the horizon (rich data, nominal start; median of 3 solves, iterations in "
         "brackets):\n\n"
-     << scaling.str() << "\n"
+     << scaling << "\n"
      << "Robustness: the same window with the arrival at the truth and the initial guess ρ_0 at "
         "a multiple of the truth (every start has the same optimum); Δρ is the largest relative "
         "difference from the SQP's optimum from the nominal start:\n\n"
-     << robustness.str() << "\n";
+     << robustness << "\n";
   return md.str();
 }
 

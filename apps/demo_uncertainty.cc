@@ -82,6 +82,120 @@ std::string Row(const std::string& name, const DistributionSummary& v,
          Number(tau.jarque_bera_p, 2) + " | " + Number(seconds, 3) + " |\n";
 }
 
+// The first order's σ against the smooth Monte Carlo's: the largest relative differences.
+struct BandComparison {
+  double worst[4] = {0.0, 0.0, 0.0, 0.0};  // v, τ unsaturated; v, τ saturated
+  std::size_t unsaturated = 0;             // rows free of the limit for 300 m
+};
+
+// uncertainty_bands.csv (every 10 m: the three methods' σ and means, the saturated fractions) and
+// the comparison of the first order with the smooth Monte Carlo over every row.
+BandComparison WriteBands(const DemoContext& context, const prediction::RoadPlan& plan,
+                          const MonteCarloResult& hard, const MonteCarloResult& smooth,
+                          const FirstOrderResult& linear) {
+  constexpr int kColumns = 15;
+  std::vector<double> columns[kColumns];
+  const std::size_t rows = plan.s.size();
+  const auto settling = static_cast<std::size_t>(kSettling / plan.ds);
+  std::size_t since_saturated = rows;
+  BandComparison comparison;
+  std::size_t& unsaturated = comparison.unsaturated;
+  double* worst = comparison.worst;
+  for (std::size_t i = 0; i < rows; ++i) {
+    since_saturated = smooth.saturated_fraction[i] > 0.0 ? 0 : since_saturated + 1;
+    const double v = std::abs(linear.bands.v_std[i] / smooth.bands.v_std[i] - 1.0);
+    const double tau = std::abs(linear.bands.tau_std[i] / smooth.bands.tau_std[i] - 1.0);
+    const int at = since_saturated > settling ? 0 : 2;
+    unsaturated += at == 0 ? 1 : 0;
+    worst[at] = std::max(worst[at], v);
+    worst[at + 1] = std::max(worst[at + 1], tau);
+    if (i % kBandEvery != 0) continue;
+    const double values[kColumns] = {plan.s[i],
+                                     hard.bands.v_std[i],
+                                     smooth.bands.v_std[i],
+                                     linear.bands.v_std[i],
+                                     hard.bands.tau_std[i],
+                                     smooth.bands.tau_std[i],
+                                     linear.bands.tau_std[i],
+                                     smooth.saturated_fraction[i],
+                                     linear.nominal.tau[i],
+                                     hard.bands.v_mean[i],
+                                     smooth.bands.v_mean[i],
+                                     linear.nominal.v[i],
+                                     hard.bands.tau_mean[i],
+                                     smooth.bands.tau_mean[i],
+                                     hard.saturated_fraction[i]};
+    for (int c = 0; c < kColumns; ++c) columns[c].push_back(values[c]);
+  }
+  const char* names[kColumns] = {
+      "s",           "v_std_mc",           "v_std_mc_smooth",        "v_std_linear",
+      "tau_std_mc",  "tau_std_mc_smooth",  "tau_std_linear",         "saturated_fraction",
+      "tau_nominal", "v_mean_mc",          "v_mean_mc_smooth",       "v_nominal",
+      "tau_mean_mc", "tau_mean_mc_smooth", "saturated_fraction_hard"};
+  MeasurementLog log;
+  for (int c = 0; c < kColumns; ++c) log.AddColumn(names[c], std::move(columns[c]));
+  WriteLog(context.out / "uncertainty_bands.csv", log,
+           {"longhaul demo: sigma of speed and torque along 64 km of the default road, every 10 m: "
+            "Monte Carlo (hard, 10000; smooth, 2000) and first order; saturated_fraction of the "
+            "smooth Monte Carlo"});
+  return comparison;
+}
+
+// fig_uncertainty_bands.png: σ of v and τ along the road by the three methods.
+void DrawSigmaBands(const DemoContext& context) {
+  PlotFigure bands;
+  bands.title = "Spread of the prediction along the default road: Monte Carlo and first order";
+  bands.xlabel = "distance s [km]";
+  bands.panel_height = 230;
+  bands.panels = {
+      {"log10 sigma v [m/s]",
+       {Line("(log10(column(\"v_std_mc\")))", "MC, hard", "lines lw 1", "#9ecae1"),
+        Line("(log10(column(\"v_std_mc_smooth\")))", "MC, smooth", "lines lw 2", "#08519c"),
+        Line("(log10(column(\"v_std_linear\")))", "first order", "lines dt 2 lw 2", "#e6550d")}},
+      {"sigma tau [Nm]",
+       {Line("tau_std_mc", "MC, hard", "lines lw 1", "#fdae6b"),
+        Line("tau_std_mc_smooth", "MC, smooth", "lines lw 2", "#a63603"),
+        Line("tau_std_linear", "first order", "lines dt 2 lw 2", "#3182bd")}},
+      {"saturated samples",
+       {Line("saturated_fraction", "fraction, MC smooth", "lines lw 1", "#636363")}},
+  };
+  RenderFigure(bands, context.out / "fig_uncertainty_bands.png");
+}
+
+// fig_uncertainty_mean_bands.png: the mean ± 2σ bands themselves.
+void DrawMeanBands(const DemoContext& context) {
+  // The mean ± 2σ bands themselves: the Monte Carlo's (smooth, the model the first order
+  // linearizes) shaded, the first order's around the nominal prediction as lines.
+  const auto band = [](const std::string& mean, const std::string& std, double sign) {
+    return std::string("(column(\"") + mean + "\") " + (sign > 0 ? "+" : "-") + " 2*column(\"" +
+           std + "\"))";
+  };
+  PlotSeries v_band = Line(band("v_mean_mc_smooth", "v_std_mc_smooth", -1), "MC smooth, mean ± 2σ",
+                           "filledcurves fs transparent solid 0.35 noborder", "#6baed6");
+  v_band.y2 = band("v_mean_mc_smooth", "v_std_mc_smooth", 1);
+  PlotSeries tau_band =
+      Line(band("tau_mean_mc_smooth", "tau_std_mc_smooth", -1), "MC smooth, mean ± 2σ",
+           "filledcurves fs transparent solid 0.35 noborder", "#fdae6b");
+  tau_band.y2 = band("tau_mean_mc_smooth", "tau_std_mc_smooth", 1);
+  PlotFigure mean_bands;
+  mean_bands.title = "Prediction ± 2σ along the default road: Monte Carlo and first order";
+  mean_bands.xlabel = "distance s [km]";
+  mean_bands.panel_height = 260;
+  mean_bands.panels = {
+      {"speed v [m/s]",
+       {v_band, Line("v_nominal", "nominal = first-order mean", "lines lw 1", "#08519c"),
+        Line(band("v_nominal", "v_std_linear", -1), "first order ± 2σ", "lines dt 2 lw 1",
+             "#e6550d"),
+        Line(band("v_nominal", "v_std_linear", 1), "", "lines dt 2 lw 1", "#e6550d")}},
+      {"wheel torque tau [Nm]",
+       {tau_band, Line("tau_nominal", "nominal = first-order mean", "lines lw 1", "#a63603"),
+        Line(band("tau_nominal", "tau_std_linear", -1), "first order ± 2σ", "lines dt 2 lw 1",
+             "#3182bd"),
+        Line(band("tau_nominal", "tau_std_linear", 1), "", "lines dt 2 lw 1", "#3182bd")}},
+  };
+  RenderFigure(mean_bands, context.out / "fig_uncertainty_mean_bands.png");
+}
+
 }  // namespace
 
 std::string DemoUncertainty(const DemoContext& context) {
@@ -120,97 +234,13 @@ std::string DemoUncertainty(const DemoContext& context) {
                context.out / "fig_uncertainty_final_tau.png");
 
   // σ along the horizon, every 10 m, and the comparison where unsaturated.
-  constexpr int kColumns = 15;
-  std::vector<double> columns[kColumns];
   const std::size_t rows = plan.s.size();
-  const auto settling = static_cast<std::size_t>(kSettling / plan.ds);
-  std::size_t since_saturated = rows, unsaturated = 0;
-  double worst[4] = {0.0, 0.0, 0.0, 0.0};  // v, τ unsaturated; v, τ saturated
-  for (std::size_t i = 0; i < rows; ++i) {
-    since_saturated = smooth.saturated_fraction[i] > 0.0 ? 0 : since_saturated + 1;
-    const double v = std::abs(linear.bands.v_std[i] / smooth.bands.v_std[i] - 1.0);
-    const double tau = std::abs(linear.bands.tau_std[i] / smooth.bands.tau_std[i] - 1.0);
-    const int at = since_saturated > settling ? 0 : 2;
-    unsaturated += at == 0 ? 1 : 0;
-    worst[at] = std::max(worst[at], v);
-    worst[at + 1] = std::max(worst[at + 1], tau);
-    if (i % kBandEvery != 0) continue;
-    const double values[kColumns] = {plan.s[i],
-                                     hard.bands.v_std[i],
-                                     smooth.bands.v_std[i],
-                                     linear.bands.v_std[i],
-                                     hard.bands.tau_std[i],
-                                     smooth.bands.tau_std[i],
-                                     linear.bands.tau_std[i],
-                                     smooth.saturated_fraction[i],
-                                     linear.nominal.tau[i],
-                                     hard.bands.v_mean[i],
-                                     smooth.bands.v_mean[i],
-                                     linear.nominal.v[i],
-                                     hard.bands.tau_mean[i],
-                                     smooth.bands.tau_mean[i],
-                                     hard.saturated_fraction[i]};
-    for (int c = 0; c < kColumns; ++c) columns[c].push_back(values[c]);
-  }
-  const char* names[kColumns] = {
-      "s",           "v_std_mc",           "v_std_mc_smooth",        "v_std_linear",
-      "tau_std_mc",  "tau_std_mc_smooth",  "tau_std_linear",         "saturated_fraction",
-      "tau_nominal", "v_mean_mc",          "v_mean_mc_smooth",       "v_nominal",
-      "tau_mean_mc", "tau_mean_mc_smooth", "saturated_fraction_hard"};
-  MeasurementLog log;
-  for (int c = 0; c < kColumns; ++c) log.AddColumn(names[c], std::move(columns[c]));
-  WriteLog(context.out / "uncertainty_bands.csv", log,
-           {"longhaul demo: sigma of speed and torque along 64 km of the default road, every 10 m: "
-            "Monte Carlo (hard, 10000; smooth, 2000) and first order; saturated_fraction of the "
-            "smooth Monte Carlo"});
-  PlotFigure bands;
-  bands.title = "Spread of the prediction along the default road: Monte Carlo and first order";
-  bands.xlabel = "distance s [km]";
-  bands.panel_height = 230;
-  bands.panels = {
-      {"log10 sigma v [m/s]",
-       {Line("(log10(column(\"v_std_mc\")))", "MC, hard", "lines lw 1", "#9ecae1"),
-        Line("(log10(column(\"v_std_mc_smooth\")))", "MC, smooth", "lines lw 2", "#08519c"),
-        Line("(log10(column(\"v_std_linear\")))", "first order", "lines dt 2 lw 2", "#e6550d")}},
-      {"sigma tau [Nm]",
-       {Line("tau_std_mc", "MC, hard", "lines lw 1", "#fdae6b"),
-        Line("tau_std_mc_smooth", "MC, smooth", "lines lw 2", "#a63603"),
-        Line("tau_std_linear", "first order", "lines dt 2 lw 2", "#3182bd")}},
-      {"saturated samples",
-       {Line("saturated_fraction", "fraction, MC smooth", "lines lw 1", "#636363")}},
-  };
-  RenderFigure(bands, context.out / "fig_uncertainty_bands.png");
+  const BandComparison comparison = WriteBands(context, plan, hard, smooth, linear);
+  const double* worst = comparison.worst;
+  const std::size_t unsaturated = comparison.unsaturated;
+  DrawSigmaBands(context);
 
-  // The mean ± 2σ bands themselves: the Monte Carlo's (smooth, the model the first order
-  // linearizes) shaded, the first order's around the nominal prediction as lines.
-  const auto band = [](const std::string& mean, const std::string& std, double sign) {
-    return std::string("(column(\"") + mean + "\") " + (sign > 0 ? "+" : "-") + " 2*column(\"" +
-           std + "\"))";
-  };
-  PlotSeries v_band = Line(band("v_mean_mc_smooth", "v_std_mc_smooth", -1), "MC smooth, mean ± 2σ",
-                           "filledcurves fs transparent solid 0.35 noborder", "#6baed6");
-  v_band.y2 = band("v_mean_mc_smooth", "v_std_mc_smooth", 1);
-  PlotSeries tau_band =
-      Line(band("tau_mean_mc_smooth", "tau_std_mc_smooth", -1), "MC smooth, mean ± 2σ",
-           "filledcurves fs transparent solid 0.35 noborder", "#fdae6b");
-  tau_band.y2 = band("tau_mean_mc_smooth", "tau_std_mc_smooth", 1);
-  PlotFigure mean_bands;
-  mean_bands.title = "Prediction ± 2σ along the default road: Monte Carlo and first order";
-  mean_bands.xlabel = "distance s [km]";
-  mean_bands.panel_height = 260;
-  mean_bands.panels = {
-      {"speed v [m/s]",
-       {v_band, Line("v_nominal", "nominal = first-order mean", "lines lw 1", "#08519c"),
-        Line(band("v_nominal", "v_std_linear", -1), "first order ± 2σ", "lines dt 2 lw 1",
-             "#e6550d"),
-        Line(band("v_nominal", "v_std_linear", 1), "", "lines dt 2 lw 1", "#e6550d")}},
-      {"wheel torque tau [Nm]",
-       {tau_band, Line("tau_nominal", "nominal = first-order mean", "lines lw 1", "#a63603"),
-        Line(band("tau_nominal", "tau_std_linear", -1), "first order ± 2σ", "lines dt 2 lw 1",
-             "#3182bd"),
-        Line(band("tau_nominal", "tau_std_linear", 1), "", "lines dt 2 lw 1", "#3182bd")}},
-  };
-  RenderFigure(mean_bands, context.out / "fig_uncertainty_mean_bands.png");
+  DrawMeanBands(context);
 
   // How far from normal the final values are, and how the two saturations' σ_v compare where free.
   double largest_moment = 0.0;

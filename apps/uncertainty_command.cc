@@ -51,6 +51,53 @@ nlohmann::json Moments(const prediction::DistributionSummary& d) {
                            "; no output was written");
 }
 
+// --out (the bands on the plan's grid) and --finals (every sample's final v and tau), where given.
+void WriteBandsAndFinals(const UncertaintyArguments& a, const PredictionSetup& setup,
+                         const std::string& saturation, const prediction::UncertaintyBands& bands,
+                         const std::vector<double>& saturated_fraction,
+                         const std::vector<double>& final_v, const std::vector<double>& final_tau) {
+  const bool linear = a.method == "linear";
+  const bool three = setup.driver == 3;
+  if (!a.out.empty()) {
+    MeasurementLog log;
+    log.AddColumn("s", bands.s);
+    log.AddColumn("v_mean", bands.v_mean);
+    log.AddColumn("v_std", bands.v_std);
+    log.AddColumn("tau_mean", bands.tau_mean);
+    log.AddColumn("tau_std", bands.tau_std);
+    if (!linear) {
+      log.AddColumn(three ? "shifting_fraction" : "saturated_fraction", saturated_fraction);
+    }
+    WriteLog(a.out, log,
+             {"longhaul uncertainty " + PredictionCommandLine(a.prediction, setup) + " --method " +
+                  a.method + (three ? "" : " --saturation " + saturation) +
+                  (linear ? ""
+                          : " --samples " + std::to_string(a.samples) + " --seed " +
+                                std::to_string(a.seed)),
+              "perturbations: Table 5.1 (CdAf 1.29 m2, C_roll 0.0012, W 1.25 m/s, v0 0.47 m/s, "
+              "I0 0.30 (x Ki for driver #2), theta 5e-4 rad at every grid step); " +
+                  DescribeTruck(setup.truck.params),
+              "road plan: " + setup.plan.Describe(),
+              std::string("columns: s [m], v_mean, v_std [m/s], tau_mean, tau_std [Nm]") +
+                  (linear  ? " (first order: mean = the nominal prediction)"
+                   : three ? ", shifting_fraction (samples inside a shift's traction "
+                             "interruption at the row)"
+                           : ", saturated_fraction (samples with |p| >= pmax at the row)")});
+  }
+  if (!a.finals.empty()) {
+    std::vector<double> sample(final_v.size());
+    for (std::size_t k = 0; k < sample.size(); ++k) sample[k] = static_cast<double>(k);
+    MeasurementLog log;
+    log.AddColumn("sample", sample);
+    log.AddColumn("v", final_v);
+    log.AddColumn("tau", final_tau);
+    WriteLog(a.finals, log,
+             {"longhaul uncertainty: the final speed [m/s] and torque [Nm] of every Monte Carlo "
+              "sample (the histograms of Figs. 5.3-5.4), seed " +
+              std::to_string(a.seed)});
+  }
+}
+
 void Run(const UncertaintyArguments& a) {
   CheckOutputs({{"--summary", a.summary}, {"--out", a.out}, {"--finals", a.finals}},
                PredictionInputs(a.prediction));
@@ -155,44 +202,7 @@ void Run(const UncertaintyArguments& a) {
     final_tau = std::move(r.final_tau);
   }
 
-  if (!a.out.empty()) {
-    MeasurementLog log;
-    log.AddColumn("s", bands.s);
-    log.AddColumn("v_mean", bands.v_mean);
-    log.AddColumn("v_std", bands.v_std);
-    log.AddColumn("tau_mean", bands.tau_mean);
-    log.AddColumn("tau_std", bands.tau_std);
-    if (!linear) {
-      log.AddColumn(three ? "shifting_fraction" : "saturated_fraction", saturated_fraction);
-    }
-    WriteLog(a.out, log,
-             {"longhaul uncertainty " + PredictionCommandLine(a.prediction, setup) + " --method " +
-                  a.method + (three ? "" : " --saturation " + saturation) +
-                  (linear ? ""
-                          : " --samples " + std::to_string(a.samples) + " --seed " +
-                                std::to_string(a.seed)),
-              "perturbations: Table 5.1 (CdAf 1.29 m2, C_roll 0.0012, W 1.25 m/s, v0 0.47 m/s, "
-              "I0 0.30 (x Ki for driver #2), theta 5e-4 rad at every grid step); " +
-                  DescribeTruck(setup.truck.params),
-              "road plan: " + setup.plan.Describe(),
-              std::string("columns: s [m], v_mean, v_std [m/s], tau_mean, tau_std [Nm]") +
-                  (linear  ? " (first order: mean = the nominal prediction)"
-                   : three ? ", shifting_fraction (samples inside a shift's traction "
-                             "interruption at the row)"
-                           : ", saturated_fraction (samples with |p| >= pmax at the row)")});
-  }
-  if (!a.finals.empty()) {
-    std::vector<double> sample(final_v.size());
-    for (std::size_t k = 0; k < sample.size(); ++k) sample[k] = static_cast<double>(k);
-    MeasurementLog log;
-    log.AddColumn("sample", sample);
-    log.AddColumn("v", final_v);
-    log.AddColumn("tau", final_tau);
-    WriteLog(a.finals, log,
-             {"longhaul uncertainty: the final speed [m/s] and torque [Nm] of every Monte Carlo "
-              "sample (the histograms of Figs. 5.3-5.4), seed " +
-              std::to_string(a.seed)});
-  }
+  WriteBandsAndFinals(a, setup, saturation, bands, saturated_fraction, final_v, final_tau);
   WriteFileAtomically(a.summary, [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
 }
 

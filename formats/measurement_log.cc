@@ -120,25 +120,12 @@ double MeasurementLog::dt() const {
   return t[1] - t[0];
 }
 
-MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
-                        const std::vector<std::string>& required) {
-  const std::vector<text::Line> lines = text::SplitLines(file_text);
+namespace {
 
-  // The header: the first line that is neither blank nor a comment.
-  std::size_t index = 0;
-  while (index < lines.size() &&
-         (text::IsBlank(lines[index].text) || IsComment(lines[index].text))) {
-    ++index;
-  }
-  if (index == lines.size()) {
-    const bool blank = std::all_of(lines.begin(), lines.end(),
-                                   [](const text::Line& line) { return text::IsBlank(line.text); });
-    throw InputError(source, 0, 0,
-                     std::string(blank ? "the file is empty" : "the file has only comments") +
-                         " (a log needs a header line such as " + Join(kTruckEstimationColumns) +
-                         " and at least two data rows)");
-  }
-  const text::Line& header_line = lines[index++];
+// The column names of the log's header line: each named, plain text, none twice, and every one of
+// `required` among them.
+std::vector<std::string> ParseHeader(const text::Line& header_line, const std::string& source,
+                                     const std::vector<std::string>& required) {
   const std::vector<std::string_view> header_fields = text::SplitFields(header_line.text);
   if (std::all_of(header_fields.begin(), header_fields.end(), [](std::string_view field) {
         double ignored = 0.0;
@@ -181,6 +168,31 @@ MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
                        "column '" + name + "' is missing (the log needs " + Join(required) + ")");
     }
   }
+  return names;
+}
+
+}  // namespace
+
+MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
+                        const std::vector<std::string>& required) {
+  const std::vector<text::Line> lines = text::SplitLines(file_text);
+
+  // The header: the first line that is neither blank nor a comment.
+  std::size_t index = 0;
+  while (index < lines.size() &&
+         (text::IsBlank(lines[index].text) || IsComment(lines[index].text))) {
+    ++index;
+  }
+  if (index == lines.size()) {
+    const bool blank = std::all_of(lines.begin(), lines.end(),
+                                   [](const text::Line& line) { return text::IsBlank(line.text); });
+    throw InputError(source, 0, 0,
+                     std::string(blank ? "the file is empty" : "the file has only comments") +
+                         " (a log needs a header line such as " + Join(kTruckEstimationColumns) +
+                         " and at least two data rows)");
+  }
+  const text::Line& header_line = lines[index++];
+  std::vector<std::string> names = ParseHeader(header_line, source, required);
 
   const auto column_of = [&names](std::string_view name) -> std::ptrdiff_t {
     const auto found = std::find(names.begin(), names.end(), name);

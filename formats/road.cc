@@ -290,7 +290,8 @@ struct Token {
   std::size_t column = 0;
 };
 
-Road ParseRoadMatrix(const std::vector<text::Line>& lines, const std::string& source) {
+// The index of the line that opens the matrix ('Road_Matrix = ['); only '%' comments before it.
+std::size_t FindRoadMatrixLine(const std::vector<text::Line>& lines, const std::string& source) {
   std::size_t index = 0;
   for (; index < lines.size(); ++index) {
     const std::string_view code = text::Trim(StripPercentComment(lines[index].text));
@@ -306,6 +307,24 @@ Road ParseRoadMatrix(const std::vector<text::Line>& lines, const std::string& so
                      "no 'Road_Matrix = [' line (the name appears only in a "
                      "comment); start the matrix with 'Road_Matrix = ['");
   }
+  return index;
+}
+
+// Only '%' comments after the line `close_line` that closes the matrix.
+void RequireOnlyCommentsAfter(const std::vector<text::Line>& lines, std::size_t close_line,
+                              const std::string& source) {
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (lines[i].number <= close_line) continue;
+    const std::string_view code = text::Trim(StripPercentComment(lines[i].text));
+    if (!code.empty()) {
+      throw InputError(source, lines[i].number, text::ColumnOf(lines[i].text, code),
+                       "unexpected text after the closing '];' (only '%' comments may follow)");
+    }
+  }
+}
+
+Road ParseRoadMatrix(const std::vector<text::Line>& lines, const std::string& source) {
+  const std::size_t index = FindRoadMatrixLine(lines, source);
 
   // "Road_Matrix = [" and possibly the first rows on the same line.
   const text::Line& open_line = lines[index];
@@ -401,14 +420,7 @@ Road ParseRoadMatrix(const std::vector<text::Line>& lines, const std::string& so
     throw InputError(source, open_line.number, open_column,
                      "'Road_Matrix = [' is never closed; add '];' after the last row");
   }
-  for (std::size_t i = 0; i < lines.size(); ++i) {
-    if (lines[i].number <= close_line) continue;
-    const std::string_view code = text::Trim(StripPercentComment(lines[i].text));
-    if (!code.empty()) {
-      throw InputError(source, lines[i].number, text::ColumnOf(lines[i].text, code),
-                       "unexpected text after the closing '];' (only '%' comments may follow)");
-    }
-  }
+  RequireOnlyCommentsAfter(lines, close_line, source);
   return builder.Finish(close_line);
 }
 
