@@ -89,11 +89,79 @@ std::string Status(const SolverSummary& summary) {
   return summary.converged() ? "converged" : SolverStatusName(summary.status);
 }
 
-// 1. Every solver on the same window, from the nominal and from the 50 %-off guess (ρ̄ and ρ_0
-//    both at the guess, as `solve-window --init` does).
-std::string AccuracyTable(const std::vector<std::pair<std::string, MeasurementLog>>& logs,
-                          const models::TruckParams& truck, const ParameterVector& truth,
-                          const ParameterVector& off) {
+// 2. Scaling with the horizon (rich data, nominal start): the table's Markdown.
+std::string ScalingTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                         const ParameterVector& truth) {
+  Progress("demo", "window solvers at N = 50, 70, 140");
+  std::ostringstream scaling;
+  scaling << "| N | one RTI step [µs] |";
+  for (WindowSolverKind kind : kAllWindowSolvers)
+    scaling << " " << WindowSolverName(kind) << " [µs] |";
+  scaling << "\n|---|---|";
+  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) scaling << "---|";
+  scaling << "\n";
+  for (int horizon : {50, 70, 140}) {
+    const MheWindow window = Window(rich, truck, horizon, truth);
+    scaling << "| " << horizon << " | " << Rounded(RtiStepUs(window, truth)) << " |";
+    for (WindowSolverKind kind : kAllWindowSolvers) {
+      const Solved s = Solve(window, kind, truth, 3);
+      scaling << " " << Rounded(s.median_us) << " (" << s.summary.iterations << " it."
+              << (s.summary.converged() ? "" : ", " + Status(s.summary)) << ") |";
+    }
+    scaling << "\n";
+  }
+
+  return scaling.str();
+}
+
+// 3. Robustness: the arrival at the truth, ρ_0 = f × truth; the table's Markdown.
+std::string RobustnessTable(const MeasurementLog& rich, const models::TruckParams& truck,
+                            const ParameterVector& truth) {
+  // Every start has the same optimum.
+  Progress("demo", "window solvers from poor initial guesses");
+  std::ostringstream robustness;
+  robustness << "| ρ_0 / truth |";
+  for (WindowSolverKind kind : kAllWindowSolvers)
+    robustness << " " << WindowSolverName(kind) << " |";
+  robustness << "\n|---|";
+  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) robustness << "---|";
+  robustness << "\n";
+  const MheWindow window = Window(rich, truck, 70, truth);
+  const Solved optimum = Solve(window, WindowSolverKind::kSqp, truth, 1);
+  for (double factor : {0.1, 0.25, 0.5, 2.0, 4.0, 10.0}) {
+    robustness << "| " << FormatNumber(factor, 3) << " |";
+    for (WindowSolverKind kind : kAllWindowSolvers) {
+      const Solved s = Solve(window, kind, factor * truth, 1);
+      robustness << " " << Status(s.summary) << ", " << s.summary.iterations << " it., Δρ "
+                 << FormatNumber(RelativeDifference(s.z.rho, optimum.z.rho), 2) << " |";
+    }
+    robustness << "\n";
+  }
+
+  return robustness.str();
+}
+
+}  // namespace
+
+std::string DemoSolvers(const DemoContext& context) {
+  const models::TruckParams& truck = context.truck.params;
+  const ParameterVector truth = Truth(truck);
+  ParameterVector off = truth;  // 150 % of C_roll and CdAf, 50 % of W
+  off(0) *= 1.5;
+  off(1) *= 1.5;
+  off(2) *= 0.5;
+  std::vector<std::pair<std::string, MeasurementLog>> logs;
+  for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
+                                   std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
+    ConstructOptions construct;
+    construct.kind = kind;
+    construct.seed = context.seed;
+    logs.emplace_back(name, ConstructData(truck, construct));
+  }
+  const MeasurementLog& rich = logs.front().second;
+
+  // 1. Every solver on the same window, from the nominal and from the 50 %-off guess (ρ̄ and
+  //    ρ_0 both at the guess, as `solve-window --init` does).
   std::ostringstream accuracy;
   accuracy << "| data | start | solver | C_roll | CdAf | W | objective J | max rel. Δρ vs sqp | "
               "rel. ΔJ vs sqp | max defect | iterations | time [µs] | time / RTI step |\n"
@@ -130,78 +198,7 @@ std::string AccuracyTable(const std::vector<std::pair<std::string, MeasurementLo
                << Rounded(rti) << " | 1× |\n";
     }
   }
-  return accuracy.str();
-}
 
-// 2. Scaling with the horizon (rich data, nominal start).
-std::string ScalingTable(const MeasurementLog& rich, const models::TruckParams& truck,
-                         const ParameterVector& truth) {
-  std::ostringstream scaling;
-  Progress("demo", "window solvers at N = 50, 70, 140");
-  scaling << "| N | one RTI step [µs] |";
-  for (WindowSolverKind kind : kAllWindowSolvers)
-    scaling << " " << WindowSolverName(kind) << " [µs] |";
-  scaling << "\n|---|---|";
-  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) scaling << "---|";
-  scaling << "\n";
-  for (int horizon : {50, 70, 140}) {
-    const MheWindow window = Window(rich, truck, horizon, truth);
-    scaling << "| " << horizon << " | " << Rounded(RtiStepUs(window, truth)) << " |";
-    for (WindowSolverKind kind : kAllWindowSolvers) {
-      const Solved s = Solve(window, kind, truth, 3);
-      scaling << " " << Rounded(s.median_us) << " (" << s.summary.iterations << " it."
-              << (s.summary.converged() ? "" : ", " + Status(s.summary)) << ") |";
-    }
-    scaling << "\n";
-  }
-  return scaling.str();
-}
-
-// 3. Robustness: the arrival at the truth, ρ_0 = f × truth; every start has the same optimum.
-std::string RobustnessTable(const MeasurementLog& rich, const models::TruckParams& truck,
-                            const ParameterVector& truth) {
-  std::ostringstream robustness;
-  Progress("demo", "window solvers from poor initial guesses");
-  robustness << "| ρ_0 / truth |";
-  for (WindowSolverKind kind : kAllWindowSolvers)
-    robustness << " " << WindowSolverName(kind) << " |";
-  robustness << "\n|---|";
-  for (std::size_t i = 0; i < std::size(kAllWindowSolvers); ++i) robustness << "---|";
-  robustness << "\n";
-  const MheWindow window = Window(rich, truck, 70, truth);
-  const Solved optimum = Solve(window, WindowSolverKind::kSqp, truth, 1);
-  for (double factor : {0.1, 0.25, 0.5, 2.0, 4.0, 10.0}) {
-    robustness << "| " << FormatNumber(factor, 3) << " |";
-    for (WindowSolverKind kind : kAllWindowSolvers) {
-      const Solved s = Solve(window, kind, factor * truth, 1);
-      robustness << " " << Status(s.summary) << ", " << s.summary.iterations << " it., Δρ "
-                 << FormatNumber(RelativeDifference(s.z.rho, optimum.z.rho), 2) << " |";
-    }
-    robustness << "\n";
-  }
-  return robustness.str();
-}
-
-}  // namespace
-
-std::string DemoSolvers(const DemoContext& context) {
-  const models::TruckParams& truck = context.truck.params;
-  const ParameterVector truth = Truth(truck);
-  ParameterVector off = truth;  // 150 % of C_roll and CdAf, 50 % of W
-  off(0) *= 1.5;
-  off(1) *= 1.5;
-  off(2) *= 0.5;
-  std::vector<std::pair<std::string, MeasurementLog>> logs;
-  for (const auto& [kind, name] : {std::pair{ConstructedKind::kRich, std::string("rich")},
-                                   std::pair{ConstructedKind::kPoor, std::string("poor")}}) {
-    ConstructOptions construct;
-    construct.kind = kind;
-    construct.seed = context.seed;
-    logs.emplace_back(name, ConstructData(truck, construct));
-  }
-  const MeasurementLog& rich = logs.front().second;
-
-  const std::string accuracy = AccuracyTable(logs, truck, truth, off);
   const std::string scaling = ScalingTable(rich, truck, truth);
   const std::string robustness = RobustnessTable(rich, truck, truth);
 
@@ -220,7 +217,7 @@ std::string DemoSolvers(const DemoContext& context) {
      << kRepetitions
      << " solves in this run and vary from run to run (docs/benchmarks.md has the benchmark); "
         "the RTI step is one linearization and one Riccati solve from the same start.\n\n"
-     << accuracy << "\n"
+     << accuracy.str() << "\n"
      << "Time against the horizon (rich data, nominal start; median of 3 solves, iterations in "
         "brackets):\n\n"
      << scaling << "\n"
