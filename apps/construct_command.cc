@@ -1,10 +1,12 @@
 // `longhaul construct`: constructed data of Section 6.1.
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/size_limits.h"
 #include "formats/errors.h"
 #include "formats/truck_file.h"
@@ -27,6 +29,10 @@ struct ConstructArguments {
   int stops = 0;
   double stop_duration = 30.0;
   std::string sampling = "v=instant, s=instant";
+  // The truck's mass [kg] for the constructed data, a payload that differs from the truck file's
+  // m (issue 21); not given: the truck file's.
+  double mass = std::numeric_limits<double>::quiet_NaN();
+  bool mass_given = false;  // --mass was named (its value may be anything, NaN included)
 };
 
 std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFile& truck) {
@@ -40,7 +46,8 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
           (a.stops > 0 ? " --stops " + std::to_string(a.stops) + " --stop-duration " +
                              FormatNumber(a.stop_duration)
                        : "") +
-          (a.sampling != "v=instant, s=instant" ? " --sampling '" + a.sampling + "'" : ""),
+          (a.sampling != "v=instant, s=instant" ? " --sampling '" + a.sampling + "'" : "") +
+          (a.mass_given ? " --mass " + FormatNumber(a.mass) : ""),
       std::string(a.stops > 0 ? "truth: truck model (2.4s) with stops"
                               : "truth: truck model (2.4)") +
           (a.sampling != "v=instant, s=instant"
@@ -53,14 +60,46 @@ std::vector<std::string> DescribeRun(const ConstructArguments& a, const TruckFil
   };
 }
 
+// The fastest true speed a constructed log may hold [m/s] (360 km/h, as predict's --v0).
+constexpr double kMaxConstructedSpeed = 100.0;
+
+// The constructed inputs (Section 6.1, the driver kinds' set speeds) are made for a truck; a truck
+// file far from one (m = 1e-9 kg) turns them into NaN rows or a drive at 506 m/s. Such a log is a
+// wrong answer, not data: refused (exit 1) before anything is written.
+void RequireATrucksDrive(const MeasurementLog& log, const TruckFile& truck,
+                         const ConstructArguments& a) {
+  RequireFiniteLog(log, "the constructed data diverged");
+  const std::vector<double>& v = log.Column("v_true");
+  for (std::size_t row = 0; row < v.size(); ++row) {
+    if (std::abs(v[row]) <= kMaxConstructedSpeed) continue;
+    throw std::runtime_error(
+        "the constructed truck's speed reached " + FormatNumber(v[row], 4) + " m/s at t = " +
+        FormatNumber(log.Column("t")[row]) + " s (more than " + FormatNumber(kMaxConstructedSpeed) +
+        " m/s): the inputs of --kind " + a.kind + " are a truck's, and the truck " +
+        (a.truck.empty() ? "(default)" : a.truck) + " with m = " + FormatNumber(truck.params.m) +
+        " kg cannot follow them; give a truck's parameters; nothing was written");
+  }
+}
+
 void Run(const ConstructArguments& a) {
+  CheckOutputs({{"--out", a.out}}, {a.truck});
   if (a.dt > 0.0 && std::isfinite(a.duration)) {  // otherwise the options' own check says why
     CheckMemory((a.duration / a.dt + 1.0) * kBytesPerLogRow,
                 "--duration " + FormatNumber(a.duration) + " s at --dt " + FormatNumber(a.dt) +
                     " s (" + FormatNumber(a.duration / a.dt + 1.0, 3) + " rows)",
                 "use a larger --dt or a shorter --duration");
   }
-  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  if (a.mass_given && !(a.mass > 0.0 && std::isfinite(a.mass))) {
+    throw OptionError("--mass must be a positive, finite mass in kg, not " + FormatNumber(a.mass));
+  }
+  TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  std::string payload;
+  if (a.mass_given) {
+    payload = "payload: m=" + FormatNumber(a.mass) +
+              " kg, not the truck file's m=" + FormatNumber(truck.params.m) +
+              " kg (the truth line above has the mass used)";
+    truck.params.m = a.mass;
+  }
   if (a.kind == "driver1" || a.kind == "driver2") {
     if (a.stops > 0 || a.sampling != "v=instant, s=instant") {
       throw OptionError("--stops and --sampling apply to --kind rich and poor");
@@ -86,7 +125,9 @@ void Run(const ConstructArguments& a) {
         second ? "closed loop #2 in time (4.18): (4.2) with driver #2 (4.15)-(4.16) and " + limit +
                      ", Kb=" + FormatNumber(driver.Kb)
                : "closed loop #1 in time: (4.2) with driver #1 (4.3)-(4.5) and " + limit;
-    WriteLog(a.out, ConstructDriverData(truck.params, driver, driver_options),
+    const MeasurementLog log = ConstructDriverData(truck.params, driver, driver_options);
+    RequireATrucksDrive(log, truck, a);
+    WriteLog(a.out, log,
              {DescribeRun(a, truck)[0],
               loop + ", Kp=" + FormatNumber(driver.Kp) + " Ki=" + FormatNumber(driver.Ki) +
                   " pmax=" + FormatNumber(driver.pmax) + ", power noise " +
@@ -108,7 +149,10 @@ void Run(const ConstructArguments& a) {
     throw OptionError("--sampling: " + error.message());
   }
   const MeasurementLog log = ConstructData(truck.params, options);
-  WriteLog(a.out, log, DescribeRun(a, truck));
+  RequireATrucksDrive(log, truck, a);
+  std::vector<std::string> description = DescribeRun(a, truck);
+  if (!payload.empty()) description.push_back(payload);
+  WriteLog(a.out, log, description);
 }
 
 }  // namespace
@@ -163,8 +207,15 @@ void AddConstructCommand(CLI::App& app) {
                    "(docs/formats.md): 'v=instant, s=instant' or VECTO's 'v=step_mean, "
                    "s=step_end'")
       ->capture_default_str();
+  CLI::Option* mass = command->add_option(
+      "--mass", arguments->mass,
+      "the truck's mass for the data [kg]: a payload other than the truck file's "
+      "m (the log's truth line records it)");
   command->add_option("--out", arguments->out, "the measurement log to write (CSV)")->required();
-  command->callback([arguments] { Run(*arguments); });
+  command->callback([arguments, mass] {
+    arguments->mass_given = mass->count() > 0;
+    Run(*arguments);
+  });
 }
 
 }  // namespace longhaul::apps

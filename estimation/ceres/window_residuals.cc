@@ -146,10 +146,12 @@ std::unique_ptr<ceres::CostFunction> MakeArrivalResidual(const ResidualContext* 
       return Arrival<1>(context);
     case 2:
       return Arrival<2>(context);
+    case 3:
+      return Arrival<3>(context);
     default:
       break;
   }
-  return Arrival<3>(context);
+  return Arrival<4>(context);
 }
 
 std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* context, int k,
@@ -159,10 +161,12 @@ std::unique_ptr<ceres::CostFunction> MakeDefectResidual(const ResidualContext* c
       return Defect<1>(context, k);
     case 2:
       return Defect<2>(context, k);
+    case 3:
+      return Defect<3>(context, k);
     default:
       break;
   }
-  return Defect<3>(context, k);
+  return Defect<4>(context, k);
 }
 
 std::unique_ptr<ceres::CostFunction> MakeTrajectoryResidual(const ResidualContext* context,
