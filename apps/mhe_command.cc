@@ -50,6 +50,7 @@ struct WindowArguments {
 };
 
 struct MheArguments : WindowArguments {
+  std::string truck_out;  // the truck file with the final estimates in place (issue 21)
   int iterations = 1;
   std::string arrival = "updated";
   std::string kkt = "riccati";
@@ -201,9 +202,34 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
 // And the check of the stated σ against the log's noise (estimation/innovation_check.h), with the
 // final estimates: its ratios in the summary (`innovation_rms_over_sigma`) and a warning on
 // stderr for a channel far from 1.
+// The truck file of --truck-out: the given one with the final estimates in place (every other
+// key, the powertrain included, as given), readable by every --truck.
+void WriteEstimatedTruck(const std::string& path, const Setup& setup, const MheResult& result,
+                         const models::TruckParams& estimated_truck, const char* command) {
+  const MheSample& last = result.samples.back();
+  std::string what;
+  for (std::size_t j = 0; j < setup.estimated.size(); ++j) {
+    const int i = static_cast<int>(j);
+    if (!std::isfinite(last.estimate(i))) {
+      throw std::runtime_error(std::string("--truck-out: the final estimate of ") +
+                               ParameterName(setup.estimated[j]) +
+                               " is not finite; nothing was written");
+    }
+    what += std::string(what.empty() ? "" : ", ") + ParameterName(setup.estimated[j]) + " " +
+            FormatNumber(last.estimate(i), 6) + " (std " + FormatNumber(last.deviation(i), 3) + ")";
+  }
+  TruckFile truck = setup.truck;
+  truck.params = estimated_truck;
+  truck.description = "longhaul " + std::string(command) + " estimated " + what +
+                      (setup.truck.source.empty() ? "" : " from " + setup.truck.source) +
+                      (setup.truck.description.empty() ? "" : "; " + setup.truck.description);
+  WriteTruck(path, truck);
+}
+
 void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResult& result,
                           const std::string& out, const std::string& summary_path,
-                          const std::string& provenance, const nlohmann::json& keys) {
+                          const std::string& provenance, const nlohmann::json& keys,
+                          const std::string& truck_out) {
   // A run whose every step failed has no estimate (it exited 0 with null deviations).
   if (!result.samples.empty() && result.failed_steps == static_cast<int>(result.samples.size())) {
     throw std::runtime_error("every one of the " + std::to_string(result.samples.size()) +
@@ -218,6 +244,9 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     }
   }
   const InnovationCheck innovations = CheckInnovations(setup.log, estimated_truck, setup.sigma);
+  if (!truck_out.empty() && !result.samples.empty()) {
+    WriteEstimatedTruck(truck_out, setup, result, estimated_truck, command);
+  }
   // Can the data support the estimate? Its information against the prior's.
   const InformationCheck information =
       result.samples.empty()
@@ -285,7 +314,8 @@ ParameterVector PerParameter(const std::string& list, const std::vector<TruckPar
                              double fallback, const std::string& option);
 
 void RunMheCommand(const MheArguments& a) {
-  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}, {"--truck-out", a.truck_out}},
+               {a.data, a.truck});
   if (a.kkt == "dense" && a.horizon > 0) {
     // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
     // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 4.
@@ -326,7 +356,7 @@ void RunMheCommand(const MheArguments& a) {
     keys["random_walk"] = NamedValues(setup.estimated, options.random_walk);
     provenance += " --random-walk " + a.random_walk;
   }
-  WriteEstimateOutputs("mhe", setup, result, a.out, a.summary, provenance, keys);
+  WriteEstimateOutputs("mhe", setup, result, a.out, a.summary, provenance, keys, a.truck_out);
   if (result.failed_steps > 0) {
     Progress("mhe",
              std::to_string(result.failed_steps) +
@@ -564,7 +594,8 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     throw OptionError(
         "--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
   }
-  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}, {"--truck-out", a.truck_out}},
+               {a.data, a.truck});
   if (mhe) {
     RunMheCommand(a);
     return;
@@ -609,7 +640,7 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     keys["forgetting"] = NamedValues(setup.estimated, config.rls.forgetting);
   }
   if (kalman) keys["random_walk"] = NamedValues(setup.estimated, config.kalman.random_walk);
-  WriteEstimateOutputs("estimate", setup, result, a.out, a.summary, provenance, keys);
+  WriteEstimateOutputs("estimate", setup, result, a.out, a.summary, provenance, keys, a.truck_out);
   if (result.failed_steps > 0) {
     Progress("estimate",
              std::to_string(result.failed_steps) +
@@ -646,6 +677,8 @@ void AddMheCommand(CLI::App& app) {
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->add_option("--truck-out", a->truck_out,
+                      "the truck file with the final estimates in place (JSON, for any --truck)");
   command->add_option("--random-walk", a->random_walk,
                       "random-walk deviations of the parameters NAME=VAL,... per sqrt(s) on the "
                       "updated arrival (default 0: constant)");
@@ -737,6 +770,8 @@ void AddEstimateCommand(CLI::App& app) {
   command->add_option("--forgetting", a->forgetting,
                       "rls: forgetting factors NAME=VAL,... in (0, 1] (default 1)");
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->add_option("--truck-out", a->truck_out,
+                      "the truck file with the final estimates in place (JSON, for any --truck)");
   command->callback([a, command] { RunEstimateCommand(*a, *command); });
 }
 

@@ -7,6 +7,7 @@
 
 #include "formats/atomic_file.h"
 #include "formats/measurement_log.h"
+#include "formats/truck_file.h"
 #include "tests/support/cli_testing.h"
 
 namespace longhaul {
@@ -61,6 +62,37 @@ TEST_F(EstimateCli, OutputIsReproducible) {
   ASSERT_EQ(RunCli(base + Q(*folder_ / "a.csv")).code, 0);
   ASSERT_EQ(RunCli(base + Q(*folder_ / "b.csv")).code, 0);
   EXPECT_EQ(ReadWholeFile(*folder_ / "a.csv"), ReadWholeFile(*folder_ / "b.csv"));
+}
+
+// --truck-out (issue 21): the given truck file with the final estimates in place, every other key
+// as given, readable by --truck; the estimate run again from it starts at the estimate. A folder
+// that does not exist is one error line before any computation, and nothing is written.
+TEST_F(EstimateCli, TruckOutWritesTheEstimatesIntoTheTruckFile) {
+  const fs::path truck = *folder_ / "given.json";
+  WriteFileAtomically(truck, [](std::ostream& out) {
+    out << "{\"description\": \"a test truck\", \"C_roll\": 0.006, \"CdAf\": 5.2, \"W\": 5}\n";
+  });
+  for (const char* command : {"estimate --method batch", "mhe --solver rti"}) {
+    const fs::path out = *folder_ / "estimated.json";
+    const fs::path summary = *folder_ / "estimated_summary.json";
+    const CliResult r = RunCli(std::string(command) + " --data " + Q(*folder_ / "rich.csv") +
+                               " --truck " + Q(truck) + " --estimate C_roll,CdAf --summary " +
+                               Q(summary) + " --truck-out " + Q(out));
+    ASSERT_EQ(r.code, 0) << command << ": " << r.err;
+    const nlohmann::json j = nlohmann::json::parse(ReadWholeFile(summary));
+    const TruckFile written = ReadTruck(out);
+    EXPECT_EQ(written.params.C_roll, j["estimates"]["C_roll"].get<double>()) << command;
+    EXPECT_EQ(written.params.CdAf, j["estimates"]["CdAf"].get<double>()) << command;
+    EXPECT_EQ(written.params.W, 5.0) << command;  // not estimated: as given
+    EXPECT_EQ(written.params.m, TruckFile{}.params.m) << command;
+    EXPECT_NE(written.description.find("a test truck"), std::string::npos) << command;
+  }
+  const fs::path never = *folder_ / "no_such_folder" / "t.json";
+  const CliResult bad = RunCli("estimate --method ekf --data " + Q(*folder_ / "rich.csv") +
+                               " --estimate C_roll --truck-out " + Q(never));
+  EXPECT_EQ(bad.code, 1);
+  ExpectOneErrorLine(bad, "does not exist");
+  EXPECT_FALSE(fs::exists(never.parent_path()));
 }
 
 TEST_F(EstimateCli, BadInputGetsOneErrorLineAndNoFile) {

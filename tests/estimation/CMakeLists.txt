@@ -11,3 +11,4 @@ longhaul_add_test(test_rti_fixed_size SOURCES test_rti_fixed_size.cc ../support/
 longhaul_add_test(test_innovation_check SOURCES test_innovation_check.cc LIBS longhaul_estimation)
 longhaul_add_test(test_standstill SOURCES test_standstill.cc LIBS longhaul_estimation Ceres::ceres)
 longhaul_add_test(test_mass_estimation SOURCES test_mass_estimation.cc LIBS longhaul_estimation)
+longhaul_add_test(test_vecto_identification SOURCES test_vecto_identification.cc LIBS longhaul_estimation)

@@ -287,7 +287,7 @@ TEST_P(IpoptAdapter, ScalingIsOneOverTheDeviations) {
 TEST_P(IpoptAdapter, FeasiblePointHasZeroConstraints) {
   MheVariables v = window_.InitialGuess();
   for (int k = 0; k < kHorizon; ++k) {
-    v.x[k + 1] = window_.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data());
+    v.x[k + 1] = window_.StageTransition<double>(k, v.x[k], v.u[k](0), v.u[k](1), v.rho.data());
   }
   Eigen::VectorXd z(n_);
   nlp_->Pack(v, z.data());

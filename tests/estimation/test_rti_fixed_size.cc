@@ -239,7 +239,7 @@ TEST_P(FixedSize, LinearizationIsTheFullJetLinearization) {
   for (int k = 0; k < c.horizon; ++k) {
     const models::TruckState<Jet> x(Jet(z.x[k](0), 0), Jet(z.x[k](1), 1));
     const models::TruckState<Jet> next =
-        window.Transition<Jet>(x, Jet(z.u[k](0), 2), Jet(z.u[k](1), 3), rho);
+        window.StageTransition<Jet>(k, x, Jet(z.u[k](0), 2), Jet(z.u[k](1), 3), rho);
     const StageLinearization& stage = qp.dynamics[k];
     for (int i = 0; i < 2; ++i) {
       Eigen::Matrix<double, 1, 4 + kMaxEstimated> row, reference;

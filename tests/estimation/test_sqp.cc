@@ -16,8 +16,8 @@ namespace {
 
 using testing::ConstructedLog;
 using testing::MakeWindow;
-using testing::TrueValue;
 using testing::TruckWithGuess;
+using testing::TrueValue;
 
 using testing::kA;
 using testing::kC;
@@ -37,8 +37,9 @@ KktResidual EvaluateKkt(const MheWindow& window, const MheVariables& z,
   const int n = window.horizon();
   const int np = window.num_parameters();
   const Eigen::Vector2d qx = window.state_weight(), qu = window.input_weight();
-  auto F = [&](const Eigen::Vector2d& x, const Eigen::Vector2d& u, const ParameterVector& rho) {
-    return Eigen::Vector2d(window.Transition<double>(x, u(0), u(1), rho.data()));
+  auto F = [&](int k, const Eigen::Vector2d& x, const Eigen::Vector2d& u,
+               const ParameterVector& rho) {
+    return Eigen::Vector2d(window.StageTransition<double>(k, x, u(0), u(1), rho.data()));
   };
   // ∂F from the window's linearization (autodiff of the model, which the model tests check
   // against central differences); the multipliers and every residual are formed here.
@@ -46,7 +47,8 @@ KktResidual EvaluateKkt(const MheWindow& window, const MheVariables& z,
   window.Linearize(z, &qp);
   double feasibility = 0.0;
   for (int k = 0; k < n; ++k) {
-    feasibility = std::max(feasibility, (z.x[k + 1] - F(z.x[k], z.u[k], z.rho)).cwiseAbs().maxCoeff());
+    feasibility =
+        std::max(feasibility, (z.x[k + 1] - F(k, z.x[k], z.u[k], z.rho)).cwiseAbs().maxCoeff());
   }
   Eigen::VectorXd xi(2 + np);
   xi << z.x[0], z.rho;
@@ -137,7 +139,8 @@ TEST_P(SqpWindows, EveryBackendReachesTheSameOptimumFromPoorGuesses) {
       }
       // Converged to a scaled step of 1e-10: estimates agree to 1e-7 relative, cost to 1e-10.
       for (int j = 0; j < np; ++j) {
-        EXPECT_NEAR(z.rho(j), reference(j), 1e-7 * std::abs(reference(j))) << KktBackendName(backend);
+        EXPECT_NEAR(z.rho(j), reference(j), 1e-7 * std::abs(reference(j)))
+            << KktBackendName(backend);
       }
       EXPECT_NEAR(summary.final_cost, reference_cost, 1e-10 * reference_cost);
     }
@@ -208,8 +211,8 @@ TEST(Covariance, MatchesTheScatterOverManySeeds) {
     double sum_squares = 0.0;
     for (double e : estimates) sum_squares += (e - mean) * (e - mean);
     const double empirical = std::sqrt(sum_squares / (seeds - 1));
-    EXPECT_NEAR(empirical / reported, 1.0, 0.20) << ParameterName(parameter) << ": empirical "
-                                                 << empirical << ", reported " << reported;
+    EXPECT_NEAR(empirical / reported, 1.0, 0.20)
+        << ParameterName(parameter) << ": empirical " << empirical << ", reported " << reported;
     std::printf("covariance %s: empirical std %.4g, reported %.4g, ratio %.3f\n",
                 ParameterName(parameter), empirical, reported, empirical / reported);
   }

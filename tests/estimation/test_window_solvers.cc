@@ -311,7 +311,7 @@ TEST(IpoptScaling, UserScalingConvergesUnderAStrongArrival) {
       for (int k = 0; k < 70; ++k) z.x[k] = z.x[k + 1];
       for (int k = 0; k + 1 < 70; ++k) z.u[k] = z.u[k + 1];
       z.u[69] = {log.Column("tau")[start + 69], log.Column("theta")[start + 69]};
-      z.x[70] = window.Transition<double>(z.x[69], z.u[69](0), z.u[69](1), z.rho.data());
+      z.x[70] = window.StageTransition<double>(69, z.x[69], z.u[69](0), z.u[69](1), z.rho.data());
     }
     if (start == target) break;
     ASSERT_TRUE(sqp.Solve(window, &z).converged()) << start;
