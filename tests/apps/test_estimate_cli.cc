@@ -95,6 +95,31 @@ TEST_F(EstimateCli, TruckOutWritesTheEstimatesIntoTheTruckFile) {
   EXPECT_FALSE(fs::exists(never.parent_path()));
 }
 
+// A sampling line that is unknown or contradicts the log's positions (issue 21): one located
+// error line, exit 1, no output.
+TEST_F(EstimateCli, ABadSamplingLineIsOneLocatedErrorAndNoFile) {
+  const fs::path unknown = *folder_ / "unknown_sampling.csv";
+  const std::string rows =
+      "t,s,v,tau,theta\n0,0.5,0.5,1,0\n1,2,1.5,1,0\n2,4.5,2.5,1,0\n3,7,2.5,1,0\n";
+  WriteFileAtomically(unknown, [&](std::ostream& out) {
+    out << "# sampling: v=average, s=step_end\n" << rows;
+  });
+  const fs::path contradicted = *folder_ / "contradicted_sampling.csv";
+  WriteFileAtomically(contradicted, [&](std::ostream& out) {
+    out << "# sampling: v=instant, s=instant\n" << rows;
+  });
+  const fs::path never = *folder_ / "never_sampling.json";
+  CliResult r = RunCli("estimate --method ekf --estimate C_roll --data " + Q(unknown) +
+                       " --summary " + Q(never));
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, ":1:15: unknown sampling v='average'");
+  r = RunCli("estimate --method ekf --estimate C_roll --data " + Q(contradicted) + " --summary " +
+             Q(never));
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r, "the positions contradict the sampling line");
+  EXPECT_FALSE(fs::exists(never));
+}
+
 TEST_F(EstimateCli, BadInputGetsOneErrorLineAndNoFile) {
   const std::string data = " --data " + Q(*folder_ / "rich.csv");
   const fs::path never = *folder_ / "never.csv";
