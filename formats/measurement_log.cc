@@ -312,6 +312,24 @@ double MeasurementLog::dt() const {
 
 namespace {
 
+// The index of the header: the first line that is neither blank nor a comment.
+std::size_t HeaderIndex(const std::vector<text::Line>& lines, const std::string& source) {
+  std::size_t index = 0;
+  while (index < lines.size() &&
+         (text::IsBlank(lines[index].text) || IsComment(lines[index].text))) {
+    ++index;
+  }
+  if (index == lines.size()) {
+    const bool blank = std::all_of(lines.begin(), lines.end(),
+                                   [](const text::Line& line) { return text::IsBlank(line.text); });
+    throw InputError(source, 0, 0,
+                     std::string(blank ? "the file is empty" : "the file has only comments") +
+                         " (a log needs a header line such as " + Join(kTruckEstimationColumns) +
+                         " and at least two data rows)");
+  }
+  return index;
+}
+
 // The column names of the log's header line: each named, plain text, none twice, and every one of
 // `required` among them.
 std::vector<std::string> ParseHeader(const text::Line& header_line, const std::string& source,
@@ -367,20 +385,7 @@ MeasurementLog ParseLog(std::string_view file_text, const std::string& source,
                         const std::vector<std::string>& required) {
   const std::vector<text::Line> lines = text::SplitLines(file_text);
 
-  // The header: the first line that is neither blank nor a comment.
-  std::size_t index = 0;
-  while (index < lines.size() &&
-         (text::IsBlank(lines[index].text) || IsComment(lines[index].text))) {
-    ++index;
-  }
-  if (index == lines.size()) {
-    const bool blank = std::all_of(lines.begin(), lines.end(),
-                                   [](const text::Line& line) { return text::IsBlank(line.text); });
-    throw InputError(source, 0, 0,
-                     std::string(blank ? "the file is empty" : "the file has only comments") +
-                         " (a log needs a header line such as " + Join(kTruckEstimationColumns) +
-                         " and at least two data rows)");
-  }
+  std::size_t index = HeaderIndex(lines, source);
   const text::Line& header_line = lines[index++];
   const SamplingLine sampling = FindSamplingLine(lines, header_line.number, source);
   std::vector<std::string> names = ParseHeader(header_line, source, required);
