@@ -689,6 +689,8 @@ models::ShiftRules ShiftRulesOf(const ShiftStrategy& strategy) {
   rules.torque_reserve = strategy.torque_reserve;
   rules.launch_speed = strategy.launch_speed;
   rules.traction_interruption = strategy.traction_interruption;
+  rules.start_acceleration = strategy.start_acceleration;
+  rules.start_torque_reserve = strategy.start_torque_reserve;
   rules.skip_gears = strategy.skip_gears;
   rules.early_upshift = strategy.early_upshift;
   return rules;

@@ -36,6 +36,7 @@
 #include <string>
 
 #include "models/closed_loop.h"
+#include "models/launch.h"
 #include "models/powertrain.h"
 #include "models/truck.h"
 
@@ -108,6 +109,11 @@ struct Driver3Inputs {
   T theta = T(0.0);                                        // [rad]
   T interrupted = T(0.0);  // φ ∈ [0, 1], the share of the step inside a traction interruption
   int gear = 0;            // the gear (1..gear_count) or 0 without a powertrain
+  // The clutch (with a powertrain): open is φ = 1 (no traction, the integrator frozen, the
+  // engine uncoupled); slipping limits the traction to (L2) of models/launch.h at
+  // `launch_speed`, between 0 and that, the engine uncoupled.
+  Clutch clutch = Clutch::kClosed;
+  T launch_speed = T(0.0);  // ω_L [rad/s], used while slipping
 };
 
 // The driver and the truck at one position.
@@ -123,18 +129,24 @@ struct Driver3Output {
   T mass;             // m_eq [kg]
   T resistance;       // F_res [N]
   T integrator_rate;  // dI/dt [W/s] (zero during the interruption)
+  // The same as forces [N], finite at v = 0 too (the time-domain form at standstill, (D7)):
+  T traction_force;  // p_trac / v; at v = 0 its limit v → 0⁺
+  T brake_force;     // F_b
   bool coasting;
 };
 
-// (D2)–(D5). `powertrain` may be null (the constant limit ±p_max).
+// (D2)–(D5). `powertrain` may be null (the constant limit ±p_max). At v = 0 the powers are 0 and
+// the forces their limits as v → 0⁺ (traction_force: the PI's sign picks the high or low limit).
 template <typename T>
 Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
                                  const BasicPowertrainParams<T>* powertrain,
                                  const BasicDriver3Params<T>& d, const Driver3Inputs<T>& in,
                                  const T& v, const T& integral) {
   Driver3Output<T> out;
-  const bool coupled = powertrain != nullptr && in.gear >= 1;
-  const T free_share = T(1.0) - in.interrupted;
+  const bool open = powertrain != nullptr && in.clutch == Clutch::kOpen;
+  const bool slipping = powertrain != nullptr && in.clutch == Clutch::kSlipping && in.gear >= 1;
+  const bool coupled = powertrain != nullptr && in.gear >= 1 && !open && !slipping;
+  const T free_share = open ? T(0.0) : T(1.0) - in.interrupted;
   out.resistance = ResistanceForce(truck, v, in.theta);
   // m_eq (P5): the engine coupled unless the whole step is inside the interruption.
   out.mass = coupled && in.interrupted < T(1.0) ? CoupledEquivalentMass(truck, *powertrain, in.gear)
@@ -142,16 +154,24 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
   const T v_target = std::min(in.v_set, in.v_brake);
   out.error = v_target - v;
   out.power = d.Kp * out.error + integral;
-  // (D3).
+  // (D3): the wheel-torque limits, times v/r.
+  T high_torque, low_torque;  // [Nm] (without a powertrain: unused)
   if (coupled) {
     const T w = EngineSpeed(*powertrain, in.gear, v, truck.r_wheel);
+    high_torque =
+        WheelTorqueFromClutch(*powertrain, in.gear, w, MaxClutchTorque(powertrain->engine, w));
+    low_torque =
+        WheelTorqueFromClutch(*powertrain, in.gear, w, MinClutchTorque(powertrain->engine, w));
+  } else if (slipping) {
+    high_torque = SlipWheelTorque(truck, *powertrain, in.gear, v, in.launch_speed);
+    low_torque = T(0.0);
+  } else {
+    high_torque = low_torque = T(0.0);
+  }
+  if (powertrain != nullptr) {
     const T per_torque = v / truck.r_wheel;
-    out.high =
-        WheelTorqueFromClutch(*powertrain, in.gear, w, MaxClutchTorque(powertrain->engine, w)) *
-        per_torque;
-    out.low =
-        WheelTorqueFromClutch(*powertrain, in.gear, w, MinClutchTorque(powertrain->engine, w)) *
-        per_torque;
+    out.high = high_torque * per_torque;
+    out.low = low_torque * per_torque;
   } else {
     out.high = d.pmax;
     out.low = -d.pmax;
@@ -165,23 +185,33 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
   const T demanded = out.coasting ? out.low : std::clamp(out.power, out.low, out.high);
   out.traction_power = demanded * free_share;
   out.integrator_rate = free_share * (d.Ki * out.error + (demanded - out.power) / d.Kb);
-  // (D5).
-  out.brake_power = T(0.0);
+  if (v > T(0.0)) {
+    out.traction_force = out.traction_power / v;
+  } else {
+    // The limit v → 0⁺ of p_trac/v: the PI's power has the sign of its error, so the clamp
+    // gives the high limit's force for p > 0 and the low one's for p < 0.
+    const T infinite = T(std::numeric_limits<double>::infinity());
+    T high_force = powertrain != nullptr ? high_torque / truck.r_wheel : infinite;
+    const T low_force = powertrain != nullptr ? low_torque / truck.r_wheel : -infinite;
+    if (d.acceleration_limit > T(0.0)) {
+      high_force = std::max(
+          low_force, std::min(high_force, T(out.mass * d.acceleration_limit + out.resistance)));
+    }
+    const T force = out.coasting || out.power < T(0.0) ? low_force
+                    : out.power > T(0.0)               ? high_force
+                                                       : T(0.0);
+    out.traction_force = free_share > T(0.0) ? force * free_share : T(0.0);
+  }
+  // (D5) = (B1) of models/launch.h.
+  out.brake_force = T(0.0);
   if (d.max_brake_deceleration > T(0.0)) {
     const T overspeed = in.v_set >= d.overspeed_min_speed ? d.overspeed : T(0.0);
-    T limit = in.v_set + overspeed;
-    T limit_rate = T(0.0);
-    if (in.v_brake < limit) {
-      limit = in.v_brake;
-      limit_rate = -d.brake_deceleration *
-                   (in.v_brake > T(1e-6) ? std::min(T(v / in.v_brake), T(2.0)) : T(1.0));
-    }
-    const T natural = (out.traction_power / v - out.resistance) / out.mass;
-    const T desired = limit_rate + (limit - v) / d.brake_time_constant;
-    const T force = std::clamp(T(out.mass * (natural - desired)), T(0.0),
-                               T(truck.m * d.max_brake_deceleration));
-    out.brake_power = force * v;
+    const T natural = (out.traction_force - out.resistance) / out.mass;
+    out.brake_force =
+        BrakeForce(out.mass, natural, v, in.v_set, overspeed, in.v_brake, d.brake_deceleration,
+                   d.brake_time_constant, T(truck.m * d.max_brake_deceleration));
   }
+  out.brake_power = out.brake_force * v;
   out.wheel_power = out.traction_power - out.brake_power;
   return out;
 }
@@ -205,6 +235,20 @@ SpaceLoopState<T> Driver3SpaceDynamics(const BasicTruckParams<T>& truck,
                                        const SpaceLoopState<T>& y, Driver3Output<T>* drive) {
   *drive = EvaluateDriver3(truck, powertrain, d, in, y(0), y(1));
   return Driver3SpaceRate(*drive, y(0));
+}
+
+// (D7): the time-domain form of (D6) for standstill and launches, d/dt of (s, v, I):
+//   ds/dt = v,  dv/dt = (F_trac − F_b − F_res)/m_eq,  dI/dt = İ
+// with the forces of EvaluateDriver3 (finite at v = 0). At rest (v = 0) a negative acceleration
+// is 0: the brakes hold the truck, it never rolls back (the plant's rule).
+template <typename T>
+SpaceLoopState<T> Driver3TimeRate(const Driver3Output<T>& drive, const T& v) {
+  SpaceLoopState<T> ydot;
+  ydot(0) = v;
+  ydot(1) = (drive.traction_force - drive.brake_force - drive.resistance) / drive.mass;
+  if (!(v > T(0.0)) && ydot(1) < T(0.0)) ydot(1) = T(0.0);
+  ydot(2) = drive.integrator_rate;
+  return ydot;
 }
 
 // (D1): √(v_c² + 2 a (s_c − s)) [m/s].

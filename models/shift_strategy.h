@@ -36,6 +36,10 @@ struct BasicShiftRules {
   T torque_reserve = T(0.2);                                  // ρ [-]
   T launch_speed = T(600.0 * 3.14159265358979323846 / 30.0);  // [rad/s]
   T traction_interruption = T(1.0);  // [s] without wheel torque at each shift
+  // The starting gear ((L1) of models/launch.h) must give this acceleration at the launch speed
+  // with this share of its full load in reserve.
+  T start_acceleration = T(0.6);    // [m/s²]
+  T start_torque_reserve = T(0.2);  // [-]
   bool skip_gears = true;
   bool early_upshift = true;
 };

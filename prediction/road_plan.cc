@@ -28,12 +28,26 @@ double AltitudeOnPiece(const Road& road, std::size_t j, double s) {
   return road.alt[j] + (road.alt[j + 1] - road.alt[j]) * fraction;
 }
 
+// The set speed from road point j on under StopRule::kThrough: its limit, or at a stop (a limit
+// of 0) the next point's positive limit (the previous one's at the road's end).
+double SetSpeed(const Road& road, std::size_t j) {
+  if (road.vlim[j] > 0.0) return road.vlim[j];
+  for (std::size_t k = j + 1; k < road.size(); ++k) {
+    if (road.vlim[k] > 0.0) return road.vlim[k];
+  }
+  for (std::size_t k = j; k-- > 0;) {
+    if (road.vlim[k] > 0.0) return road.vlim[k];
+  }
+  return 0.0;
+}
+
 void Clear(RoadPlan* plan) {
   plan->s.clear();
   plan->vlim.clear();
   plan->alt.clear();
   plan->theta.clear();
   plan->segments.clear();
+  plan->stops.clear();
   plan->requested_steps = 0;
   plan->cut = HorizonCut::kNone;
   plan->cut_position = 0.0;
@@ -46,11 +60,10 @@ RoadPlanStatus Refuse(RoadPlanStatus status, const std::string& message, RoadPla
   return status;
 }
 
-// Appends the piece [start, end] of road piece j, merging it into the previous piece when both
-// have the same speed limit and slopes within kSlopeMergeTolerance.
-void AddSegment(const Road& road, std::size_t j, double start, double end, double alt_start,
-                double alt_end, std::vector<RoadSegment>* segments) {
-  const double vlim = road.vlim[j];
+// Appends the piece [start, end] with speed limit vlim, merging it into the previous piece when
+// both have the same speed limit and slopes within kSlopeMergeTolerance.
+void AddSegment(double vlim, double start, double end, double alt_start, double alt_end,
+                std::vector<RoadSegment>* segments) {
   const double slope = (alt_end - alt_start) / (end - start);
   if (!segments->empty()) {
     RoadSegment& last = segments->back();
@@ -133,7 +146,8 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
                   plan, why);
   }
   const std::size_t start_point = PointAtOrBefore(road, s0);
-  if (IsStop(road, start_point)) {
+  const bool through = options.stops == StopRule::kThrough;
+  if (!through && IsStop(road, start_point)) {
     const double resume = road.s[start_point + 1];
     return Refuse(RoadPlanStatus::kStartInsideStop,
                   "the start s0 = " + NumberText(s0) + " m is inside the stop at " +
@@ -146,7 +160,7 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
   // The limit of the plan: the road's end or the first stop after the start.
   double limit = road.s.back();
   HorizonCut limit_kind = HorizonCut::kRoadEnd;
-  for (std::size_t j = start_point + 1; j < road.size(); ++j) {
+  for (std::size_t j = start_point + 1; j < road.size() && !through; ++j) {
     if (IsStop(road, j)) {
       limit = road.s[j];
       limit_kind = HorizonCut::kStop;
@@ -174,6 +188,31 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
   const bool cut = requested_steps > reachable_steps;
   const std::size_t n = cut ? static_cast<std::size_t>(reachable_steps) : requested;
 
+  const double s_end = s0 + static_cast<double>(n) * ds;
+  plan->stops.clear();
+  if (through) {
+    for (std::size_t j = start_point; j < road.size() && road.s[j] <= s_end + kCutTolerance * ds;
+         ++j) {
+      if (road.s[j] < s0 || !IsStop(road, j)) continue;
+      const double time = j < road.stop.size() ? road.stop[j] : 0.0;
+      if (!(time > 0.0)) {
+        return Refuse(RoadPlanStatus::kStopWithoutTime,
+                      "the stop at " + NumberText(road.s[j]) + " m of " + name + " (speed limit " +
+                          NumberText(road.vlim[j]) +
+                          ") has no stop time; closed loop #3 stands there for the stop's time: "
+                          "give it one (a .vdri's <stop>, a CSV road's stop column)",
+                      plan, why);
+      }
+      if (road.s[j] > s0 && road.s[j] < s0 + kStopClearance) {
+        return Refuse(RoadPlanStatus::kStopTooClose,
+                      "the stop at " + NumberText(road.s[j]) + " m of " + name +
+                          " is inside the first metre of the horizon from s0 = " + NumberText(s0) +
+                          " m: no truck stops within a metre; start at the stop or after it",
+                      plan, why);
+      }
+      plan->stops.push_back({road.s[j], time});
+    }
+  }
   plan->s0 = s0;
   plan->ds = ds;
   plan->source = road.source;
@@ -192,7 +231,7 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
     const double s = s0 + static_cast<double>(i) * ds;
     while (j + 1 < road.size() && road.s[j + 1] <= s) ++j;
     plan->s[i] = s;
-    plan->vlim[i] = road.vlim[j];
+    plan->vlim[i] = through ? SetSpeed(road, j) : road.vlim[j];
     plan->alt[i] = AltitudeOnPiece(road, j, s);
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -211,7 +250,8 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
       const bool last = road.s[k + 1] >= last_start || k + 2 == road.size();
       const double piece_end = last ? end : road.s[k + 1];
       const double alt_end = last ? plan->alt[n] : road.alt[k + 1];
-      AddSegment(road, k, start, piece_end, alt_start, alt_end, &plan->segments);
+      AddSegment(through ? SetSpeed(road, k) : road.vlim[k], start, piece_end, alt_start, alt_end,
+                 &plan->segments);
       if (last) break;
       start = piece_end;
       alt_start = alt_end;

@@ -12,9 +12,18 @@
 //
 // Stops. A stop is a road point with a stop time > 0 (or, in a road built in memory, a speed
 // limit ≤ 0). Its speed limit 0 holds until the next road point, which in VECTO's compressed
-// cycles is up to ~200 m later. The plan never integrates into that stretch: a horizon reaching a
-// stop ends at it, and a start inside the stretch [stop, next point) is refused
-// (RoadPlanStatus::kStartInsideStop, or OptionError from MakeRoadPlan), never a division by zero.
+// cycles is up to ~200 m later. Two rules (RoadPlanOptions::stops):
+//   kCut (the thesis's, closed loops #1 and #2): the plan never integrates into that stretch: a
+//     horizon reaching a stop ends at it, and a start inside the stretch [stop, next point) is
+//     refused (RoadPlanStatus::kStartInsideStop, or OptionError from MakeRoadPlan), never a
+//     division by zero.
+//   kThrough (closed loop #3, which brakes to standstill, waits and launches): the horizon goes
+//     on past any number of stops (the road's end still cuts it); the plan lists the stops in
+//     [s0, s_n] (`stops`, with their times), and the stretch [stop, next point) takes the next
+//     point's limit as its speed limit (the plant's rule: the truck drives there at the next
+//     limit; at the road's end, the previous one). Refused: a stop without a time
+//     (kStopWithoutTime) and a stop inside the first metre of the horizon, s0 < s_stop < s0 + 1 m
+//     (kStopTooClose: no truck stops within a metre); a stop at s0 itself is a start at the stop.
 //
 // The plan also carries the road's own pieces between the breakpoints inside the horizon
 // (`segments`: constant slope and speed limit on each, with cos θ and sin θ precomputed), which is
@@ -40,10 +49,20 @@ inline constexpr double kCutTolerance = 1e-9;  // [steps]
 // 36 t truck by 3.5e-4 N, eight orders of magnitude below the forces of the model.
 inline constexpr double kSlopeMergeTolerance = 1e-9;  // [-] (dalt/ds)
 
+// What a horizon does at a stop (see above).
+enum class StopRule {
+  kCut,      // the thesis's: the horizon ends at the stop (closed loops #1, #2)
+  kThrough,  // the horizon goes on past the stop; the plan lists it (closed loop #3)
+};
+
+// The first metre of a horizon (kThrough): a stop in (s0, s0 + this) is refused.
+inline constexpr double kStopClearance = 1.0;  // [m]
+
 struct RoadPlanOptions {
   double s0 = 0.0;        // where the prediction starts [m]
   double horizon = 3000;  // H, how far ahead [m]; n = round(H/ds) steps
   double ds = 1.0;        // the grid step [m]
+  StopRule stops = StopRule::kCut;
 
   // True if the options are usable; otherwise says why in `why` (if given).
   bool IsValid(std::string* why) const;
@@ -66,6 +85,12 @@ struct RoadSegment {
   double sin_theta = 0.0;  // sin(atan(slope))
 };
 
+// A stop inside a kThrough plan.
+struct PlanStop {
+  double s = 0.0;     // its position [m]
+  double time = 0.0;  // how long the truck stands there [s] (> 0)
+};
+
 struct RoadPlan {
   double s0 = 0.0;
   double ds = 1.0;
@@ -74,6 +99,7 @@ struct RoadPlan {
   std::vector<double> alt;            // alt_i, n + 1 points [m]
   std::vector<double> theta;          // θ_i, n values [rad]
   std::vector<RoadSegment> segments;  // the road's pieces covering [s_0, s_n], in order
+  std::vector<PlanStop> stops;        // kThrough: the stops in [s_0, s_n], in order; else empty
 
   std::size_t requested_steps = 0;  // round(H/ds)
   HorizonCut cut = HorizonCut::kNone;
@@ -91,7 +117,9 @@ enum class RoadPlanStatus {
   kOk,
   kInvalidOptions,    // RoadPlanOptions::IsValid failed
   kStartOutsideRoad,  // s0 before the road's first point or at/after its last
-  kStartInsideStop,   // s0 in a stop's stretch [stop, next point), where vlim = 0
+  kStartInsideStop,   // s0 in a stop's stretch [stop, next point), where vlim = 0 (kCut)
+  kStopWithoutTime,   // a stop (a limit ≤ 0) with no stop time > 0 in the horizon (kThrough)
+  kStopTooClose,      // a stop inside the first metre of the horizon (kThrough)
 };
 
 // Builds the plan of `road` into `plan`, reusing its memory (no allocation once the vectors have

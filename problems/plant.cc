@@ -15,6 +15,7 @@
 
 #include "formats/errors.h"
 #include "models/integrators.h"
+#include "models/launch.h"
 #include "models/powertrain.h"
 #include "models/shift_strategy.h"
 #include "models/truck.h"
@@ -70,9 +71,7 @@ using models::PowertrainParams;
 using models::TruckParams;
 
 constexpr double kRpm = std::numbers::pi / 30.0;  // rad/s per rpm
-constexpr double kStopTolerance = 3.0;  // [m] a truck at rest this close before a stop makes it
-constexpr double kStopSpeed = 0.3;      // [m/s] below this, near the stop point, it is at rest
-constexpr double kStallTime = 120.0;    // [s] at rest away from a stop: stalled
+constexpr double kStallTime = 120.0;              // [s] at rest away from a stop: stalled
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 std::string Format(double value, int digits = 6) {
@@ -178,12 +177,8 @@ RoadProfile MakeProfile(const Road& road, const BrakingDistance& braking,
   return p;
 }
 
-// What the clutch does during one log step.
-enum class Clutch {
-  kOpen,      // standing, rolling in neutral or shifting: no torque at the wheels
-  kSlipping,  // launch: engine at the launch speed, torque through a slipping clutch
-  kClosed,    // engaged: engine speed from the vehicle speed (P3)
-};
+// What the clutch does during one log step (models/launch.h).
+using models::Clutch;
 
 // The commands held over one log step.
 struct Commands {
@@ -312,20 +307,9 @@ class Simulator {
   bool GearFits(int gear, double v, double wheel, double reserve) const {
     return models::GearFits(truck_, powertrain_, rules_, gear, v, wheel, reserve);
   }
-  // The highest gear in which the truck can start at rest on slope θ (R1 with the start
-  // acceleration and the start reserve, clutch slipping at the launch speed).
+  // The highest gear in which the truck can start at rest on slope θ ((L1) of models/launch.h).
   int StartingGear(double theta) const {
-    const double needed = vehicle_mass_ * shift_.start_acceleration +
-                          truck_.C_roll * truck_.m * truck_.g * std::cos(theta) +
-                          0.5 * truck_.CdAf * truck_.rho_a * truck_.W * truck_.W +
-                          truck_.m * truck_.g * std::sin(theta);
-    for (int g = top_gear(); g >= 1; --g) {
-      const double force = WheelTorque(g, shift_.launch_speed,
-                                       models::MaxClutchTorque(engine(), shift_.launch_speed)) /
-                           truck_.r_wheel;
-      if ((1.0 - shift_.start_torque_reserve) * force >= needed) return g;
-    }
-    return 1;
+    return models::StartingGear(truck_, powertrain_, rules_, theta);
   }
   // The gear to engage from neutral at speed v for wheel torque `wheel`: the highest that fits
   // with the reserve, else the lowest whose engine speed is in its window; 0 if none.
@@ -424,8 +408,7 @@ void Simulator::Control() {
 
   // Stops: arrive, stand, depart.
   const double stop_at = NextStopPosition();
-  if (!standing_ && std::isfinite(stop_at) &&
-      ((v_ <= kStopSpeed && stop_at - s_ <= kStopTolerance) || s_ >= stop_at)) {
+  if (!standing_ && std::isfinite(stop_at) && models::ReachesStop(v_, s_, stop_at)) {
     at_rest_loss_ += 0.5 * vehicle_mass_ * v_ * v_;
     v_ = 0.0;
     standing_ = true;
@@ -480,24 +463,18 @@ void Simulator::Control() {
   }
   if (shifting_) {
     // Traction interruption: nothing to decide.
-  } else if (clutch_ == Clutch::kOpen) {  // rolling in neutral or at rest
-    const int g = EngageGear(v_, coasting ? -kInfinity : wish(0));
-    if (g > 0 && (wants_traction || coasting)) {
-      gear_ = g;
-      clutch_ = Clutch::kClosed;
-    } else if (wants_traction) {
-      gear_ = StartingGear(theta);
-      clutch_ = GearSpeed(gear_, v_) >= shift_.launch_speed ? Clutch::kClosed : Clutch::kSlipping;
+  } else if (clutch_ != Clutch::kClosed) {  // rolling in neutral, at rest, or slipping: (L4)
+    const models::ClutchDecision decision =
+        clutch_ == Clutch::kOpen
+            ? models::DecideOpenClutch(truck_, powertrain_, rules_, gear_, v_, theta, wish(0),
+                                       coasting, wants_traction)
+            : models::DecideSlippingClutch(truck_, powertrain_, rules_, gear_, v_, wants_traction);
+    clutch_ = decision.clutch;
+    gear_ = decision.gear;
+    if (decision.started) {
       // Engaging the starting gear counts as a shift up from neutral (for the shift delays).
       since_shift_ = 0.0;
       since_upshift_ = 0.0;
-    }
-  } else if (clutch_ == Clutch::kSlipping) {
-    if (!wants_traction) {
-      clutch_ = Clutch::kOpen;
-      gear_ = 0;
-    } else if (GearSpeed(gear_, v_) >= shift_.launch_speed) {
-      clutch_ = Clutch::kClosed;
     }
   } else {  // clutch closed in gear_: (S3) of models/shift_strategy.h
     models::ShiftSituation<double> situation;
@@ -549,8 +526,8 @@ void Simulator::Control() {
     engine_speed_ = w;
   } else if (!shifting_ && clutch_ == Clutch::kSlipping) {
     const double w = GearSpeed(gear_, v_);
-    const double high = std::max(
-        0.0, WheelTorque(gear_, w, models::MaxClutchTorque(engine(), shift_.launch_speed)));
+    const double high =
+        models::SlipWheelTorque(truck_, powertrain_, gear_, v_, shift_.launch_speed);  // (L2)
     requested_torque_ = std::clamp(pi_torque_, 0.0, std::min(high, std::max(0.0, wish(0))));
     commands_.clutch = Clutch::kSlipping;
     commands_.gear = gear_;
@@ -572,18 +549,12 @@ void Simulator::Control() {
     }
   }
 
-  // Brakes (R5): keep v under min(v_brake, v_set + overspeed).
+  // Brakes (R5) = (B1) of models/launch.h: keep v under min(v_brake, v_set + overspeed).
   const double overspeed = set_speed_ >= cruise_.overspeed_min_speed ? cruise_.overspeed : 0.0;
-  double limit = set_speed_ + overspeed;
-  double limit_rate = 0.0;
-  if (v_brake < limit) {
-    limit = v_brake;
-    limit_rate = -DecelerationLimit(v_brake) * (v_brake > 1e-6 ? std::min(v_ / v_brake, 2.0) : 1.0);
-  }
   const double natural = (coupled / truck_.r_wheel - resistance) / mass;
-  const double desired = limit_rate + (limit - v_) / cruise_.brake_time_constant;
-  commands_.brake_force =
-      std::clamp(mass * (natural - desired), 0.0, truck_.m * cruise_.max_brake_deceleration);
+  commands_.brake_force = models::BrakeForce(
+      mass, natural, v_, set_speed_, overspeed, v_brake, DecelerationLimit(v_brake),
+      cruise_.brake_time_constant, truck_.m * cruise_.max_brake_deceleration);
   if (v_ <= 0.0 && commands_.brake_force > 0.0 && coupled / truck_.r_wheel <= resistance) {
     commands_.brake_force = 0.0;  // at rest the truck is held anyway (no work either way)
   }
