@@ -1,15 +1,20 @@
 // `longhaul evaluate`, `longhaul fit-predictor` and `longhaul vecto-log`: any closed loop
 // against a measured drive (prediction/drive_evaluation.h), the output-error fit of its driver
 // parameters, and VECTO's modal trace as a measurement log (formats/vecto_trace.h).
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/plot.h"
 #include "apps/prediction_options.h"
 #include "formats/atomic_file.h"
 #include "formats/driver_file.h"
@@ -42,6 +47,8 @@ struct DriveArguments {
   std::string summary;
   std::string out;
   std::string reference;  // evaluate: compare with this log instead of --data
+  std::string traces;     // evaluate: one CSV per start into this folder
+  bool plot = false;      // evaluate: figures of the worst, median and best starts (--traces)
   double start_window = 0.0;
   int max_evaluations = 600;
   std::vector<std::string> fit_keys;  // fit-predictor --fit
@@ -186,16 +193,36 @@ nlohmann::json EvaluationJson(const prediction::Evaluation& e) {
   nlohmann::json at = nlohmann::json::array();
   for (const prediction::HorizonFigures& f : e.at) at.push_back(FiguresJson(f));
   j["at"] = at;
+  const prediction::StopFigures& stops = e.at_stops;
+  j["at_stops"] = {{"reach", prediction::kStopReach},
+                   {"stops", stops.stops},
+                   {"unmatched", stops.unmatched},
+                   {"points", stops.points},
+                   {"v_rmse", JsonNumber(stops.v_rmse)},
+                   {"tau_rmse", JsonNumber(stops.tau_rmse)},
+                   {"stop_time_rmse", JsonNumber(stops.stop_time_rmse)},
+                   {"launch_time_rmse", JsonNumber(stops.launch_time_rmse)},
+                   {"stop_time_mean", JsonNumber(stops.stop_time_mean)},
+                   {"launch_time_mean", JsonNumber(stops.launch_time_mean)}};
   return j;
 }
 
 std::string Brief(const prediction::Evaluation& e) {
   const prediction::HorizonFigures& f = e.overall;
   return std::to_string(f.starts) + " starts (" + std::to_string(e.skipped_stop) +
-         " skipped for a stop, " + std::to_string(e.failed) + " failed): v_rmse " +
-         FormatNumber(f.v_rmse, 4) + " m/s, tau100_rmse " + FormatNumber(f.tau100_rmse, 4) +
-         " Nm, work_error_rms " + FormatNumber(100.0 * f.work_error_rms, 3) + " %; yardsticks v0 " +
-         FormatNumber(f.v0_rmse, 4) + ", vlim " + FormatNumber(f.vlim_rmse, 4) + " m/s";
+         " skipped for a stop or the road's or log's end, " + std::to_string(e.failed) +
+         " failed): v_rmse " + FormatNumber(f.v_rmse, 4) + " m/s, tau100_rmse " +
+         FormatNumber(f.tau100_rmse, 4) + " Nm, work_error_rms " +
+         FormatNumber(100.0 * f.work_error_rms, 3) + " %; yardsticks v0 " +
+         FormatNumber(f.v0_rmse, 4) + ", vlim " + FormatNumber(f.vlim_rmse, 4) + " m/s" +
+         (e.at_stops.stops + e.at_stops.unmatched > 0
+              ? "; at " + std::to_string(e.at_stops.stops) + " stops (" +
+                    std::to_string(e.at_stops.unmatched) + " not in the log): v_rmse " +
+                    FormatNumber(e.at_stops.v_rmse, 4) + " m/s within " +
+                    FormatNumber(prediction::kStopReach) + " m, stop time RMS " +
+                    FormatNumber(e.at_stops.stop_time_rmse, 3) + " s, launch time RMS " +
+                    FormatNumber(e.at_stops.launch_time_rmse, 3) + " s"
+              : std::string());
 }
 
 void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
@@ -224,13 +251,114 @@ void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
             "prediction [J], gear shifts predicted"});
 }
 
+// --traces DIR: a folder that exists, or whose parent does (it is made after the computation).
+void CheckTraceFolder(const DriveArguments& a) {
+  if (a.plot && a.traces.empty()) throw OptionError("--plot draws into --traces DIR: give it");
+  if (a.traces.empty()) return;
+  const fs::path folder(a.traces);
+  if (fs::exists(folder) && !fs::is_directory(folder)) {
+    throw InputError(a.traces, 0, 0, "cannot write --traces: it is a file, not a folder");
+  }
+  const fs::path parent = folder.has_parent_path() ? folder.parent_path() : fs::path(".");
+  if (!fs::exists(folder) && !fs::is_directory(parent)) {
+    throw InputError(a.traces, 0, 0,
+                     "cannot write --traces: folder '" + parent.string() + "' does not exist");
+  }
+  if (a.plot && std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+    throw std::runtime_error(
+        "--plot needs gnuplot, which is not installed (the Debian package gnuplot-nox, or run "
+        "scripts/install-deps)");
+  }
+}
+
+// The file of the start at s0 in the traces folder (a name of digits only: no user text).
+std::string TraceName(double s0) {
+  return "start_" + FormatNumber(std::round(s0 * 1000.0) / 1000.0) + ".csv";
+}
+
+void WriteTraces(const DriveArguments& a, const std::vector<prediction::StartTrace>& traces) {
+  const fs::path folder(a.traces);
+  fs::create_directories(folder);
+  for (const prediction::StartTrace& x : traces) {
+    MeasurementLog table;
+    table.AddColumn("s", x.s);
+    table.AddColumn("t", x.t);
+    table.AddColumn("v", x.v);
+    table.AddColumn("tau", x.tau);
+    table.AddColumn("p", x.p);
+    table.AddColumn("gear", x.gear);
+    table.AddColumn("vlim", x.vlim);
+    table.AddColumn("t_log", x.t_log);
+    table.AddColumn("v_log", x.v_log);
+    table.AddColumn("tau_log", x.tau_log);
+    table.AddColumn("p_log", x.p_log);
+    table.AddColumn("gear_log", x.gear_log);
+    WriteLog(folder / TraceName(x.s0), table,
+             {"longhaul evaluate: the prediction from s0 = " + FormatNumber(x.s0) +
+                  " m and the log at its rows",
+              "s [m]; predicted t [s] (from s0), v [m/s], tau [Nm], p [W], gear (#3; 0: clutch "
+              "open or shifting), vlim [m/s] (the plan's set speed); the log's t_log [s] (from "
+              "its time at s0), v_log, tau_log (p_log r_wheel / max(v_log, 1 m/s)), p_log, "
+              "gear_log"});
+  }
+}
+
+// Figures of the worst, median and best starts by their speed RMSE, in the demo's style.
+void PlotStarts(const DriveArguments& a, const prediction::Evaluation& e,
+                const std::vector<prediction::StartTrace>& traces) {
+  if (!a.plot || traces.empty()) return;
+  std::vector<std::size_t> order(traces.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return e.per_start[x].v_rmse < e.per_start[y].v_rmse;
+  });
+  const std::pair<const char*, std::size_t> picks[] = {
+      {"worst", order.back()}, {"median", order[order.size() / 2]}, {"best", order.front()}};
+  for (const auto& [tag, k] : picks) {
+    const prediction::StartFigures& f = e.per_start[k];
+    const std::string csv = TraceName(traces[k].s0);
+    const auto y = [](const std::string& column, const std::string& scale) {
+      return "(column(\"" + column + "\")" + scale;
+    };
+    PlotFigure figure;
+    figure.title = std::string("longhaul evaluate: the ") + tag +
+                   " start, s0 = " + FormatNumber(f.s0) + " m (v RMSE " +
+                   FormatNumber(f.v_rmse, 3) + " m/s, tau RMSE of 100 m means " +
+                   FormatNumber(f.tau100_rmse, 4) + " Nm)";
+    figure.xlabel = "distance s [km]";
+    figure.panel_height = 230;
+    const std::string c = "#d7301f", log = "#252525";
+    figure.panels = {
+        {"speed [km/h]",
+         {SeriesAlongRoad(csv, y("vlim", "*3.6)"), "set speed", "lines dt 2", "#969696"),
+          SeriesAlongRoad(csv, y("v_log", "*3.6)"), "drive (log)", "lines lw 3", log),
+          SeriesAlongRoad(csv, y("v", "*3.6)"), "prediction", "lines lw 1.5", c)}},
+        {"wheel torque [kNm]",
+         {SeriesAlongRoad(csv, y("tau_log", "/1000)"), "drive (log)", "lines lw 3", log),
+          SeriesAlongRoad(csv, y("tau", "/1000)"), "prediction", "lines lw 1", c)}},
+        {"wheel power [kW]",
+         {SeriesAlongRoad(csv, y("p_log", "/1000)"), "drive (log)", "lines lw 3", log),
+          SeriesAlongRoad(csv, y("p", "/1000)"), "prediction", "lines lw 1", c)}},
+        {"time from s0 [s]",
+         {SeriesAlongRoad(csv, "t_log", "drive (log)", "lines lw 3", log),
+          SeriesAlongRoad(csv, "t", "prediction", "lines lw 1.5", c)}},
+        {"gear",
+         {SeriesAlongRoad(csv, "gear_log", "drive (log)", "steps lw 3", log),
+          SeriesAlongRoad(csv, "gear", "prediction (0: shift)", "steps lw 1", c)}},
+    };
+    RenderFigure(figure, fs::path(a.traces) / (std::string("fig_") + tag + ".png"));
+  }
+}
+
 void RunEvaluate(const DriveArguments& a) {
   CheckOutput(a.summary, "--summary");
   CheckOutput(a.out, "--out");
+  CheckTraceFolder(a);
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
-  const prediction::Evaluation e =
-      prediction::EvaluatePredictor(setup.road, setup.predictor, setup.drive, setup.starts,
-                                    a.horizon, setup.reference ? &*setup.reference : nullptr);
+  std::vector<prediction::StartTrace> traces;
+  const prediction::Evaluation e = prediction::EvaluatePredictor(
+      setup.road, setup.predictor, setup.drive, setup.starts, a.horizon,
+      setup.reference ? &*setup.reference : nullptr, a.traces.empty() ? nullptr : &traces);
   Progress("evaluate", Brief(e));
   if (!a.summary.empty()) {
     nlohmann::json j = EvaluationJson(e);
@@ -241,6 +369,10 @@ void RunEvaluate(const DriveArguments& a) {
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
   }
   WriteStarts(a.out, e);
+  if (!a.traces.empty()) {
+    WriteTraces(a, traces);
+    PlotStarts(a, e, traces);
+  }
 }
 
 void RunFit(const DriveArguments& a) {
@@ -306,6 +438,12 @@ void AddEvaluateCommand(CLI::App& app) {
                    "compare with this log (t, s, v, p) instead of --data, e.g. the noise-free "
                    "drive of a noisy log; the starts stay --data's")
       ->check(CLI::ExistingFile);
+  command->add_option("--traces", a->traces,
+                      "folder for one CSV per start: the prediction and the log at its rows (s, "
+                      "t, v, tau, p, gear, vlim and their _log columns)");
+  command->add_flag("--plot", a->plot,
+                    "draw the worst, median and best starts (by v RMSE) into --traces as PNG "
+                    "figures (gnuplot)");
   command->callback([a] { RunEvaluate(*a); });
 }
 

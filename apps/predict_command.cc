@@ -54,6 +54,7 @@ void Run(const PredictArguments& a) {
   const PredictionSetup setup = SetUpPrediction(a.prediction, "predict");
   prediction::Prediction out;
   prediction::Driver3Trace trace;
+  std::string stops;  // #3: the stops it made, for the file's comments
   if (setup.driver == 3) {
     if (a.integrator != "thesis") {
       throw OptionError("closed loop #3 has the thesis form only; drop --integrator fast");
@@ -61,8 +62,14 @@ void Run(const PredictArguments& a) {
     prediction::Driver3Options options;
     options.speed_floor = a.prediction.speed_floor;
     options.gear = a.prediction.gear;
-    prediction::Driver3Integrator(options).Predict(setup.plan, setup.loop3, setup.start, &out,
-                                                   &trace);
+    prediction::Driver3Integrator integrator(options);
+    integrator.Predict(setup.plan, setup.loop3, setup.start, &out, &trace);
+    for (const prediction::Driver3Stop& stop : integrator.stops()) {
+      stops += (stops.empty() ? "stops made: at " : "; at ") + FormatNumber(stop.position) +
+               " m, at rest at t = " + FormatNumber(stop.arrival, 5) + " s, " +
+               (stop.launched ? "launched" : "to launch") +
+               " at t = " + FormatNumber(stop.departure, 5) + " s";
+    }
   } else if (a.integrator == "thesis") {
     prediction::ThesisIntegratorOptions options;
     options.speed_floor = a.prediction.speed_floor;
@@ -90,7 +97,9 @@ void Run(const PredictArguments& a) {
     log.AddColumn("gear", trace.gear);
     log.AddColumn("brake_power", trace.brake_power);
   }
-  WriteLog(a.out, log, DescribeRun(a, setup, out.summary));
+  std::vector<std::string> comments = DescribeRun(a, setup, out.summary);
+  if (!stops.empty()) comments.push_back(stops);
+  WriteLog(a.out, log, comments);
 }
 
 }  // namespace

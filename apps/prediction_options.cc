@@ -156,6 +156,20 @@ prediction::Driver3Loop MakeDriver3Loop(const TruckFile& truck,
   loop.has_powertrain = true;
   loop.powertrain = plant.powertrain.params;
   loop.shift = ShiftRulesOf(plant.powertrain.shift);
+  // The plant's acceleration table as the shape of #3's limit (a_acc its value at the top).
+  const CruiseControl& cruise = plant.powertrain.cruise;
+  if (!cruise.acceleration_limit.empty() && cruise.acceleration_limit.back() > 0.0) {
+    loop.acceleration_speed = cruise.acceleration_speed;
+    for (double a : cruise.acceleration_limit) {
+      loop.acceleration_shape.push_back(a / cruise.acceleration_limit.back());
+    }
+  }
+  if (!cruise.deceleration_limit.empty() && cruise.deceleration_limit.back() > 0.0) {
+    std::vector<double> shape;
+    for (double a : cruise.deceleration_limit)
+      shape.push_back(a / cruise.deceleration_limit.back());
+    loop.SetDecelerationTable(cruise.deceleration_speed, shape);
+  }
   return loop;
 }
 
@@ -184,7 +198,7 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
   if (a.p0 && setup.driver == 1 && loop.driver.Ki == 0.0) {
     throw OptionError("--p0 needs Ki > 0 for driver #1 ((5.9) divides by Ki); give --I0 instead");
   }
-  if (a.v0 < a.speed_floor) {
+  if (a.v0 < a.speed_floor && setup.driver != 3) {
     throw OptionError("--v0 " + FormatNumber(a.v0) + " m/s is below the speed floor " +
                       FormatNumber(a.speed_floor) +
                       " m/s (the space-domain model divides by v; lower --speed-floor or start "
@@ -212,7 +226,12 @@ PredictionSetup SetUpPrediction(const PredictionArguments& a, const std::string&
                         std::to_string(setup.loop3.powertrain.gear_count()) + " gears");
     }
   }
-  setup.plan = prediction::MakeRoadPlan(road, {a.s0.value_or(road.s.front()), a.horizon, a.ds});
+  if (setup.driver == 3 && !(a.v0 >= 0.0)) throw OptionError("--v0 must not be negative");
+  // Closed loop #3 brakes to standstill at a stop, stands and launches: its horizon goes on past
+  // stops; #1 and #2 keep the thesis's cut.
+  prediction::RoadPlanOptions plan_options{a.s0.value_or(road.s.front()), a.horizon, a.ds};
+  if (setup.driver == 3) plan_options.stops = prediction::StopRule::kThrough;
+  setup.plan = prediction::MakeRoadPlan(road, plan_options);
   if (setup.plan.cut != prediction::HorizonCut::kNone) Progress(command, setup.plan.Describe());
 
   setup.start.v = a.v0;

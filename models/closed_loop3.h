@@ -10,7 +10,8 @@
 //   v_target = min(v_set, v_brake),  e = v_target − v,  p = K_p e + I                          (D2)
 // Tractive limits of gear g at speed v (powertrain: (P4) of the clutch torque range):
 //   p_high = τ_full(g, v) v / r,  p_low = τ_drag(g, v) v / r   (no powertrain: ±p_max)        (D3)
-//   p_high ← max(p_low, min(p_high, v (m_eq a_acc + F_res)))   (acceleration limit, a_acc > 0)
+//   p_high ← max(p_low, min(p_high, v (m_eq a_acc(v) + F_res)))   (acceleration limit, a_acc > 0;
+//   a_acc(v) = a_acc A(v)/A(v_max) with the truck's acceleration table A, the plant's; or a_acc)
 // The driver's traction power, coasting (engine drag) when v > v_coast and v_coast < v_set:
 //   p_trac = p_low if coasting, else clamp(p, p_low, p_high);  × (1 − φ) during a shift       (D4)
 //   (φ: the share of the step inside the traction interruption)
@@ -114,6 +115,12 @@ struct Driver3Inputs {
   // `launch_speed`, between 0 and that, the engine uncoupled.
   Clutch clutch = Clutch::kClosed;
   T launch_speed = T(0.0);  // ω_L [rad/s], used while slipping
+  // a_acc(v)/a_acc: the shape of the truck's acceleration table at v (the plant's, VECTO's
+  // .vacc, over its value at the highest speed); 1: a constant limit a_acc.
+  T acceleration_scale = T(1.0);
+  // a_brake(v_brake)/a_brake: the shape of the truck's deceleration table at v_brake (with a
+  // table the braking curve is (B3) of models/launch.h); 1: a constant a_brake, (D1).
+  T brake_scale = T(1.0);
 };
 
 // The driver and the truck at one position.
@@ -176,8 +183,9 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
     out.high = d.pmax;
     out.low = -d.pmax;
   }
+  const T acceleration = d.acceleration_limit * in.acceleration_scale;
   if (d.acceleration_limit > T(0.0)) {
-    const T limit = v * (out.mass * d.acceleration_limit + out.resistance);
+    const T limit = v * (out.mass * acceleration + out.resistance);
     out.high = std::max(out.low, std::min(out.high, limit));
   }
   // (D4).
@@ -194,8 +202,8 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
     T high_force = powertrain != nullptr ? high_torque / truck.r_wheel : infinite;
     const T low_force = powertrain != nullptr ? low_torque / truck.r_wheel : -infinite;
     if (d.acceleration_limit > T(0.0)) {
-      high_force = std::max(
-          low_force, std::min(high_force, T(out.mass * d.acceleration_limit + out.resistance)));
+      high_force =
+          std::max(low_force, std::min(high_force, T(out.mass * acceleration + out.resistance)));
     }
     const T force = out.coasting || out.power < T(0.0) ? low_force
                     : out.power > T(0.0)               ? high_force
@@ -207,9 +215,9 @@ Driver3Output<T> EvaluateDriver3(const BasicTruckParams<T>& truck,
   if (d.max_brake_deceleration > T(0.0)) {
     const T overspeed = in.v_set >= d.overspeed_min_speed ? d.overspeed : T(0.0);
     const T natural = (out.traction_force - out.resistance) / out.mass;
-    out.brake_force =
-        BrakeForce(out.mass, natural, v, in.v_set, overspeed, in.v_brake, d.brake_deceleration,
-                   d.brake_time_constant, T(truck.m * d.max_brake_deceleration));
+    out.brake_force = BrakeForce(out.mass, natural, v, in.v_set, overspeed, in.v_brake,
+                                 T(d.brake_deceleration * in.brake_scale), d.brake_time_constant,
+                                 T(truck.m * d.max_brake_deceleration));
   }
   out.brake_power = out.brake_force * v;
   out.wheel_power = out.traction_power - out.brake_power;

@@ -21,6 +21,8 @@
 //   a_des = ȧ_lim + (v_lim − v)/T_b,  ȧ_lim = −a_curve min(v/v_brake, 2) while
 //   v_brake < v_set + δ (−a_curve for v_brake ≤ 1e-6), else 0,
 //   F_b = clamp(m_eq (a_nat − a_des), 0, F_b,max)   (a_nat: the acceleration without brakes) (B1)
+// Braking curve with a deceleration table a(u): v_brake(s) = D⁻¹(D(v_c) + s_c − s),
+//   D(v) = ∫_0^v u/a(u) du (BrakingDistance)                                            (B3)
 // Stops: the truck is at the stop when it reaches the stop's position, or when it is slower
 // than v_stop = 0.3 m/s within d_stop = 3 m before it; it then stands (held by the brakes,
 // clutch open, the PI's integrator reset) for the stop's time                           (B2)
@@ -30,6 +32,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <vector>
 
 #include "models/powertrain.h"
 #include "models/shift_strategy.h"
@@ -140,5 +143,38 @@ T BrakeForce(const T& mass, const T& natural, const T& v, const T& v_set, const 
   const T desired = limit_rate + (limit - v) / time_constant;
   return std::clamp(T(mass * (natural - desired)), T(0.0), max_force);
 }
+
+// (R3) of the plant, (D1) of closed loop #3 with a deceleration table: D(v) = ∫_0^v u/a(u) du for
+// a deceleration table a(u) > 0, tabulated every 0.01 m/s up to 70 m/s (midpoint rule), with its
+// inverse. D(v) is the distance needed to brake from v to standstill; the braking curve before a
+// lower limit v_c at s_c is v_brake(s) = D⁻¹(D(v_c) + s_c − s).
+class BrakingDistance {
+ public:
+  BrakingDistance(const std::vector<double>& speed, const std::vector<double>& limit) {
+    distance_.push_back(0.0);
+    for (int i = 0; i < kPoints; ++i) {
+      const double middle = (i + 0.5) * kStep;
+      distance_.push_back(distance_.back() +
+                          kStep * middle / InterpolateTable(speed, limit, middle));
+    }
+  }
+  double operator()(double v) const {
+    const double x = std::clamp(v, 0.0, kPoints * kStep) / kStep;
+    const int i = std::min(static_cast<int>(x), kPoints - 1);
+    return distance_[i] + (x - i) * (distance_[i + 1] - distance_[i]);
+  }
+  double Inverse(double d) const {
+    if (!(d > 0.0)) return 0.0;
+    if (d >= distance_.back()) return kPoints * kStep;
+    const auto hi = std::upper_bound(distance_.begin(), distance_.end(), d);
+    const int i = static_cast<int>(hi - distance_.begin()) - 1;
+    return (i + (d - distance_[i]) / (distance_[i + 1] - distance_[i])) * kStep;
+  }
+
+ private:
+  static constexpr double kStep = 0.01;  // [m/s]
+  static constexpr int kPoints = 7000;   // up to 70 m/s
+  std::vector<double> distance_;
+};
 
 }  // namespace longhaul::models

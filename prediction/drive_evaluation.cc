@@ -16,6 +16,11 @@ namespace {
 constexpr double kStandingSpeed = 1.0;  // [m/s] a log speed below this inside a horizon: a stop
 constexpr double kBin = 100.0;          // [m] the torque means' bins
 constexpr double kWorkFloorShare = 0.05;
+// A stand of the log this near a predicted stop is that stop's: the nearest within it (a
+// cycle's stops are 180 m apart or more). VECTO 2.2's Long Haul trace stands 10 m before its
+// cycle's stop at 105 941 m (its distance drifts 0.01 % from the cycle's); the plant within
+// d_stop = 3 m before it.
+constexpr double kStopMatch = 50.0;  // [m]
 
 // Sums of one horizon's figures.
 struct Sums {
@@ -63,7 +68,7 @@ void Accumulate(const Prediction& out, const RoadPlan& plan, const MeasuredDrive
     if (i + 1 < out.rows() && out.s[i + 1] <= s0 + length + 1e-9) {
       // ∫ max(p, 0)/v ds on [s_i, s_{i+1}]: p_{i+1} is the power of step i (thesis rows).
       const double ds = out.s[i + 1] - s;
-      work_predicted += std::max(out.p[i + 1], 0.0) * ds / out.v[i];
+      work_predicted += std::max(out.p[i + 1], 0.0) * ds / std::max(out.v[i], kStandingSpeed);
       work_log += std::max(p_log, 0.0) * ds / std::max(v_log, kStandingSpeed);
     }
   }
@@ -117,14 +122,106 @@ HorizonFigures Figures(const Sums& sums, double horizon, int starts) {
   return f;
 }
 
+// Sums of the stops' figures.
+struct StopSums {
+  double v = 0, tau = 0;
+  std::size_t points = 0;
+  double stop = 0, stop_sum = 0, launch = 0, launch_sum = 0;
+  int stops = 0, arrivals = 0, unmatched = 0;
+};
+
+// The rows within kStopReach of the prediction's stops, and the stops' time errors.
+void AccumulateStops(const Prediction& out, const RoadPlan& plan, const MeasuredDrive& drive,
+                     double r_wheel, const std::vector<Driver3Stop>& made, StopSums* sums) {
+  if (plan.stops.empty()) return;
+  for (std::size_t i = 0; i < out.rows(); ++i) {
+    const double s = out.s[i];
+    const bool near = std::any_of(plan.stops.begin(), plan.stops.end(), [s](const PlanStop& c) {
+      return std::abs(s - c.s) <= kStopReach;
+    });
+    if (!near) continue;
+    const double v_log = drive.SpeedAt(s);
+    const double tau_log = drive.PowerAt(s) * r_wheel / std::max(v_log, kStandingSpeed);
+    sums->v += (out.v[i] - v_log) * (out.v[i] - v_log);
+    sums->tau += (out.tau[i] - tau_log) * (out.tau[i] - tau_log);
+    ++sums->points;
+  }
+  const double t0 = drive.TimeAt(plan.s0);
+  for (const Driver3Stop& stop : made) {
+    double arrival = 0.0, departure = 0.0;
+    if (!drive.StandNear(stop.position, kStopMatch, &arrival, &departure)) {
+      ++sums->unmatched;
+      continue;
+    }
+    ++sums->stops;
+    if (stop.position > plan.s0 + kCutTolerance * plan.ds) {
+      const double e = (stop.arrival - out.t.front()) - (arrival - t0);
+      sums->stop += e * e;
+      sums->stop_sum += e;
+      ++sums->arrivals;
+    }
+    const double e = (stop.departure - out.t.front()) - (departure - t0);
+    sums->launch += e * e;
+    sums->launch_sum += e;
+  }
+}
+
+StopFigures StopFiguresOf(const StopSums& sums) {
+  StopFigures f;
+  f.stops = sums.stops;
+  f.unmatched = sums.unmatched;
+  f.points = sums.points;
+  if (sums.points > 0) {
+    f.v_rmse = std::sqrt(sums.v / static_cast<double>(sums.points));
+    f.tau_rmse = std::sqrt(sums.tau / static_cast<double>(sums.points));
+  }
+  if (sums.arrivals > 0) {
+    f.stop_time_rmse = std::sqrt(sums.stop / sums.arrivals);
+    f.stop_time_mean = sums.stop_sum / sums.arrivals;
+  }
+  if (sums.stops > 0) {
+    f.launch_time_rmse = std::sqrt(sums.launch / sums.stops);
+    f.launch_time_mean = sums.launch_sum / sums.stops;
+  }
+  return f;
+}
+
+// One start's prediction and the log at its rows.
+StartTrace TraceOf(const Prediction& out, const RoadPlan& plan, const MeasuredDrive& drive,
+                   double r_wheel, const Driver3Trace* trace) {
+  StartTrace x;
+  x.s0 = plan.s0;
+  const double t0 = drive.TimeAt(plan.s0);
+  for (std::size_t i = 0; i < out.rows(); ++i) {
+    const double s = out.s[i];
+    x.s.push_back(s);
+    x.t.push_back(out.t[i] - out.t.front());
+    x.v.push_back(out.v[i]);
+    x.tau.push_back(out.tau[i]);
+    x.p.push_back(out.p[i]);
+    x.gear.push_back(trace != nullptr && i < trace->gear.size() ? trace->gear[i] : 0.0);
+    x.vlim.push_back(plan.vlim[i]);
+    x.t_log.push_back(drive.TimeAt(s) - t0);
+    x.v_log.push_back(drive.SpeedAt(s));
+    x.p_log.push_back(drive.PowerAt(s));
+    x.tau_log.push_back(x.p_log.back() * r_wheel / std::max(x.v_log.back(), kStandingSpeed));
+    x.gear_log.push_back(drive.GearAt(s));
+  }
+  return x;
+}
+
 // The plan of the start at s0 into `plan`; false if the start is skipped (its horizon holds a
 // stop, the plan is cut, or it runs past the log's end).
 bool PlanStart(const Road& road, const Predictor& predictor, const MeasuredDrive& drive, double s0,
                double horizon, RoadPlan* plan) {
-  if (BuildRoadPlan(road, {s0, horizon, predictor.ds}, plan) != RoadPlanStatus::kOk ||
-      plan->cut != HorizonCut::kNone || s0 + horizon > drive.end() + 1e-9) {
+  RoadPlanOptions options{s0, horizon, predictor.ds};
+  // Closed loop #3 predicts through stops; #1 and #2 keep the thesis's cut.
+  if (predictor.driver == 3) options.stops = StopRule::kThrough;
+  if (BuildRoadPlan(road, options, plan) != RoadPlanStatus::kOk || plan->cut != HorizonCut::kNone ||
+      s0 + horizon > drive.end() + 1e-9) {
     return false;
   }
+  if (predictor.driver == 3) return true;
   for (double s = s0; s <= s0 + horizon; s += 10.0) {
     if (drive.SpeedAt(s) < kStandingSpeed) return false;
   }
@@ -138,10 +235,16 @@ MeasuredDrive MeasuredDrive::FromLog(const MeasurementLog& log) {
   const std::vector<double>& v = log.Column("v");
   const std::vector<double>& p = log.Column("p");
   const std::vector<double>* gear = log.Has("gear") ? &log.Column("gear") : nullptr;
+  const std::vector<double>& t = log.Column("t");
   MeasuredDrive drive;
   for (std::size_t k = 0; k < s.size(); ++k) {
-    if (!drive.s_.empty() && !(s[k] > drive.s_.back())) continue;
+    if (!drive.s_.empty() && !(s[k] > drive.s_.back())) {
+      drive.depart_.back() = t[k];  // still there
+      continue;
+    }
     drive.s_.push_back(s[k]);
+    drive.t_.push_back(t[k]);
+    drive.depart_.push_back(t[k]);
     drive.v_.push_back(v[k]);
     drive.p_.push_back(p[k]);
     if (gear != nullptr) drive.gear_.push_back((*gear)[k]);
@@ -156,6 +259,32 @@ MeasuredDrive MeasuredDrive::FromLog(const MeasurementLog& log) {
 
 double MeasuredDrive::At(const std::vector<double>& y, double s) const {
   return InterpolateAlong(s_, y, s);
+}
+
+bool MeasuredDrive::StandNear(double position, double reach, double* arrival,
+                              double* departure) const {
+  const auto first = std::lower_bound(s_.begin(), s_.end(), position - reach);
+  std::size_t best = s_.size();
+  for (std::size_t k = static_cast<std::size_t>(first - s_.begin());
+       k < s_.size() && s_[k] <= position + reach; ++k) {
+    const bool stands = depart_[k] > t_[k];
+    if (stands &&
+        (best == s_.size() || std::abs(s_[k] - position) < std::abs(s_[best] - position))) {
+      best = k;
+    }
+  }
+  if (best == s_.size()) return false;
+  *arrival = t_[best];
+  if (best > 0 && v_[best - 1] > 0.0) {
+    *arrival = std::clamp(t_[best - 1] + 2.0 * (s_[best] - s_[best - 1]) / v_[best - 1],
+                          t_[best - 1], t_[best]);
+  }
+  *departure = depart_[best];
+  if (best + 1 < s_.size() && v_[best + 1] > 0.0) {
+    *departure = std::clamp(t_[best + 1] - 2.0 * (s_[best + 1] - s_[best]) / v_[best + 1],
+                            depart_[best], t_[best + 1]);
+  }
+  return true;
 }
 
 int MeasuredDrive::GearAt(double s) const {
@@ -239,7 +368,8 @@ const PredictionSummary& PredictFromDrive(const RoadPlan& plan, const Predictor&
 
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
-                             double horizon, const MeasuredDrive* reference) {
+                             double horizon, const MeasuredDrive* reference,
+                             std::vector<StartTrace>* traces) {
   const MeasuredDrive& truth = reference != nullptr ? *reference : drive;
   Evaluation result;
   std::vector<double> horizons;
@@ -251,6 +381,7 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
   RoadPlan plan;
   Prediction out;
   Driver3Trace trace;
+  StopSums stops;
   Driver3Integrator integrator({predictor.speed_floor, 0});
   const double r =
       predictor.driver == 3 ? predictor.loop3.truck.r_wheel : predictor.loop.truck.r_wheel;
@@ -268,12 +399,17 @@ Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
     Accumulate(out, plan, truth, r, horizon, &overall, &figures);
     figures.shifts = predictor.driver == 3 ? trace.shifts : 0;
     result.per_start.push_back(figures);
+    if (predictor.driver == 3) AccumulateStops(out, plan, truth, r, integrator.stops(), &stops);
+    if (traces != nullptr) {
+      traces->push_back(TraceOf(out, plan, truth, r, predictor.driver == 3 ? &trace : nullptr));
+    }
     for (std::size_t h = 0; h < horizons.size(); ++h) {
       Accumulate(out, plan, truth, r, horizons[h], &sums[h], nullptr);
     }
   }
   const int ran = static_cast<int>(result.per_start.size());
   result.overall = Figures(overall, horizon, ran);
+  result.at_stops = StopFiguresOf(stops);
   for (std::size_t h = 0; h < horizons.size(); ++h) {
     result.at.push_back(Figures(sums[h], horizons[h], ran));
   }

@@ -17,9 +17,13 @@
 //               over the horizon (the positive wheel work), W_ref = max(W_log, 0.05 W̄_log)
 //               with W̄_log the mean over the starts (a descent's near-zero work is no divisor)
 //   yardsticks  v_rmse of v = v_0 ("v0") and of v = vlim(s) ("vlim")
-// Skipped (counted): starts whose horizon holds a stop (a road stop, or the log's speed below
-// 1 m/s), that the road plan cuts, or that run past the log's end. A prediction that fails (speed
-// floor) counts as failed.
+// Skipped (counted): for #1 and #2 (the thesis's cut) starts whose horizon holds a stop (a road
+// stop, or the log's speed below 1 m/s); for every driver starts that the road plan cuts (the
+// road's end) or that run past the log's end. Closed loop #3 predicts through stops (the plan's
+// StopRule::kThrough) and scores every other horizon; its stops' part is `at_stops`
+// (StopFigures). τ of the log and the prediction alike is p r_wheel / max(v, 1 m/s) in the
+// positive work; the prediction's τ is its own (F_wheel r at low speed, 0 at rest). A prediction
+// that fails (speed floor) counts as failed.
 #pragma once
 
 #include <string>
@@ -43,6 +47,14 @@ class MeasuredDrive {
 
   double SpeedAt(double s) const { return At(v_, s); }
   double PowerAt(double s) const { return At(p_, s); }
+  // The log's time at s (its first arrival there) [s].
+  double TimeAt(double s) const { return At(t_, s); }
+  // The stand nearest to `position` within `reach` metres: where the log comes to rest and
+  // stays (rows that do not advance, at most 0.3 m/s); false if none. The arrival and departure
+  // are refined between the samples as a constant deceleration to rest and acceleration from it:
+  // arrival = t_{k−1} + 2 (s_k − s_{k−1})/v_{k−1}, departure = t_{j+1} − 2 (s_{j+1} − s_j)/v_{j+1}
+  // (each clamped to its sample interval), with k the first row at rest and j the last.
+  bool StandNear(double position, double reach, double* arrival, double* departure) const;
   // The gear of the row at or before s (0 if the log has none).
   int GearAt(double s) const;
   double start() const { return s_.front(); }
@@ -51,7 +63,8 @@ class MeasuredDrive {
 
  private:
   double At(const std::vector<double>& y, double s) const;
-  std::vector<double> s_, v_, p_, gear_;
+  std::vector<double> s_, v_, p_, gear_, t_;
+  std::vector<double> depart_;  // the time of the last row at s_[k] (t_[k] if it moved on)
 };
 
 // Which closed loop predicts, with its parameters.
@@ -78,6 +91,28 @@ struct HorizonFigures {
   double v0_rmse = 0.0, vlim_rmse = 0.0;  // yardsticks
 };
 
+// The figures over the stretches within kStopReach of a stop (`at_stops`) and the stop and launch
+// times: the predicted arrival at rest and departure against the log's (MeasuredDrive::
+// StandNear within 10 m of the stop), both from the start's own time (t = 0 at s0). A stop at s0
+// itself counts for the departure only (its arrival is 0 in both).
+struct StopFigures {
+  int stops = 0;           // stops predicted and found in the log
+  int unmatched = 0;       // stops predicted with no stand of the log near them
+  std::size_t points = 0;  // grid points within kStopReach of a stop
+  double v_rmse = 0.0, tau_rmse = 0.0;
+  double stop_time_rmse = 0.0;    // RMS of t_pred − t_log at the arrival [s]
+  double launch_time_rmse = 0.0;  // at the departure [s]
+  double stop_time_mean = 0.0, launch_time_mean = 0.0;  // mean errors (bias) [s]
+};
+inline constexpr double kStopReach = 300.0;  // [m]
+
+// One start's prediction with the log at its rows (`evaluate --traces`).
+struct StartTrace {
+  double s0 = 0.0;
+  std::vector<double> s, t, v, tau, p, gear, vlim;             // predicted (gear: #3, else 0)
+  std::vector<double> t_log, v_log, tau_log, p_log, gear_log;  // the log (t from its time at s0)
+};
+
 // One start's figures over the full horizon (for --out starts.csv).
 struct StartFigures {
   double s0 = 0.0;
@@ -90,7 +125,9 @@ struct Evaluation {
   HorizonFigures overall;          // at the requested horizon
   std::vector<HorizonFigures> at;  // at 1, 3, 10 km where ≤ the horizon
   std::vector<StartFigures> per_start;
-  int skipped_stop = 0;  // horizons holding a stop (or a plan cut, or past the log's end)
+  StopFigures at_stops;  // closed loop #3: the stretches around its stops
+  int skipped_stop = 0;  // #1, #2: horizons holding a stop (or a plan cut, or past the log's
+                         // end); #3: only the plan cut by the road's end or past the log's end
   int failed = 0;        // predictions stopped early
 };
 
@@ -111,9 +148,12 @@ std::vector<double> StartPositions(const MeasuredDrive& drive, double from, doub
 
 // `reference`, if not null, is the drive the predictions are compared with (e.g. the noise-free
 // truth of a noisy log); the starts are always taken from `drive`.
+// `traces`, if not null, receives each start's prediction and the log at its rows (in the order
+// of per_start).
 Evaluation EvaluatePredictor(const Road& road, const Predictor& predictor,
                              const MeasuredDrive& drive, const std::vector<double>& starts,
-                             double horizon, const MeasuredDrive* reference = nullptr);
+                             double horizon, const MeasuredDrive* reference = nullptr,
+                             std::vector<StartTrace>* traces = nullptr);
 
 // One prediction from the drive's state at plan.s.front(), exactly as EvaluatePredictor makes
 // each of its predictions (the start state from the log, the start window, the log's gear for

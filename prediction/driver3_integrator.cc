@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "models/launch.h"
 #include "prediction/number_text.h"
@@ -48,6 +49,8 @@ class Driver3Run {
   enum class Next { kSpace, kDone, kFailed };
 
   void BuildDrops();
+  // (D1), or (B3) with the deceleration table: v_brake before the limit v_c at s_c.
+  double BrakeCurve(double v_c, double s_c, double here) const;
   void Preview(double here);
   bool DecisionDue(double t) const {
     return powertrain_ != nullptr && !(options_.fixed_gear && clutch_ == models::Clutch::kClosed) &&
@@ -57,7 +60,8 @@ class Driver3Run {
   // state before it (valid if the function returns true and nothing changed: *changed false).
   bool Decide(double t, double v, double integral, models::Driver3Output<double>* now,
               bool* changed);
-  void SetDiscreteInputs(double t, double step_time);
+  // The inputs of the step from time t at speed v.
+  void SetDiscreteInputs(double t, double step_time, double v);
   bool StopAhead(double until) const {
     return next_stop_ < plan_.stops.size() && plan_.stops[next_stop_].s <= until;
   }
@@ -132,6 +136,12 @@ void Driver3Run::BuildDrops() {
   }
 }
 
+double Driver3Run::BrakeCurve(double v_c, double s_c, double here) const {
+  if (loop_.braking == nullptr) return models::PreviewCurve(v_c, s_c, here, d_.brake_deceleration);
+  const models::BrakingDistance& distance = *loop_.braking;
+  return distance.Inverse(distance(v_c) + d_.brake_deceleration * (s_c - here));  // (B3)
+}
+
 void Driver3Run::Preview(double here) {
   while (next_drop_ < drops_.size() && drops_[next_drop_].s <= here) ++next_drop_;
   in_.v_coast = kInfinity;
@@ -141,16 +151,18 @@ void Driver3Run::Preview(double here) {
          ++k) {
       in_.v_coast = std::min(
           in_.v_coast, models::PreviewCurve(drops_[k].v, drops_[k].s, here, d_.coast_deceleration));
-      in_.v_brake = std::min(
-          in_.v_brake, models::PreviewCurve(drops_[k].v, drops_[k].s, here, d_.brake_deceleration));
+      in_.v_brake = std::min(in_.v_brake, BrakeCurve(drops_[k].v, drops_[k].s, here));
     }
   }
   // The next stop is always braked for (as the plant's braking curve ends at it), previewed or
   // not.
   if (next_stop_ < plan_.stops.size() && plan_.stops[next_stop_].s > here) {
-    in_.v_brake = std::min(in_.v_brake, models::PreviewCurve(0.0, plan_.stops[next_stop_].s, here,
-                                                             d_.brake_deceleration));
+    in_.v_brake = std::min(in_.v_brake, BrakeCurve(0.0, plan_.stops[next_stop_].s, here));
   }
+  in_.brake_scale = loop_.deceleration_speed.empty() || !std::isfinite(in_.v_brake)
+                        ? 1.0
+                        : models::InterpolateTable(loop_.deceleration_speed,
+                                                   loop_.deceleration_shape, in_.v_brake);
 }
 
 bool Driver3Run::Decide(double t, double v, double integral, models::Driver3Output<double>* now,
@@ -162,14 +174,18 @@ bool Driver3Run::Decide(double t, double v, double integral, models::Driver3Outp
   in_.clutch = clutch_;
   in_.interrupted = 0.0;
   in_.launch_speed = loop_.shift.launch_speed;
+  in_.acceleration_scale = loop_.AccelerationScale(v);
   *now = models::EvaluateDriver3(truck_, powertrain_, d_, in_, v, integral);
   ++evaluations_;
   double wish = now->power;
   if (d_.acceleration_limit > 0.0) {
-    wish = std::min(wish, v * (now->mass * d_.acceleration_limit + now->resistance));
+    wish = std::min(
+        wish, v * (now->mass * (d_.acceleration_limit * in_.acceleration_scale) + now->resistance));
   }
   const bool braking = now->brake_force > 0.0;
-  const bool wants_traction = !now->coasting && !braking && wish > 0.0;
+  // At rest the wish's power is 0 whatever the PI asks: its sign is the PI's.
+  const bool wants_traction =
+      !now->coasting && !braking && (v > 0.0 ? wish > 0.0 : now->power > 0.0);
   const double r = truck_.r_wheel;
   const auto torque = [&](double power) {
     if (v > 0.0) return power * r / v;
@@ -223,7 +239,8 @@ bool Driver3Run::Decide(double t, double v, double integral, models::Driver3Outp
   return true;
 }
 
-void Driver3Run::SetDiscreteInputs(double t, double step_time) {
+void Driver3Run::SetDiscreteInputs(double t, double step_time, double v) {
+  in_.acceleration_scale = loop_.AccelerationScale(v);
   in_.gear = powertrain_ != nullptr ? gear_ : 0;
   in_.clutch = powertrain_ != nullptr ? clutch_ : models::Clutch::kClosed;
   in_.launch_speed = loop_.shift.launch_speed;
@@ -309,7 +326,7 @@ Driver3Run::Next Driver3Run::SpaceSteps() {
     models::Driver3Output<double> now{};
     bool changed = false;
     const bool evaluated = Decide(y(2), speed, y(1), &now, &changed) && !changed;
-    SetDiscreteInputs(y(2), step_time);
+    SetDiscreteInputs(y(2), step_time, speed);
     if (i == n_) {
       // The last row: the power of the final state.
       drive = models::EvaluateDriver3(truck_, powertrain_, d_, in_, speed, y(1));
@@ -449,7 +466,7 @@ Driver3Run::Next Driver3Run::TimeSegment() {
     models::Driver3Output<double> now{};
     bool changed = false;
     Decide(t_, v_, integral_, &now, &changed);
-    SetDiscreteInputs(t_, h);
+    SetDiscreteInputs(t_, h, v_);
     drive = models::EvaluateDriver3(truck_, powertrain_, d_, in_, v_, integral_);
     ++evaluations_;
     ++time_steps_;
@@ -568,6 +585,16 @@ const PredictionSummary& Driver3Run::Run(const InitialState& initial) {
   return Finish();
 }
 
+void Driver3Loop::SetDecelerationTable(const std::vector<double>& speed,
+                                       const std::vector<double>& shape) {
+  deceleration_speed = speed;
+  deceleration_shape = shape;
+  braking.reset();
+  if (!speed.empty() && speed.size() == shape.size()) {
+    braking = std::make_shared<const models::BrakingDistance>(speed, shape);
+  }
+}
+
 bool Driver3Loop::IsValid(std::string* why) const {
   ClosedLoop base;
   base.truck = truck;
@@ -580,6 +607,28 @@ bool Driver3Loop::IsValid(std::string* why) const {
   if (!driver.IsValid(why)) return false;
   if (has_powertrain && powertrain.gears.empty()) {
     if (why != nullptr) *why = "the powertrain has no gears";
+    return false;
+  }
+  for (const auto& [name, speed, shape] :
+       {std::tuple<const char*, const std::vector<double>*, const std::vector<double>*>{
+            "acceleration", &acceleration_speed, &acceleration_shape},
+        {"deceleration", &deceleration_speed, &deceleration_shape}}) {
+    bool ok = speed->size() == shape->size();
+    for (std::size_t k = 0; ok && k < speed->size(); ++k) {
+      ok = std::isfinite((*speed)[k]) && (*shape)[k] > 0.0 && std::isfinite((*shape)[k]) &&
+           (k == 0 || (*speed)[k] > (*speed)[k - 1]);
+    }
+    if (!ok) {
+      if (why != nullptr) {
+        *why = std::string("the ") + name +
+               " table needs as many values as speeds, increasing finite speeds and finite "
+               "values > 0";
+      }
+      return false;
+    }
+  }
+  if (!deceleration_speed.empty() && braking == nullptr) {
+    if (why != nullptr) *why = "the deceleration table is set without SetDecelerationTable";
     return false;
   }
   if (has_powertrain &&

@@ -41,10 +41,12 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "models/closed_loop3.h"
+#include "models/launch.h"
 #include "models/powertrain.h"
 #include "models/shift_strategy.h"
 #include "prediction/prediction.h"
@@ -59,8 +61,29 @@ struct Driver3Loop {
   bool has_powertrain = false;
   models::PowertrainParams powertrain;
   models::ShiftRules shift;
+  // The shape of the acceleration limit over speed: a_acc(v) = a_acc · shape(v), linear between
+  // the points and held beyond (the truck file's acceleration table over its last value, so that
+  // a_acc is the limit at highway speeds). Empty: a constant a_acc.
+  std::vector<double> acceleration_speed;  // [m/s], strictly increasing
+  std::vector<double> acceleration_shape;  // [-], > 0
+  // The braking curve's deceleration over speed, a_brake(v) = a_brake · shape(v) (the truck file's
+  // deceleration table over its last value): the curve is then (B3) of models/launch.h,
+  // v_brake = D⁻¹(D(v_c) + a_brake (s_c − s)) with D = ∫ u/shape(u) du (`braking`, shared by the
+  // copies of the loop). Empty: (D1) with a constant a_brake.
+  std::vector<double> deceleration_speed;  // [m/s], strictly increasing
+  std::vector<double> deceleration_shape;  // [-], > 0
+  std::shared_ptr<const models::BrakingDistance> braking;
+
+  // Sets the deceleration table (and builds `braking`); empty vectors: none.
+  void SetDecelerationTable(const std::vector<double>& speed, const std::vector<double>& shape);
 
   bool IsValid(std::string* why) const;
+  // a_acc(v)/a_acc.
+  double AccelerationScale(double v) const {
+    return acceleration_speed.empty()
+               ? 1.0
+               : models::InterpolateTable(acceleration_speed, acceleration_shape, v);
+  }
 };
 
 // A stop made by the prediction.

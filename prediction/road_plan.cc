@@ -263,7 +263,12 @@ RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, R
 RoadPlan MakeRoadPlan(const Road& road, const RoadPlanOptions& options) {
   RoadPlan plan;
   std::string why;
-  if (BuildRoadPlan(road, options, &plan, &why) != RoadPlanStatus::kOk) throw OptionError(why);
+  const RoadPlanStatus status = BuildRoadPlan(road, options, &plan, &why);
+  // The road's own stops are data (exit 1); the rest is how the plan was asked for (exit 2).
+  if (status == RoadPlanStatus::kStopWithoutTime || status == RoadPlanStatus::kStopTooClose) {
+    throw InputError(why);
+  }
+  if (status != RoadPlanStatus::kOk) throw OptionError(why);
   return plan;
 }
 

@@ -128,7 +128,8 @@ enum class RoadPlanStatus {
 RoadPlanStatus BuildRoadPlan(const Road& road, const RoadPlanOptions& options, RoadPlan* plan,
                              std::string* why = nullptr);
 
-// The same, throwing OptionError with that message instead of returning a status.
+// The same, throwing with that message instead of returning a status: InputError for the road's
+// own stops (kStopWithoutTime, kStopTooClose), OptionError otherwise.
 RoadPlan MakeRoadPlan(const Road& road, const RoadPlanOptions& options);
 
 // True if a road point is a stop (stop time > 0, or a speed limit that is not positive).

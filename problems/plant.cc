@@ -80,36 +80,7 @@ std::string Format(double value, int digits = 6) {
   return buffer;
 }
 
-// D(v) = ∫_0^v u/a(u) du for a deceleration table a(u) > 0 (R3), tabulated finely, with its
-// inverse. D is the distance needed to brake from v to standstill.
-class BrakingDistance {
- public:
-  BrakingDistance(const std::vector<double>& speed, const std::vector<double>& limit) {
-    distance_.push_back(0.0);
-    for (int i = 0; i < kPoints; ++i) {
-      const double middle = (i + 0.5) * kStep;
-      distance_.push_back(distance_.back() +
-                          kStep * middle / models::InterpolateTable(speed, limit, middle));
-    }
-  }
-  double operator()(double v) const {
-    const double x = std::clamp(v, 0.0, kPoints * kStep) / kStep;
-    const int i = std::min(static_cast<int>(x), kPoints - 1);
-    return distance_[i] + (x - i) * (distance_[i + 1] - distance_[i]);
-  }
-  double Inverse(double d) const {
-    if (!(d > 0.0)) return 0.0;
-    if (d >= distance_.back()) return kPoints * kStep;
-    const auto hi = std::upper_bound(distance_.begin(), distance_.end(), d);
-    const int i = static_cast<int>(hi - distance_.begin()) - 1;
-    return (i + (d - distance_[i]) / (distance_[i + 1] - distance_[i])) * kStep;
-  }
-
- private:
-  static constexpr double kStep = 0.01;  // [m/s]
-  static constexpr int kPoints = 7000;   // up to 70 m/s
-  std::vector<double> distance_;
-};
+using models::BrakingDistance;  // (R3)'s D(v), models/launch.h
 
 // The road as the plant reads it: slopes and set speeds per segment, the keys of the braking
 // and coasting curves per point, and the stops.
