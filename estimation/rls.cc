@@ -136,10 +136,11 @@ bool RlsOptions::IsValid(std::string* why) const {
   return true;
 }
 
-MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
+MheResult RunRls(const MeasurementLog& data, const models::TruckParams& truck,
                  const RlsOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
   const std::size_t window = static_cast<std::size_t>(options.window);
   if (log.rows() < window + 1) {
     throw InputError(log.source(), 0, 0,
@@ -156,6 +157,7 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
   const auto& v = log.Column("v");
   const auto& tau = log.Column("tau");
   const auto& theta = log.Column("theta");
+  const auto& rolling = log.Column(kRollingFractionColumn);
 
   // The truck of the regressors: with the mass estimated, per unit mass (m = 1; the coefficients
   // carry m/M), else the truck itself. Differences of resistances cancel the gravity term.
@@ -181,8 +183,8 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
   const double mass = layout.normalized ? -1.0 : models::EquivalentMass(truck);
   const double sign = layout.normalized ? -1.0 : 1.0;
 
-  // The per-transition left side and regressors.
-  auto row = [&](std::size_t j, double* y, double* phi) {
+  // The per-transition left side and regressors of a rolling truck.
+  auto row_unscaled = [&](std::size_t j, double* y, double* phi) {
     if (layout.normalized) {
       *y = models::ResistanceForce(gravity, v[j], theta[j]);
       phi[layout.mass] =
@@ -206,6 +208,12 @@ MheResult RunRls(const MeasurementLog& log, const models::TruckParams& truck,
                                          2.0 -
                                      Resistance(unit, 0, 1, 0, v[j], theta[j]));
     }
+  };  // The per-transition left side and regressors, both times the transition's rolling fraction
+  // φ_j (2.4s: M (v_{j+1} − v_j)/Δt = φ_j (τ_j/r − R_j)), so a standing transition adds nothing.
+  auto row = [&](std::size_t j, double* y, double* phi) {
+    row_unscaled(j, y, phi);
+    *y *= rolling[j];
+    for (int i = 0; i < nb; ++i) phi[i] *= rolling[j];
   };
 
   // Prior: β̄ = T(ρ̄), P = J_T diag(1/q_A) J_Tᵀ (q_A in window units: physical variance
