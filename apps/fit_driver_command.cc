@@ -41,9 +41,10 @@ void Run(const FitDriverArguments& a) {
   const double from = a.from.value_or(-std::numeric_limits<double>::infinity());
   const double to = a.to.value_or(std::numeric_limits<double>::infinity());
   if (from > t.back() || to < t.front()) {
-    throw OptionError("--from/--to: " + FormatNumber(from) + " to " + FormatNumber(to) +
-                      " s holds no sample of " + a.data + ", which runs from " +
-                      FormatNumber(t.front()) + " to " + FormatNumber(t.back()) + " s");
+    throw InputError(a.data, 0, 0,
+                     "the fit range --from/--to " + FormatNumber(from) + " to " + FormatNumber(to) +
+                         " s holds no sample of the log, which runs from " +
+                         FormatNumber(t.front()) + " to " + FormatNumber(t.back()) + " s");
   }
   const DriverFitData data = PrepareDriverFit(log, a.pmax, a.margin, from, to);
   DriverFitOptions options;

@@ -388,12 +388,13 @@ TEST(AbuseUsage, FitDriverRangeOutsideTheLogIsRefused) {
   CliResult r = RunCli(fit + " --from 100 --to 50");
   EXPECT_EQ(r.code, 2) << r.err;
   ExpectOneErrorLine(r, "--from 100 s must be before --to 50 s");
+  // A range beside the log (bad data for this log, as FitDriverCli's --from 500 --to 600): exit 1.
   r = RunCli(fit + " --from 1e9");
-  EXPECT_EQ(r.code, 2) << r.err;
-  ExpectOneErrorLine(r, "holds no sample of");
+  EXPECT_EQ(r.code, 1) << r.err;
+  ExpectOneErrorLine(r, "holds no sample of the log");
   r = RunCli(fit + " --to -5");
-  EXPECT_EQ(r.code, 2) << r.err;
-  ExpectOneErrorLine(r, "holds no sample of");
+  EXPECT_EQ(r.code, 1) << r.err;
+  ExpectOneErrorLine(r, "holds no sample of the log");
   // A range inside the log fits that range.
   r = RunCli(fit + " --from 50 --summary " + Q(folder / "f.json"));
   ASSERT_EQ(r.code, 0) << r.err;
