@@ -256,8 +256,8 @@ TEST(AbuseWrongAnswers, ConstructWithAnAbsurdMassFails) {
   const fs::path folder = Scratch("absurd_mass");
   Write(folder / "t.json", "{\"m\": 1e-9}");
   // (--kind poor holds the truck at its steady state, whatever its mass: a consistent log.)
-  for (const std::string& kind : {"rich", "driver1", "driver2"}) {
-    const CliResult r = RunCli("construct --kind " + kind + " --duration 60 --truck " +
+  for (const char* kind : {"rich", "driver1", "driver2"}) {
+    const CliResult r = RunCli("construct --kind " + std::string(kind) + " --duration 60 --truck " +
                                Q(folder / "t.json") + " --out " + Q(folder / "o.csv"));
     EXPECT_EQ(r.code, 1) << kind << "\n" << r.err;
     ExpectOneErrorLine(r, "nothing was written");
@@ -341,7 +341,7 @@ TEST(AbuseWrongAnswers, AnEstimateTheDataCannotSupportSaysSo) {
 TEST(AbuseUsage, SeedsOutsideTheirRangeAreRefused) {
   const fs::path folder = Scratch("seeds");
   WriteTrace(folder / "t.vmod");
-  for (const std::string& seed : {"-1", "99999999999999999999", "1.5", "0x10"}) {
+  for (const char* seed : {"-1", "99999999999999999999", "1.5", "0x10"}) {
     for (const std::string& command :
          {"construct --duration 1 --out " + Q(folder / "o.csv"),
           "simulate --out " + Q(folder / "o.csv"),
