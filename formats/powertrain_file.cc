@@ -408,9 +408,10 @@ void ReadAxle(const Node& axle, models::PowertrainParams& out) {
 }
 
 void ReadShift(const Node& shift, const models::EngineParams& engine, ShiftStrategy& out) {
-  shift.AllowOnly({"polygon", "min_time_between_shifts", "traction_interruption", "torque_reserve",
-                   "skip_gears", "early_upshift", "start_acceleration", "start_torque_reserve",
-                   "launch_speed_rpm"});
+  shift.AllowOnly({"polygon", "min_time_between_shifts", "downshift_after_upshift_delay",
+                   "upshift_after_downshift_delay", "upshift_min_acceleration",
+                   "traction_interruption", "torque_reserve", "skip_gears", "early_upshift",
+                   "start_acceleration", "start_torque_reserve", "launch_speed_rpm"});
   const Node polygon = shift.RequireObject(
       "polygon", "the shift polygons: {\"torque\": [...], \"down_rpm\": [...], \"up_rpm\": [...]}");
   polygon.AllowOnly({"torque", "down_rpm", "up_rpm"});
@@ -442,6 +443,25 @@ void ReadShift(const Node& shift, const models::EngineParams& engine, ShiftStrat
   if (shift.Has("min_time_between_shifts")) {
     out.min_time_between_shifts =
         shift.Child("min_time_between_shifts").NonNegative("the minimum time between shifts in s");
+  }
+  // VECTO 3.x's AMT delays and upshift acceleration (docs/formats.md listed them; the reader
+  // refused them before issue 25).
+  if (shift.Has("downshift_after_upshift_delay")) {
+    out.downshift_after_upshift_delay = shift.Child("downshift_after_upshift_delay")
+                                            .NonNegative(
+                                                "no polygon downshift this soon after an "
+                                                "upshift, in s");
+  }
+  if (shift.Has("upshift_after_downshift_delay")) {
+    out.upshift_after_downshift_delay = shift.Child("upshift_after_downshift_delay")
+                                            .NonNegative(
+                                                "no polygon upshift this soon after a "
+                                                "downshift, in s");
+  }
+  if (shift.Has("upshift_min_acceleration")) {
+    out.upshift_min_acceleration =
+        shift.Child("upshift_min_acceleration")
+            .NonNegative("the acceleration an upshift must leave while accelerating, in m/s^2");
   }
   if (shift.Has("traction_interruption")) {
     out.traction_interruption = shift.Child("traction_interruption")

@@ -6,10 +6,14 @@
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <numbers>
 #include <string>
+#include <vector>
 
 #include "estimation/information_check.h"
 #include "formats/atomic_file.h"
@@ -142,6 +146,72 @@ TEST(PowertrainFile, AHugeFullLoadCurveIsALocatedError) {
   const std::size_t column = at - (text.rfind('\n', open) + 1) + 1;
   EXPECT_TRUE(testing::ThrowsInputError([&] { ParsePlantTruck(text, "big.json"); }, "big.json", 7,
                                         column, "at most 1000 are read"));
+}
+
+// --- docs/formats.md and the reader agree on the shift keys. -----------------------------------
+
+// Every `shift.KEY` of the powertrain table in docs/formats.md, read from the document itself, is
+// accepted by the reader and reaches the shift rules the plant and closed loop #3 share (three
+// documented keys were refused before issue 25). A key added to the document without a value here
+// fails the test, so the two stay in step.
+TEST(PowertrainFile, EveryShiftKeyTheDocumentListsIsRead) {
+  const std::string doc = ReadWholeFile(std::string(LONGHAUL_SOURCE_DIR) + "/docs/formats.md");
+  std::vector<std::string> keys;
+  for (std::size_t at = doc.find("`shift."); at != std::string::npos;
+       at = doc.find("`shift.", at + 1)) {
+    const std::size_t end = doc.find('`', at + 1);
+    const std::string key = doc.substr(at + 7, end - at - 7);
+    if (key != "polygon" && std::find(keys.begin(), keys.end(), key) == keys.end()) {
+      keys.push_back(key);
+    }
+  }
+  ASSERT_GE(keys.size(), 11u) << "the table of docs/formats.md was not found";
+  // A valid value, not the default, for each key.
+  const std::map<std::string, std::string> values = {{"min_time_between_shifts", "3"},
+                                                     {"downshift_after_upshift_delay", "7"},
+                                                     {"upshift_after_downshift_delay", "8"},
+                                                     {"upshift_min_acceleration", "0.25"},
+                                                     {"traction_interruption", "0.5"},
+                                                     {"torque_reserve", "0.3"},
+                                                     {"skip_gears", "false"},
+                                                     {"early_upshift", "false"},
+                                                     {"start_acceleration", "0.7"},
+                                                     {"start_torque_reserve", "0.1"},
+                                                     {"launch_speed_rpm", "800"}};
+  for (const std::string& key : keys) {
+    ASSERT_TRUE(values.count(key))
+        << "docs/formats.md lists shift." << key << ": give it a value in this test";
+    const std::string text =
+        testing::ReplaceOnce(testing::kSmallPlantTruck, "\"shift\": {",
+                             "\"shift\": {\"" + key + "\": " + values.at(key) + ", ");
+    PlantTruck truck;
+    ASSERT_NO_THROW(truck = ParsePlantTruck(text, "shift.json")) << key;
+    const ShiftStrategy& s = truck.powertrain.shift;
+    const models::ShiftRules rules = ShiftRulesOf(s);
+    if (key == "downshift_after_upshift_delay") {
+      EXPECT_EQ(rules.downshift_after_upshift_delay, 7.0);
+    } else if (key == "upshift_after_downshift_delay") {
+      EXPECT_EQ(rules.upshift_after_downshift_delay, 8.0);
+    } else if (key == "upshift_min_acceleration") {
+      EXPECT_EQ(rules.upshift_min_acceleration, 0.25);
+    } else if (key == "min_time_between_shifts") {
+      EXPECT_EQ(rules.min_time_between_shifts, 3.0);
+    } else if (key == "traction_interruption") {
+      EXPECT_EQ(rules.traction_interruption, 0.5);
+    } else if (key == "torque_reserve") {
+      EXPECT_EQ(rules.torque_reserve, 0.3);
+    } else if (key == "skip_gears") {
+      EXPECT_FALSE(rules.skip_gears);
+    } else if (key == "early_upshift") {
+      EXPECT_FALSE(rules.early_upshift);
+    } else if (key == "start_acceleration") {
+      EXPECT_EQ(s.start_acceleration, 0.7);
+    } else if (key == "start_torque_reserve") {
+      EXPECT_EQ(s.start_torque_reserve, 0.1);
+    } else if (key == "launch_speed_rpm") {
+      EXPECT_NEAR(rules.launch_speed, 800.0 * std::numbers::pi / 30.0, 1e-12);
+    }
+  }
 }
 
 // --- The data's information against the prior's. --------------------------------------------
