@@ -256,8 +256,8 @@ TEST(AbuseWrongAnswers, ConstructWithAnAbsurdMassFails) {
   const fs::path folder = Scratch("absurd_mass");
   Write(folder / "t.json", "{\"m\": 1e-9}");
   // (--kind poor holds the truck at its steady state, whatever its mass: a consistent log.)
-  for (const std::string& kind : {"rich", "driver1", "driver2"}) {
-    const CliResult r = RunCli("construct --kind " + kind + " --duration 60 --truck " +
+  for (const char* kind : {"rich", "driver1", "driver2"}) {
+    const CliResult r = RunCli("construct --kind " + std::string(kind) + " --duration 60 --truck " +
                                Q(folder / "t.json") + " --out " + Q(folder / "o.csv"));
     EXPECT_EQ(r.code, 1) << kind << "\n" << r.err;
     ExpectOneErrorLine(r, "nothing was written");
@@ -341,7 +341,7 @@ TEST(AbuseWrongAnswers, AnEstimateTheDataCannotSupportSaysSo) {
 TEST(AbuseUsage, SeedsOutsideTheirRangeAreRefused) {
   const fs::path folder = Scratch("seeds");
   WriteTrace(folder / "t.vmod");
-  for (const std::string& seed : {"-1", "99999999999999999999", "1.5", "0x10"}) {
+  for (const char* seed : {"-1", "99999999999999999999", "1.5", "0x10"}) {
     for (const std::string& command :
          {"construct --duration 1 --out " + Q(folder / "o.csv"),
           "simulate --out " + Q(folder / "o.csv"),
@@ -388,12 +388,13 @@ TEST(AbuseUsage, FitDriverRangeOutsideTheLogIsRefused) {
   CliResult r = RunCli(fit + " --from 100 --to 50");
   EXPECT_EQ(r.code, 2) << r.err;
   ExpectOneErrorLine(r, "--from 100 s must be before --to 50 s");
+  // A range beside the log (bad data for this log, as FitDriverCli's --from 500 --to 600): exit 1.
   r = RunCli(fit + " --from 1e9");
-  EXPECT_EQ(r.code, 2) << r.err;
-  ExpectOneErrorLine(r, "holds no sample of");
+  EXPECT_EQ(r.code, 1) << r.err;
+  ExpectOneErrorLine(r, "holds no sample of the log");
   r = RunCli(fit + " --to -5");
-  EXPECT_EQ(r.code, 2) << r.err;
-  ExpectOneErrorLine(r, "holds no sample of");
+  EXPECT_EQ(r.code, 1) << r.err;
+  ExpectOneErrorLine(r, "holds no sample of the log");
   // A range inside the log fits that range.
   r = RunCli(fit + " --from 50 --summary " + Q(folder / "f.json"));
   ASSERT_EQ(r.code, 0) << r.err;
