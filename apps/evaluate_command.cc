@@ -419,7 +419,55 @@ struct VectoLogArguments {
   bool noise = false;
   std::uint64_t seed = 1;
   double power_noise = 2000.0;
+  std::optional<double> dt;  // the log's uniform step [s]
+  std::string truck;         // r_wheel for tau
 };
+
+void RunVectoLog(const VectoLogArguments& a) {
+  CheckOutput(a.out, "--out");
+  if (!(a.power_noise >= 0.0) || !std::isfinite(a.power_noise)) {
+    throw OptionError("--power-noise must be finite and not negative");
+  }
+  if (a.dt && !(*a.dt >= 0.01 && *a.dt <= 10.0)) {
+    throw OptionError("--dt " + FormatNumber(*a.dt) + " s must be between 0.01 and 10 s");
+  }
+  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  const double r = truck.params.r_wheel;
+  const VectoTrace trace = ReadVectoTrace(a.trace);
+  // VECTO 3.x's variable steps are resampled (--dt, default 1 s); a uniform 2.x trace keeps its
+  // own steps unless --dt asks for the resampling.
+  const bool resample = !trace.step.empty() || a.dt.has_value();
+  MeasurementLog log;
+  std::string how;
+  if (resample) {
+    const double dt = a.dt.value_or(1.0);
+    log = ResampleVectoTrace(trace, dt, r);
+    how = "resampled to a uniform " + FormatNumber(dt) +
+          " s step (formats/vecto_trace.h, ResampleVectoTrace): t [s] from the first step's "
+          "start, s [m] the position at t, v [m/s] and p [W] the means over [t - dt/2, t + dt/2], "
+          "tau [Nm] = r_wheel * their wheel energy / distance";
+  } else {
+    log = VectoTraceToLog(trace);
+    AddVectoTorque(r, &log);
+    how =
+        "VECTO's own uniform steps: t [s] (time less the first row's, the step's middle), s [m] "
+        "(dist, at the step's end), v [m/s] (v_act), p [W] (Pwheel), tau [Nm] = p r_wheel / v";
+  }
+  std::string noise = "no noise";
+  if (a.noise) {
+    const LogSampling sampling = log.sampling();
+    log = AddMeasurementNoise(log, NoiseDeviations{}, a.power_noise, a.seed);
+    log.set_sampling(sampling);
+    noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a.power_noise) + " W on p, seed " +
+            std::to_string(a.seed);
+  }
+  WriteLog(a.out, log,
+           {"longhaul vecto-log --trace " + a.trace + "; " + noise,
+            "VECTO's trace, " + how +
+                " (0 at rest), gear (Gear), vref [m/s] (v_targ), theta [rad] "
+                "(atan(grad/100)); r_wheel = " +
+                FormatNumber(r) + " m"});
+}
 
 }  // namespace
 
@@ -471,7 +519,8 @@ void AddVectoLogCommand(CLI::App& app) {
   auto a = std::make_shared<VectoLogArguments>();
   CLI::App* command = app.add_subcommand(
       "vecto-log",
-      "VECTO's modal trace (.vmod) as a measurement log: t, s, v, p, gear, vref, theta.");
+      "VECTO's modal trace (.vmod, 2.x uniform or 3.x variable steps) as a measurement log on a\n"
+      "uniform step: t, s, v, tau, p, gear, vref, theta, with its sampling line.");
   command->add_option("--trace", a->trace, "VECTO .vmod file")
       ->required()
       ->check(CLI::ExistingFile);
@@ -481,24 +530,15 @@ void AddVectoLogCommand(CLI::App& app) {
   command->add_option("--seed", a->seed, "seed of the noise")->capture_default_str();
   command->add_option("--power-noise", a->power_noise, "σ of the noise on p [W]")
       ->capture_default_str();
-  command->callback([a] {
-    CheckOutput(a->out, "--out");
-    if (!(a->power_noise >= 0.0) || !std::isfinite(a->power_noise)) {
-      throw OptionError("--power-noise must be finite and not negative");
-    }
-    const VectoTrace trace = ReadVectoTrace(a->trace);
-    MeasurementLog log = VectoTraceToLog(trace);
-    std::string noise = "no noise";
-    if (a->noise) {
-      log = AddMeasurementNoise(log, NoiseDeviations{}, a->power_noise, a->seed);
-      noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a->power_noise) +
-              " W on p, seed " + std::to_string(a->seed);
-    }
-    WriteLog(a->out, log,
-             {"longhaul vecto-log --trace " + a->trace + "; " + noise,
-              "VECTO's trace: t [s] (time less the first row's), s [m] (dist), v [m/s] (v_act), "
-              "p [W] (Pwheel), gear (Gear), vref [m/s] (v_targ), theta [rad] (atan(grad/100))"});
-  });
+  command->add_option("--dt", a->dt,
+                      "the log's uniform step [s] (default 1 s for VECTO 3.x's variable steps, "
+                      "which are resampled; a uniform 2.x trace keeps its own step unless given)");
+  command
+      ->add_option("--truck", a->truck,
+                   "truck JSON whose r_wheel (VECTO's r_dyn) gives tau = p r_wheel / v "
+                   "(default: the Table 6.1 truck)")
+      ->check(CLI::ExistingFile);
+  command->callback([a] { RunVectoLog(*a); });
 }
 
 }  // namespace longhaul::apps

@@ -142,10 +142,53 @@ void BM_PredictDriver3(benchmark::State& state) {
   state.counters["shifts"] = static_cast<double>(trace.shifts);
 }
 
+// The same closed loop #3 on the same plan but with a stop of 30 s in the middle of the horizon
+// (the default road's point at 11.5 km made a stop; StopRule::kThrough): braking to rest, the
+// stand, the launch through the gears and the time-domain segments around it. The bound:
+// at most 1.2x BM_PredictDriver3 at 3 km.
+void BM_PredictDriver3Stop(benchmark::State& state) {
+  const int horizon = static_cast<int>(state.range(0));
+  longhaul::Road road = longhaul::DefaultRoad();
+  const double s0 = horizon <= 3000 ? 10000.0 : 0.0;
+  const double stop_at = s0 + 0.5 * horizon;
+  const auto point = static_cast<std::size_t>(
+      std::lower_bound(road.s.begin(), road.s.end(), stop_at) - road.s.begin());
+  road.vlim[point] = 0.0;
+  road.stop[point] = 30.0;
+  longhaul::prediction::RoadPlanOptions options{s0, static_cast<double>(horizon), 1.0};
+  options.stops = longhaul::prediction::StopRule::kThrough;
+  const RoadPlan plan = longhaul::prediction::MakeRoadPlan(road, options);
+  const longhaul::Powertrain powertrain = longhaul::DefaultPowertrain();
+  longhaul::prediction::Driver3Loop loop;
+  loop.truck = ClosedLoop{}.truck;
+  loop.has_powertrain = true;
+  loop.powertrain = powertrain.params;
+  loop.shift = longhaul::ShiftRulesOf(powertrain.shift);
+  InitialState start;
+  start.v = plan.vlim.front() - 3.0;
+  start.I = longhaul::prediction::Driver3IntegratorFromPower(loop.driver, 6e4, 3.0);
+  longhaul::prediction::Driver3Integrator integrator;
+  longhaul::prediction::Driver3Trace trace;
+  Prediction out;
+  for (auto _ : state) {
+    integrator.Predict(plan, loop, start, &out, &trace);
+    benchmark::DoNotOptimize(out.v.data());
+    benchmark::ClobberMemory();
+  }
+  if (!out.summary.ok() || out.rows() != plan.s.size() || integrator.stops().size() != 1) {
+    state.SkipWithError("the closed loop #3 prediction through the stop failed");
+    return;
+  }
+  state.counters["rows"] = static_cast<double>(out.rows());
+  state.counters["shifts"] = static_cast<double>(trace.shifts);
+  state.counters["time_steps"] = static_cast<double>(integrator.time_steps());
+}
+
 BENCHMARK(BM_PredictThesis)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PredictFast)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PredictFastSteps)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PredictDriver3)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PredictDriver3Stop)->Arg(3000)->Arg(65000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

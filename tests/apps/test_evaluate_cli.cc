@@ -326,5 +326,96 @@ TEST(FitPredictorCli, BadInputGetsOneErrorLineAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Issue 22's bad input: a stop without a time, a stop inside the first metre of a horizon, a
+// variable-step trace whose dt column disagrees with its times, a trace without Pwheel or dist:
+// one error line, exit 1, nothing written.
+TEST(StopsCli, BadStopsAndTracesGetOneErrorLineAndWriteNothing) {
+  const fs::path folder = Scratch("stops_bad");
+  const fs::path out = folder / "p.csv";
+  // A CSV road with a limit of 0 at 1000 m and no stop column: a stop without a time.
+  Write(folder / "no_time.csv", "s,vlim,alt\n0,20,0\n1000,0,0\n1100,20,0\n5000,20,0\n");
+  const auto predict = [&](const std::string& road, const std::string& s0) {
+    return RunCli("predict --road " + Q(folder / road) + " --truck " + Q(kTruck) + " --s0 " + s0 +
+                  " --v0 20 --p0 60000 --horizon 2000 --driver 3 --out " + Q(out));
+  };
+  CliResult r = predict("no_time.csv", "0");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "is not positive at a point that is not a stop");
+  Write(folder / "stop.csv", "s,vlim,alt,stop\n0,20,0,0\n1000,0,0,30\n1100,20,0,0\n5000,20,0,0\n");
+  r = predict("stop.csv", "999.5");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "is inside the first metre of the horizon from s0 = 999.5 m");
+  EXPECT_FALSE(fs::exists(out));
+  // A start at the stop itself is a start at rest there; after it, the horizon goes on.
+  r = RunCli("predict --road " + Q(folder / "stop.csv") + " --truck " + Q(kTruck) +
+             " --s0 1000 --v0 0 --p0 0 --horizon 2000 --driver 3 --out " + Q(out));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(testing::ReadTable(out).rows(), 2001u);
+  fs::remove(out);
+
+  // VECTO 3.x traces.
+  const std::string header = "time [s],dt [s],dist [m],v_act [km/h],v_targ,Gear [-],Pwheel [kW]\n";
+  Write(folder / "good.vmod", header +
+                                  "0.25,0.5,0,0,0,0,0\n1,1,1,3.6,45,4,20\n1.75,0.5,2,"
+                                  "7.2,45,4,30\n");
+  Write(folder / "bad_dt.vmod", header +
+                                    "0.25,0.5,0,0,0,0,0\n1,1,1,3.6,45,4,20\n1.75,0.9,2,"
+                                    "7.2,45,4,30\n");
+  Write(folder / "no_power.vmod",
+        "time [s],dt [s],dist [m],v_act [km/h],Gear [-]\n0.25,0.5,0,0,0\n");
+  Write(folder / "no_dist.vmod",
+        "time [s],dt [s],v_act [km/h],Gear [-],Pwheel [kW]\n0.25,0.5,0,0,0\n");
+  const auto convert = [&](const std::string& trace) {
+    return RunCli("vecto-log --trace " + Q(folder / trace) + " --truck " + Q(kTruck) + " --out " +
+                  Q(out));
+  };
+  r = convert("bad_dt.vmod");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "bad_dt.vmod:4:1: time 1.75 s with dt 0.9 s starts its step at");
+  r = convert("no_power.vmod");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "column 'Pwheel [kW]' is missing");
+  r = convert("no_dist.vmod");
+  EXPECT_EQ(r.code, 1);
+  testing::ExpectOneErrorLine(r, "column 'dist [m]' is missing");
+  EXPECT_FALSE(fs::exists(out));
+  r = convert("good.vmod");
+  ASSERT_EQ(r.code, 0) << r.err;
+}
+
+// vecto-log's resampling of a variable-step trace: rows every --dt from the first step's start,
+// positions exact at every instant (the VECTO steps' ends, linear between: a constant mean speed
+// per step), v and p the means over each row's centred step, tau = p r_wheel / v.
+TEST(StopsCli, VectoLogResamplesVariableStepsExactly) {
+  const fs::path folder = Scratch("resample");
+  // Steps [0, 0.5], [0.5, 1.5], [1.5, 2] s at 0, 1 and 2 m/s (0, 1, 2 m travelled), powers 0, 20
+  // and 30 kW.
+  Write(folder / "t.vmod",
+        "time [s],dt [s],dist [m],v_act [km/h],v_targ,Gear [-],Pwheel [kW]\n"
+        "0.25,0.5,0,0,0,0,0\n1,1,1,3.6,45,4,20\n1.75,0.5,2,7.2,45,5,30\n");
+  const CliResult r = RunCli("vecto-log --trace " + Q(folder / "t.vmod") + " --truck " + Q(kTruck) +
+                             " --dt 0.5 --out " + Q(folder / "log.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const testing::Table log = testing::ReadTable(folder / "log.csv");
+  ASSERT_EQ(log.rows(), 5u);  // t = 0, 0.5, 1, 1.5, 2
+  // The positions of the piecewise-constant speeds: s(t) = 0, 0, 0.5, 1, 2 m. Exact to the
+  // rounding of one interpolation (a few ulp of 2 m).
+  const double expected_s[] = {0.0, 0.0, 0.5, 1.0, 2.0};
+  // v over [t − 0.25, t + 0.25] ∩ [0, 2]: 0, 0.5, 1, 1.5, 2 m/s; p likewise: 0, 10, 20, 25, 30 kW.
+  const double expected_v[] = {0.0, 0.5, 1.0, 1.5, 2.0};
+  const double expected_p[] = {0.0, 10000.0, 20000.0, 25000.0, 30000.0};
+  constexpr double kUlps = 1e-12;  // relative: a handful of roundings of numbers of order 1
+  for (std::size_t j = 0; j < 5; ++j) {
+    EXPECT_NEAR(log.Column("t")[j], 0.5 * j, kUlps) << j;
+    EXPECT_NEAR(log.Column("s")[j], expected_s[j], kUlps) << j;
+    EXPECT_NEAR(log.Column("v")[j], expected_v[j], kUlps) << j;
+    EXPECT_NEAR(log.Column("p")[j], expected_p[j], 1e-12 * 30000.0) << j;
+    const double tau = expected_v[j] > 0 ? expected_p[j] * 0.4882675 / expected_v[j] : 0.0;
+    EXPECT_NEAR(log.Column("tau")[j], tau, 1e-9 * 1e4) << j;
+  }
+  EXPECT_NE(ReadWholeFile(folder / "log.csv").find("# sampling: v=step_mean, s=instant"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace longhaul

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "formats/powertrain_file.h"
+#include "models/launch.h"
 #include "prediction/drive_evaluation.h"
 #include "prediction/driver3_integrator.h"
 #include "prediction/thesis_integrator.h"
@@ -325,6 +326,173 @@ TEST(DriveEvaluation, PredictFromDriveStartsFromTheLogsStateAndGear) {
     ASSERT_NEAR(again.v[i], out.v[i], 1e-9 * out.v[i]) << "row " << i;
   }
   EXPECT_EQ(again_trace.shifts, trace.shifts);
+}
+
+// Stops (issue 22): a flat road at 60 km/h with stops of 20 s at 1500 m and 25 s at 2600 m, one
+// 4 km horizon through both (StopRule::kThrough).
+struct StopScenario {
+  Road road = testing::MakeRoad({{0, 60 / 3.6, 0},
+                                 {1500, 0, 0},
+                                 {1510, 60 / 3.6, 0},
+                                 {2600, 0, 0},
+                                 {2610, 60 / 3.6, 0},
+                                 {6000, 60 / 3.6, 0}},
+                                {0, 20, 0, 25, 0, 0});
+  RoadPlan Through(double s0, double horizon) const {
+    RoadPlanOptions options{s0, horizon, 1.0};
+    options.stops = StopRule::kThrough;
+    return MakeRoadPlan(road, options);
+  }
+};
+
+// The plan goes on past both stops, lists them with their times, and drives the stop's stretch
+// at the next limit; the thesis's rule still cuts at the first.
+TEST(Stops, ThePlanOfClosedLoop3GoesPastStops) {
+  const StopScenario x;
+  const RoadPlan through = x.Through(0.0, 4000.0);
+  EXPECT_EQ(through.cut, HorizonCut::kNone);
+  ASSERT_EQ(through.stops.size(), 2u);
+  EXPECT_EQ(through.stops[0].s, 1500.0);
+  EXPECT_EQ(through.stops[0].time, 20.0);
+  EXPECT_EQ(through.stops[1].time, 25.0);
+  EXPECT_EQ(through.vlim[1505], 60 / 3.6);
+  const RoadPlan cut = MakeRoadPlan(x.road, {0.0, 4000.0, 1.0});
+  EXPECT_EQ(cut.cut, HorizonCut::kStop);
+  EXPECT_TRUE(cut.stops.empty());
+  // Refused: a stop inside the first metre, a stop without a time (a road built in memory).
+  RoadPlan plan;
+  RoadPlanOptions close{1499.5, 1000.0, 1.0};
+  close.stops = StopRule::kThrough;
+  EXPECT_EQ(BuildRoadPlan(x.road, close, &plan), RoadPlanStatus::kStopTooClose);
+  Road untimed = x.road;
+  untimed.stop[1] = 0.0;
+  RoadPlanOptions options{0.0, 4000.0, 1.0};
+  options.stops = StopRule::kThrough;
+  std::string why;
+  EXPECT_EQ(BuildRoadPlan(untimed, options, &plan, &why), RoadPlanStatus::kStopWithoutTime);
+  EXPECT_NE(why.find("has no stop time"), std::string::npos) << why;
+}
+
+// Through two stops: at rest exactly at each stop's position, standing exactly the stop's time,
+// launching in the starting gear (L1) with the clutch slipping, and on to the horizon's end.
+TEST(Stops, BrakesToRestAtTheStopWaitsAndLaunches) {
+  const StopScenario x;
+  const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan = x.Through(0.0, 4000.0);
+  Driver3Integrator integrator;
+  Driver3Trace trace;
+  Prediction out;
+  const double v0 = 60 / 3.6;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {v0, 0.0, 0.0}, &out, &trace).ok())
+      << out.summary.message;
+  ASSERT_EQ(out.rows(), 4001u);
+  ASSERT_EQ(integrator.stops().size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Driver3Stop& stop = integrator.stops()[k];
+    const std::size_t row = static_cast<std::size_t>(stop.position);
+    EXPECT_EQ(stop.position, plan.stops[k].s);
+    EXPECT_EQ(out.v[row], 0.0);
+    EXPECT_EQ(out.t[row], stop.arrival);
+    EXPECT_TRUE(stop.launched);
+    // The stand is an event: exactly the stop's time (one addition of doubles of order 100 s).
+    EXPECT_NEAR(stop.departure - stop.arrival, plan.stops[k].time, 1e-12 * stop.departure);
+    EXPECT_GT(out.t[row + 1], stop.departure);
+    // The approach: no row before the stop at rest, speeds falling over its last 100 m.
+    for (std::size_t i = row - 100; i < row; ++i) {
+      EXPECT_GT(out.v[i], 0.0) << i;
+      EXPECT_LE(out.v[i + 1], out.v[i] + 1e-12) << i;
+    }
+    // The launch: the starting gear of (L1) on the flat.
+    const int start = models::StartingGear(loop.truck, loop.powertrain, loop.shift, 0.0);
+    EXPECT_EQ(trace.gear[row + 1], start) << "row " << row + 1;
+  }
+  // Times increase along the rows, and by at least the stops' times in all.
+  for (std::size_t i = 0; i + 1 < out.rows(); ++i) ASSERT_GT(out.t[i + 1], out.t[i]) << i;
+  // Back to the limit before the end.
+  EXPECT_NEAR(out.v.back(), v0, 0.5);
+  EXPECT_GT(integrator.time_steps(), 0u);
+}
+
+// The time-domain segments converge as the time step h → 0: the arrival and departure times and
+// the speeds after the launch with h = 0.05 s (the default) against h = 0.0005 s (the reference).
+// Forward Euler is first order: the arrival time's error is O(h) per second of the segment
+// (~15 s of braking and launching), so a few tenths of a second at most for h = 0.05 s; and a
+// different bound would mean the segment is not converging.
+TEST(Stops, TheTimeSegmentsConvergeWithTheTimeStep) {
+  const StopScenario x;
+  const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan = x.Through(0.0, 2400.0);
+  const auto run = [&](double h, Prediction* out) {
+    Driver3Options options;
+    options.time_step = h;
+    Driver3Integrator integrator(options);
+    EXPECT_TRUE(integrator.Predict(plan, loop, {60 / 3.6, 0.0, 0.0}, out).ok());
+    return integrator.stops().front();
+  };
+  Prediction coarse, fine;
+  const Driver3Stop a = run(0.05, &coarse), b = run(0.0005, &fine);
+  EXPECT_NEAR(a.arrival, b.arrival, 0.5);
+  EXPECT_NEAR(a.departure, b.departure, 0.5);
+  double worst = 0.0;
+  for (std::size_t i = 1500; i < 1700; ++i)
+    worst = std::max(worst, std::abs(coarse.v[i] - fine.v[i]));
+  EXPECT_LT(worst, 0.3);  // m/s, the launch's 200 m
+}
+
+// A start at a stop stands its whole time first; the MC of #3 refused below the floor elsewhere.
+TEST(Stops, AStartAtAStopStandsThereFirst) {
+  const StopScenario x;
+  const Driver3Loop loop = VectoLoop();
+  const RoadPlan plan = x.Through(1500.0, 1000.0);
+  Driver3Integrator integrator;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, loop, {0.0, 0.0, 0.0}, &out).ok()) << out.summary.message;
+  ASSERT_EQ(integrator.stops().size(), 1u);
+  EXPECT_EQ(integrator.stops()[0].arrival, 0.0);
+  EXPECT_EQ(integrator.stops()[0].departure, 20.0);
+  EXPECT_EQ(out.v[0], 0.0);
+  EXPECT_GT(out.t[1], 20.0);
+}
+
+// Closed loop #3 scores a horizon with a stop (skipped 0) and reports the stop's times against
+// the log's stand.
+TEST(DriveEvaluation, ClosedLoop3ScoresAHorizonWithAStop) {
+  const StopScenario x;
+  Predictor predictor;
+  predictor.driver = 3;
+  predictor.loop3 = VectoLoop();
+  // The log: the prediction itself, sampled at 0.5 s, its stand included.
+  const RoadPlan plan = x.Through(0.0, 2400.0);
+  Driver3Integrator integrator;
+  Prediction out;
+  ASSERT_TRUE(integrator.Predict(plan, predictor.loop3, {60 / 3.6, 0.0, 0.0}, &out).ok());
+  MeasurementLog log;
+  std::vector<double> t, s, v, p;
+  for (std::size_t i = 0; i < out.rows(); ++i) {
+    t.push_back(out.t[i]);
+    s.push_back(out.s[i]);
+    v.push_back(out.v[i]);
+    p.push_back(out.p[i]);
+    if (i == 1500) {  // the stand: rows at the stop until the departure
+      for (double tk = out.t[i] + 0.5; tk < integrator.stops()[0].departure; tk += 0.5) {
+        t.push_back(tk), s.push_back(out.s[i]), v.push_back(0.0), p.push_back(0.0);
+      }
+    }
+  }
+  log.AddColumn("t", t);
+  log.AddColumn("s", s);
+  log.AddColumn("v", v);
+  log.AddColumn("p", p);
+  const Evaluation e =
+      EvaluatePredictor(x.road, predictor, MeasuredDrive::FromLog(log), {0.0}, 2400.0);
+  EXPECT_EQ(e.skipped_stop, 0);
+  EXPECT_EQ(e.overall.starts, 1);
+  EXPECT_EQ(e.at_stops.stops, 1);
+  // On itself: the speeds agree (to the log's linear reading between rows, exact at them) and
+  // the stop's times to the refinement between the log's samples (≤ one 0.5 s sample).
+  EXPECT_LT(e.overall.v_rmse, 1e-9);
+  EXPECT_LT(e.at_stops.stop_time_rmse, 0.5);
+  EXPECT_LT(e.at_stops.launch_time_rmse, 0.5);
 }
 
 // A stop inside the horizon skips the start and counts it.
