@@ -197,12 +197,14 @@ MeasurementLog ResampleVectoTrace(const VectoTrace& trace, double dt, double r_w
     }
   }
   // Nodes at the step boundaries: the first step's start, then each step's end.
-  PiecewiseLinear s, energy;
+  PiecewiseLinear s, energy, travelled;  // travelled: ∫ v_act dt (VECTO's speed)
   const double t0 = trace.time[0] - 0.5 * step[0];
   s.t.push_back(0.0);
   s.y.push_back(trace.distance[0] - trace.speed[0] * step[0]);
   energy.t.push_back(0.0);
   energy.y.push_back(0.0);
+  travelled.t.push_back(0.0);
+  travelled.y.push_back(0.0);
   for (std::size_t k = 0; k < n; ++k) {
     const double end = trace.time[k] + 0.5 * step[k] - t0;
     if (!(end > s.t.back() + kMinimumStep)) {
@@ -218,8 +220,11 @@ MeasurementLog ResampleVectoTrace(const VectoTrace& trace, double dt, double r_w
     }
     s.t.push_back(end);
     s.y.push_back(std::max(trace.distance[k], s.y.back()));
+    const double length = end - s.t[s.t.size() - 2];
     energy.t.push_back(end);
-    energy.y.push_back(energy.y.back() + trace.wheel_power[k] * (end - s.t[s.t.size() - 2]));
+    energy.y.push_back(energy.y.back() + trace.wheel_power[k] * length);
+    travelled.t.push_back(end);
+    travelled.y.push_back(travelled.y.back() + trace.speed[k] * length);
   }
   const double last = s.t.back();
   std::vector<double> t, position, v, p, tau, gear, vref, theta;
@@ -228,7 +233,7 @@ MeasurementLog ResampleVectoTrace(const VectoTrace& trace, double dt, double r_w
     const double tj = static_cast<double>(j) * dt;
     if (tj > last + 1e-9 * last) break;
     const double a = std::max(0.0, tj - 0.5 * dt), b = std::min(last, tj + 0.5 * dt);
-    const double ds = s.At(b, &hint_b) - s.At(a, &hint_a);
+    const double ds = travelled.At(b, &hint_b) - travelled.At(a, &hint_a);
     const double de = energy.At(b, &hint_eb) - energy.At(a, &hint_ea);
     t.push_back(tj);
     position.push_back(s.At(tj, &hint_s));

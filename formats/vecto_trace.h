@@ -38,7 +38,7 @@ VectoTrace ReadVectoTrace(const std::filesystem::path& path);
 // The same from a file's text; `source` names it in errors. Every field the trace uses is a
 // finite number or VECTO's "-" (read as 0); otherwise an InputError at its line and column.
 // A variable-step trace (a `dt [s]` column) is checked too, each at its line and column: every
-// step > 0, each time the middle of its step (time_k − time_{k−1} = (dt_{k−1} + dt_k)/2 within
+// step ≥ 0 (VECTO prints a step below 5e-5 s as 0; it is merged into the previous one), each time the middle of its step (time_k − time_{k−1} = (dt_{k−1} + dt_k)/2 within
 // kVectoStepTolerance: the dt column agrees with the times), and the distance not decreasing.
 // `v_targ` is read with or without its unit (VECTO 3.0.1 writes none).
 VectoTrace ParseVectoTrace(std::string_view text, const std::string& source);
@@ -57,9 +57,11 @@ MeasurementLog VectoTraceToLog(const VectoTrace& trace);
 // (each step's P its mean), both linear within a step (a constant mean speed and power). Row j is
 // t_j = j·dt from the first step's start, while t_j ≤ the last step's end:
 //   s_j = s(t_j)                                      (the position at the instant t_j)
-//   v_j = (s(b) − s(a))/(b − a),  p_j = (E(b) − E(a))/(b − a)   over [a, b] = [t_j − dt/2,
-//         t_j + dt/2] ∩ the trace (the means over the row's centred step)
-//   tau_j = r_wheel (E(b) − E(a))/(s(b) − s(a)) = p_j r_wheel / v_j, the mean wheel force over
+//   v_j = (D(b) − D(a))/(b − a),  p_j = (E(b) − E(a))/(b − a)   over [a, b] = [t_j − dt/2,
+//         t_j + dt/2] ∩ the trace (the means over the row's centred step of VECTO's v_act, D(t) =
+//         ∫ v_act dt, and of its Pwheel); VECTO's dist and its v_act·dt disagree at a few steps
+//         (9.5 m against 3.6 m at 543.9 s of the RegionalDelivery run): s keeps dist, v keeps v_act
+//   tau_j = r_wheel (E(b) − E(a))/(D(b) − D(a)) = p_j r_wheel / v_j, the mean wheel force over
 //         the distance, and 0 where v_j < 1 mm/s (at rest VECTO's Pwheel is 0)
 //   gear, vref (v_targ), theta (atan(grad/100)): the values of the VECTO step holding t_j.
 // So s is monotone and exact at every instant (the distance of the last row is VECTO's at that

@@ -465,10 +465,14 @@ Driver3Run::Next Driver3Run::TimeSegment() {
     in_.theta = row_ < n_ ? plan_.theta[row_] : plan_.theta.empty() ? 0.0 : plan_.theta[n_ - 1];
     models::Driver3Output<double> now{};
     bool changed = false;
-    Decide(t_, v_, integral_, &now, &changed);
+    const bool evaluated = Decide(t_, v_, integral_, &now, &changed) && !changed;
     SetDiscreteInputs(t_, h, v_);
-    drive = models::EvaluateDriver3(truck_, powertrain_, d_, in_, v_, integral_);
-    ++evaluations_;
+    if (evaluated && in_.interrupted == 0.0) {
+      drive = now;  // the decision's evaluation had the same inputs
+    } else {
+      drive = models::EvaluateDriver3(truck_, powertrain_, d_, in_, v_, integral_);
+      ++evaluations_;
+    }
     ++time_steps_;
     if (first) {  // the gear of step i_, and row 0's power at the start of a prediction
       first = false;

@@ -21,7 +21,7 @@
 // loop #3"). dv/ds and dt/ds divide by v, which is 0 at a stop, so around a stop the integrator
 // works in time: from the grid point where the next stop lies within the next step, or where a
 // step would end below v_switch = max(speed floor, ds / T_switch) with a stop ahead, it steps
-// (D7) by forward Euler with the time step h (0.05 s), the decisions as above; the grid rows it
+// (D7) by forward Euler with the time step h (0.1 s, the decision period), the decisions as above; the grid rows it
 // crosses are interpolated linearly between the two time steps that bracket them (p = F_wheel v,
 // τ = F_wheel r). It reaches the stop by (B2): on passing the stop's position (the crossing
 // interpolated) or, slower than 0.3 m/s within 3 m before it, in the time of a constant
@@ -111,7 +111,7 @@ struct Driver3Options {
   double decision_period = 0.1;
   // Stops and launches (see above): the time step h [s] of the time-domain segments, 1e-3–0.5,
   // and T_switch [s], 0.01–10: near a stop a grid step slower than this goes to time.
-  double time_step = 0.05;
+  double time_step = 0.1;
   double switch_step_time = 0.5;
 };
 

@@ -414,9 +414,9 @@ TEST(Stops, BrakesToRestAtTheStopWaitsAndLaunches) {
 }
 
 // The time-domain segments converge as the time step h → 0: the arrival and departure times and
-// the speeds after the launch with h = 0.05 s (the default) against h = 0.0005 s (the reference).
+// the speeds after the launch with h = 0.1 s (the default) against h = 0.001 s (the reference).
 // Forward Euler is first order: the arrival time's error is O(h) per second of the segment
-// (~15 s of braking and launching), so a few tenths of a second at most for h = 0.05 s; and a
+// (~15 s of braking and launching), so a few tenths of a second at most for h = 0.1 s; and a
 // different bound would mean the segment is not converging.
 TEST(Stops, TheTimeSegmentsConvergeWithTheTimeStep) {
   const StopScenario x;
@@ -430,7 +430,7 @@ TEST(Stops, TheTimeSegmentsConvergeWithTheTimeStep) {
     return integrator.stops().front();
   };
   Prediction coarse, fine;
-  const Driver3Stop a = run(0.05, &coarse), b = run(0.0005, &fine);
+  const Driver3Stop a = run(0.1, &coarse), b = run(0.001, &fine);
   EXPECT_NEAR(a.arrival, b.arrival, 0.5);
   EXPECT_NEAR(a.departure, b.departure, 0.5);
   double worst = 0.0;
