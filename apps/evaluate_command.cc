@@ -14,8 +14,10 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/plot.h"
 #include "apps/prediction_options.h"
+#include "apps/size_limits.h"
 #include "formats/atomic_file.h"
 #include "formats/driver_file.h"
 #include "formats/errors.h"
@@ -54,16 +56,9 @@ struct DriveArguments {
   std::vector<std::string> fit_keys;  // fit-predictor --fit
 };
 
-// A folder that does not exist is refused before any computation.
-void CheckOutput(const std::string& path, const char* option) {
-  if (path.empty()) return;
-  const fs::path p(path);
-  const fs::path folder = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  if (!fs::is_directory(folder)) {
-    throw InputError(path, 0, 0,
-                     std::string("cannot write ") + option + ": folder '" + folder.string() +
-                         "' does not exist");
-  }
+// The files a drive command reads (none may be one of its outputs).
+std::vector<std::string> DriveInputs(const DriveArguments& a) {
+  return {a.data, a.road, a.truck, a.reference, a.driver.driver_file};
 }
 
 void AddDriveOptions(CLI::App* command, DriveArguments* a) {
@@ -155,6 +150,7 @@ DriveSetup SetUpDrive(const DriveArguments& a, const std::string& command, doubl
   std::string why;
   if (!p.loop.IsValid(&why)) throw OptionError(why);
   if (file.driver == 3 && !p.loop3.IsValid(&why)) throw OptionError(why);
+  CheckStarts(log_to - log_from, a.every);
   setup.starts = prediction::StartPositions(setup.drive, from, to, a.every, a.horizon);
   if (setup.starts.empty()) {
     throw OptionError("no start: the log from " + FormatNumber(log_from) + " to " +
@@ -251,24 +247,10 @@ void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
             "prediction [J], gear shifts predicted"});
 }
 
-// --traces DIR: a folder that exists, or whose parent does (it is made after the computation).
-void CheckTraceFolder(const DriveArguments& a) {
+// --plot needs --traces and gnuplot (checked before any computation).
+void CheckTraceOptions(const DriveArguments& a) {
   if (a.plot && a.traces.empty()) throw OptionError("--plot draws into --traces DIR: give it");
-  if (a.traces.empty()) return;
-  const fs::path folder(a.traces);
-  if (fs::exists(folder) && !fs::is_directory(folder)) {
-    throw InputError(a.traces, 0, 0, "cannot write --traces: it is a file, not a folder");
-  }
-  const fs::path parent = folder.has_parent_path() ? folder.parent_path() : fs::path(".");
-  if (!fs::exists(folder) && !fs::is_directory(parent)) {
-    throw InputError(a.traces, 0, 0,
-                     "cannot write --traces: folder '" + parent.string() + "' does not exist");
-  }
-  if (a.plot && std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    throw std::runtime_error(
-        "--plot needs gnuplot, which is not installed (the Debian package gnuplot-nox, or run "
-        "scripts/install-deps)");
-  }
+  if (a.plot) RequireGnuplot();
 }
 
 // The file of the start at s0 in the traces folder (a name of digits only: no user text).
@@ -276,9 +258,7 @@ std::string TraceName(double s0) {
   return "start_" + FormatNumber(std::round(s0 * 1000.0) / 1000.0) + ".csv";
 }
 
-void WriteTraces(const DriveArguments& a, const std::vector<prediction::StartTrace>& traces) {
-  const fs::path folder(a.traces);
-  fs::create_directories(folder);
+void WriteTraces(const fs::path& folder, const std::vector<prediction::StartTrace>& traces) {
   for (const prediction::StartTrace& x : traces) {
     MeasurementLog table;
     table.AddColumn("s", x.s);
@@ -304,7 +284,7 @@ void WriteTraces(const DriveArguments& a, const std::vector<prediction::StartTra
 }
 
 // Figures of the worst, median and best starts by their speed RMSE, in the demo's style.
-void PlotStarts(const DriveArguments& a, const prediction::Evaluation& e,
+void PlotStarts(const DriveArguments& a, const fs::path& folder, const prediction::Evaluation& e,
                 const std::vector<prediction::StartTrace>& traces) {
   if (!a.plot || traces.empty()) return;
   std::vector<std::size_t> order(traces.size());
@@ -346,14 +326,17 @@ void PlotStarts(const DriveArguments& a, const prediction::Evaluation& e,
          {SeriesAlongRoad(csv, "gear_log", "drive (log)", "steps lw 3", log),
           SeriesAlongRoad(csv, "gear", "prediction (0: shift)", "steps lw 1", c)}},
     };
-    RenderFigure(figure, fs::path(a.traces) / (std::string("fig_") + tag + ".png"));
+    RenderFigure(figure, folder / (std::string("fig_") + tag + ".png"));
   }
 }
 
 void RunEvaluate(const DriveArguments& a) {
-  CheckOutput(a.summary, "--summary");
-  CheckOutput(a.out, "--out");
-  CheckTraceFolder(a);
+  CheckOutputs({{"--summary", a.summary}, {"--out", a.out}}, DriveInputs(a));
+  CheckTraceOptions(a);
+  // --traces DIR: written into a staging folder, moved into DIR only when everything succeeded
+  // (InputError now if DIR is a file or its parent folder is missing).
+  std::optional<StagedFolder> staged;
+  if (!a.traces.empty()) staged.emplace(a.traces);
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
   std::vector<prediction::StartTrace> traces;
   const prediction::Evaluation e = prediction::EvaluatePredictor(
@@ -369,14 +352,15 @@ void RunEvaluate(const DriveArguments& a) {
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
   }
   WriteStarts(a.out, e);
-  if (!a.traces.empty()) {
-    WriteTraces(a, traces);
-    PlotStarts(a, e, traces);
+  if (staged) {
+    WriteTraces(staged->path(), traces);
+    PlotStarts(a, staged->path(), e, traces);
+    staged->Commit();
   }
 }
 
 void RunFit(const DriveArguments& a) {
-  CheckOutput(a.summary, "--summary");
+  CheckOutputs({{"--summary", a.summary}}, DriveInputs(a));
   if (a.max_evaluations < 1 || a.max_evaluations > 100000) {
     throw OptionError("--max-evaluations must be between 1 and 100000");
   }
@@ -424,9 +408,12 @@ struct VectoLogArguments {
 };
 
 void RunVectoLog(const VectoLogArguments& a) {
-  CheckOutput(a.out, "--out");
-  if (!(a.power_noise >= 0.0) || !std::isfinite(a.power_noise)) {
-    throw OptionError("--power-noise must be finite and not negative");
+  std::vector<std::string> inputs = {a.trace};
+  if (!a.truck.empty()) inputs.push_back(a.truck);
+  CheckOutputs({{"--out", a.out}}, inputs);
+  if (!(a.power_noise >= 0.0 && a.power_noise <= 1e7)) {  // 10 MW: 30 times a truck's power
+    throw OptionError("--power-noise " + FormatNumber(a.power_noise) +
+                      " W must be from 0 to 1e7 W");
   }
   if (a.dt && !(*a.dt >= 0.01 && *a.dt <= 10.0)) {
     throw OptionError("--dt " + FormatNumber(*a.dt) + " s must be between 0.01 and 10 s");
@@ -461,6 +448,7 @@ void RunVectoLog(const VectoLogArguments& a) {
     noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a.power_noise) + " W on p, seed " +
             std::to_string(a.seed);
   }
+  RequireFiniteLog(log, "the noisy log overflowed (is --power-noise a power in W?)");
   WriteLog(a.out, log,
            {"longhaul vecto-log --trace " + a.trace + "; " + noise,
             "VECTO's trace, " + how +

@@ -49,10 +49,11 @@ bool BatchOptions::IsValid(std::string* why) const {
   return solver_options.IsValid(why);
 }
 
-MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
+MheResult RunBatch(const MeasurementLog& data, const models::TruckParams& truck,
                    const BatchOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw OptionError(why);
+  const MeasurementLog log = ModelSamples(data);  // the model's sampling and φ_k (issue 21)
   if (log.rows() < 2) {
     throw InputError(log.source(), 0, 0,
                      "the log has " + std::to_string(log.rows()) + " samples; batch needs 2");
@@ -66,8 +67,10 @@ MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
   const auto begin = std::chrono::steady_clock::now();
   MheWindow window(truck, options.estimated, horizon, log.dt(), options.sigma);
   window.SetMeasurements(log, 0);
+  // In the window's units (m / kMassUnit) until the sample is converted below.
   window.SetArrival(
-      ArrivalCost::OnParameters(ResolvedInitial(resolve, truck), ResolvedArrivalWeights(resolve)));
+      ArrivalCost::OnParameters(ToWindowUnits(options.estimated, ResolvedInitial(resolve, truck)),
+                                ResolvedArrivalWeights(resolve)));
   SqpOptions sqp = options.solver_options.sqp;
   SqpSolver solver(horizon, np, sqp);
   MheVariables z = window.InitialGuess();
@@ -94,8 +97,9 @@ MheResult RunBatch(const MeasurementLog& log, const models::TruckParams& truck,
   } else {
     result.failed_steps = 1;
     result.first_failure = summary.BriefReport() + ": " + summary.message;
-    sample.estimate = ResolvedInitial(resolve, truck);
+    sample.estimate = ToWindowUnits(options.estimated, ResolvedInitial(resolve, truck));
   }
+  SampleToPhysicalUnits(options.estimated, &sample);
   result.total_time_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
   // One sample per row k ≥ 1, all the same estimate; each with the solve's time per sample

@@ -15,6 +15,19 @@
 //   (5.2)  dv/ds = (p / v − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
 //              / ((m + J_wheel / r_wheel²) v)
 //
+// Standstill (issue 21): (2.4) describes a rolling truck. A truck that stands is held by its
+// brakes, which supply whatever force keeps it standing (up to their capacity, which a log does
+// not tell), so neither the rolling resistance nor any other force moves it. Over a time step of
+// which the truck rolls the fraction φ ∈ [0, 1] (0: it stands throughout, 1: it rolls
+// throughout), the speed changes by φ times the rolling truck's change:
+//   (2.4s) ṡ = v,  v̇ = φ·(τ / r_wheel − C_roll m g cos θ − ½ C_d ρ_a A_f (v − W)² − m g sin θ)
+//                       / (m + J_wheel / r_wheel²)
+// φ is a property of the data (problems/model_sampling.h derives it from the measured speeds
+// with kStandstillSpeed, or reads it from the log), never of the estimated state: it is not
+// differentiated, the model stays smooth in every variable that is, and its Jacobians are φ times
+// those of (2.4). A step that stands (φ = 0) has v̇ = 0 whatever ρ: it carries no information on
+// the resistances, in any estimator.
+//
 // Units: SI. s [m], v [m/s], τ [Nm], p [W], θ [rad] (positive uphill), W [m/s].
 // Every function is templated on the scalar so that the same code serves double, ceres::Jet
 // (autodiff) and any other scalar with the usual arithmetic and cos/sin/sqrt overloads.
@@ -64,6 +77,11 @@ inline constexpr double kTable61DragCoeff = 0.53;  // C_d [-]
 template <typename T>
 using TruckState = Eigen::Matrix<T, 2, 1>;
 
+// The speed at or below which a measured truck stands [m/s]: 0.36 km/h, below any rolling speed
+// a drive log holds outside a stop (VECTO writes exactly 0 at its stops and ≥ 0.5 m/s in the
+// first second of a launch), and well above a speed sensor's resolution at rest.
+inline constexpr double kStandstillSpeed = 0.1;
+
 // m + J_wheel / r_wheel²: the mass with the wheel's rotating inertia lumped in [kg].
 template <typename T>
 T EquivalentMass(const BasicTruckParams<T>& p) {
@@ -112,12 +130,25 @@ TruckState<T> TruckDynamics(const BasicTruckParams<T>& p, const TruckState<T>& x
   return xdot;
 }
 
+// (2.4s): ẋ = (v, φ·v̇) over a step of which the truck rolls the fraction `rolling` = φ.
+template <typename T>
+TruckState<T> TruckDynamicsRolling(const BasicTruckParams<T>& p, const TruckState<T>& x,
+                                   const T& tau, const T& theta, double rolling) {
+  TruckState<T> xdot;
+  xdot(0) = x(1);
+  xdot(1) = T(rolling) * TruckAcceleration(p, x(1), tau, theta);
+  return xdot;
+}
+
 // v̇ of (2.4) with its partial derivatives, for solvers that need the Jacobian of the model at
 // the cost of one evaluation (the MHE's linearization, issue 14). With F_v = m g (C_roll cos θ +
 // sin θ) + ½ CdAf ρ_a (v − W)² and M = m + J_wheel / r_wheel²:
 //   ∂v̇/∂v = −CdAf ρ_a (v − W) / M          ∂v̇/∂τ = 1 / (r_wheel M)
 //   ∂v̇/∂θ = m g (C_roll sin θ − cos θ) / M ∂v̇/∂C_roll = −m g cos θ / M
 //   ∂v̇/∂CdAf = −½ ρ_a (v − W)² / M         ∂v̇/∂W = CdAf ρ_a (v − W) / M
+//   ∂v̇/∂m = −(g (C_roll cos θ + sin θ) + v̇) / M   (m enters M and the gravity and rolling
+//           terms: ∂/∂m of N/M with N = τ/r − m g (C_roll cos θ + sin θ) − ½ CdAf ρ_a (v − W)²
+//           is (−g (C_roll cos θ + sin θ) M − N) / M², and N / M = v̇; issue 21)
 // The value is TruckAccelerationOnSlope's at SlopeSinCos(θ) (models/slope_trig.h: within one ulp
 // of the library's cos and sin, so the value is TruckAcceleration's to the rounding of the force
 // balance). The value and derivatives are checked against automatic differentiation of
@@ -131,6 +162,7 @@ struct TruckAccelerationPartials {
   T d_C_roll;  // [m/s²]
   T d_CdAf;    // [1/(m s²)]
   T d_W;       // [1/s]
+  T d_m;       // [m/(kg s²)]
 };
 
 template <typename T>
@@ -151,6 +183,7 @@ TruckAccelerationPartials<T> TruckAccelerationWithPartials(const BasicTruckParam
   out.d_C_roll = -p.m * p.g * cos_theta * inverse_mass;
   out.d_CdAf = T(-0.5) * p.rho_a * relative_air_speed * relative_air_speed * inverse_mass;
   out.d_W = air;
+  out.d_m = -(p.g * (p.C_roll * cos_theta + sin_theta) + out.value) * inverse_mass;
   return out;
 }
 
