@@ -247,24 +247,10 @@ void WriteStarts(const std::string& path, const prediction::Evaluation& e) {
             "prediction [J], gear shifts predicted"});
 }
 
-// --traces DIR: a folder that exists, or whose parent does (it is made after the computation).
-void CheckTraceFolder(const DriveArguments& a) {
+// --plot needs --traces and gnuplot (checked before any computation).
+void CheckTraceOptions(const DriveArguments& a) {
   if (a.plot && a.traces.empty()) throw OptionError("--plot draws into --traces DIR: give it");
-  if (a.traces.empty()) return;
-  const fs::path folder(a.traces);
-  if (fs::exists(folder) && !fs::is_directory(folder)) {
-    throw InputError(a.traces, 0, 0, "cannot write --traces: it is a file, not a folder");
-  }
-  const fs::path parent = folder.has_parent_path() ? folder.parent_path() : fs::path(".");
-  if (!fs::exists(folder) && !fs::is_directory(parent)) {
-    throw InputError(a.traces, 0, 0,
-                     "cannot write --traces: folder '" + parent.string() + "' does not exist");
-  }
-  if (a.plot && std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    throw std::runtime_error(
-        "--plot needs gnuplot, which is not installed (the Debian package gnuplot-nox, or run "
-        "scripts/install-deps)");
-  }
+  if (a.plot) RequireGnuplot();
 }
 
 // The file of the start at s0 in the traces folder (a name of digits only: no user text).
@@ -272,9 +258,7 @@ std::string TraceName(double s0) {
   return "start_" + FormatNumber(std::round(s0 * 1000.0) / 1000.0) + ".csv";
 }
 
-void WriteTraces(const DriveArguments& a, const std::vector<prediction::StartTrace>& traces) {
-  const fs::path folder(a.traces);
-  fs::create_directories(folder);
+void WriteTraces(const fs::path& folder, const std::vector<prediction::StartTrace>& traces) {
   for (const prediction::StartTrace& x : traces) {
     MeasurementLog table;
     table.AddColumn("s", x.s);
@@ -300,7 +284,7 @@ void WriteTraces(const DriveArguments& a, const std::vector<prediction::StartTra
 }
 
 // Figures of the worst, median and best starts by their speed RMSE, in the demo's style.
-void PlotStarts(const DriveArguments& a, const prediction::Evaluation& e,
+void PlotStarts(const DriveArguments& a, const fs::path& folder, const prediction::Evaluation& e,
                 const std::vector<prediction::StartTrace>& traces) {
   if (!a.plot || traces.empty()) return;
   std::vector<std::size_t> order(traces.size());
@@ -342,13 +326,17 @@ void PlotStarts(const DriveArguments& a, const prediction::Evaluation& e,
          {SeriesAlongRoad(csv, "gear_log", "drive (log)", "steps lw 3", log),
           SeriesAlongRoad(csv, "gear", "prediction (0: shift)", "steps lw 1", c)}},
     };
-    RenderFigure(figure, fs::path(a.traces) / (std::string("fig_") + tag + ".png"));
+    RenderFigure(figure, folder / (std::string("fig_") + tag + ".png"));
   }
 }
 
 void RunEvaluate(const DriveArguments& a) {
   CheckOutputs({{"--summary", a.summary}, {"--out", a.out}}, DriveInputs(a));
-  CheckTraceFolder(a);
+  CheckTraceOptions(a);
+  // --traces DIR: written into a staging folder, moved into DIR only when everything succeeded
+  // (InputError now if DIR is a file or its parent folder is missing).
+  std::optional<StagedFolder> staged;
+  if (!a.traces.empty()) staged.emplace(a.traces);
   const DriveSetup setup = SetUpDrive(a, "evaluate", 1.0);
   std::vector<prediction::StartTrace> traces;
   const prediction::Evaluation e = prediction::EvaluatePredictor(
@@ -364,9 +352,10 @@ void RunEvaluate(const DriveArguments& a) {
     WriteFileAtomically(a.summary, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
   }
   WriteStarts(a.out, e);
-  if (!a.traces.empty()) {
-    WriteTraces(a, traces);
-    PlotStarts(a, e, traces);
+  if (staged) {
+    WriteTraces(staged->path(), traces);
+    PlotStarts(a, staged->path(), e, traces);
+    staged->Commit();
   }
 }
 
@@ -414,7 +403,59 @@ struct VectoLogArguments {
   bool noise = false;
   std::uint64_t seed = 1;
   double power_noise = 2000.0;
+  std::optional<double> dt;  // the log's uniform step [s]
+  std::string truck;         // r_wheel for tau
 };
+
+void RunVectoLog(const VectoLogArguments& a) {
+  std::vector<std::string> inputs = {a.trace};
+  if (!a.truck.empty()) inputs.push_back(a.truck);
+  CheckOutputs({{"--out", a.out}}, inputs);
+  if (!(a.power_noise >= 0.0 && a.power_noise <= 1e7)) {  // 10 MW: 30 times a truck's power
+    throw OptionError("--power-noise " + FormatNumber(a.power_noise) +
+                      " W must be from 0 to 1e7 W");
+  }
+  if (a.dt && !(*a.dt >= 0.01 && *a.dt <= 10.0)) {
+    throw OptionError("--dt " + FormatNumber(*a.dt) + " s must be between 0.01 and 10 s");
+  }
+  const TruckFile truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
+  const double r = truck.params.r_wheel;
+  const VectoTrace trace = ReadVectoTrace(a.trace);
+  // VECTO 3.x's variable steps are resampled (--dt, default 1 s); a uniform 2.x trace keeps its
+  // own steps unless --dt asks for the resampling.
+  const bool resample = !trace.step.empty() || a.dt.has_value();
+  MeasurementLog log;
+  std::string how;
+  if (resample) {
+    const double dt = a.dt.value_or(1.0);
+    log = ResampleVectoTrace(trace, dt, r);
+    how = "resampled to a uniform " + FormatNumber(dt) +
+          " s step (formats/vecto_trace.h, ResampleVectoTrace): t [s] from the first step's "
+          "start, s [m] the position at t, v [m/s] and p [W] the means over [t - dt/2, t + dt/2], "
+          "tau [Nm] = r_wheel * their wheel energy / distance";
+  } else {
+    log = VectoTraceToLog(trace);
+    AddVectoTorque(r, &log);
+    how =
+        "VECTO's own uniform steps: t [s] (time less the first row's, the step's middle), s [m] "
+        "(dist, at the step's end), v [m/s] (v_act), p [W] (Pwheel), tau [Nm] = p r_wheel / v";
+  }
+  std::string noise = "no noise";
+  if (a.noise) {
+    const LogSampling sampling = log.sampling();
+    log = AddMeasurementNoise(log, NoiseDeviations{}, a.power_noise, a.seed);
+    log.set_sampling(sampling);
+    noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a.power_noise) + " W on p, seed " +
+            std::to_string(a.seed);
+  }
+  RequireFiniteLog(log, "the noisy log overflowed (is --power-noise a power in W?)");
+  WriteLog(a.out, log,
+           {"longhaul vecto-log --trace " + a.trace + "; " + noise,
+            "VECTO's trace, " + how +
+                " (0 at rest), gear (Gear), vref [m/s] (v_targ), theta [rad] "
+                "(atan(grad/100)); r_wheel = " +
+                FormatNumber(r) + " m"});
+}
 
 }  // namespace
 
@@ -466,7 +507,8 @@ void AddVectoLogCommand(CLI::App& app) {
   auto a = std::make_shared<VectoLogArguments>();
   CLI::App* command = app.add_subcommand(
       "vecto-log",
-      "VECTO's modal trace (.vmod) as a measurement log: t, s, v, p, gear, vref, theta.");
+      "VECTO's modal trace (.vmod, 2.x uniform or 3.x variable steps) as a measurement log on a\n"
+      "uniform step: t, s, v, tau, p, gear, vref, theta, with its sampling line.");
   command->add_option("--trace", a->trace, "VECTO .vmod file")
       ->required()
       ->check(CLI::ExistingFile);
@@ -476,26 +518,15 @@ void AddVectoLogCommand(CLI::App& app) {
   command->add_option("--seed", a->seed, "seed of the noise")->capture_default_str();
   command->add_option("--power-noise", a->power_noise, "σ of the noise on p [W]")
       ->capture_default_str();
-  command->callback([a] {
-    CheckOutputs({{"--out", a->out}}, {a->trace});
-    if (!(a->power_noise >= 0.0 && a->power_noise <= 1e7)) {  // 10 MW: 30 times a truck's power
-      throw OptionError("--power-noise " + FormatNumber(a->power_noise) +
-                        " W must be from 0 to 1e7 W");
-    }
-    const VectoTrace trace = ReadVectoTrace(a->trace);
-    MeasurementLog log = VectoTraceToLog(trace);
-    std::string noise = "no noise";
-    if (a->noise) {
-      log = AddMeasurementNoise(log, NoiseDeviations{}, a->power_noise, a->seed);
-      noise = "Table 6.3 noise on s, v, theta and " + FormatNumber(a->power_noise) +
-              " W on p, seed " + std::to_string(a->seed);
-    }
-    RequireFiniteLog(log, "the noisy log overflowed (is --power-noise a power in W?)");
-    WriteLog(a->out, log,
-             {"longhaul vecto-log --trace " + a->trace + "; " + noise,
-              "VECTO's trace: t [s] (time less the first row's), s [m] (dist), v [m/s] (v_act), "
-              "p [W] (Pwheel), gear (Gear), vref [m/s] (v_targ), theta [rad] (atan(grad/100))"});
-  });
+  command->add_option("--dt", a->dt,
+                      "the log's uniform step [s] (default 1 s for VECTO 3.x's variable steps, "
+                      "which are resampled; a uniform 2.x trace keeps its own step unless given)");
+  command
+      ->add_option("--truck", a->truck,
+                   "truck JSON whose r_wheel (VECTO's r_dyn) gives tau = p r_wheel / v "
+                   "(default: the Table 6.1 truck)")
+      ->check(CLI::ExistingFile);
+  command->callback([a] { RunVectoLog(*a); });
 }
 
 }  // namespace longhaul::apps
