@@ -108,7 +108,7 @@ class ResidualJacobians : public ::testing::Test {
 };
 
 TEST_F(ResidualJacobians, DefectMatchesCentralDifferences) {
-  const auto cost = internal::MakeDefectResidual(&context_, 3);
+  const auto cost = internal::MakeDefectResidual(&context_, 3, static_cast<int>(estimated_.size()));
   const StackedCost stacked{cost.get()};
   ASSERT_EQ(stacked.size(), 2 + 2 + 3 + 2);
   Eigen::VectorXd x(9);
