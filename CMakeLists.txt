@@ -14,6 +14,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(LONGHAUL_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LONGHAUL_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
 option(LONGHAUL_FUZZ "Build the libFuzzer targets under fuzz/ (clang; `make fuzz`)" OFF)
+option(LONGHAUL_PYTHON
+  "Build the longhaul Python module (python/, pybind11) and its tests when Python 3 and pybind11 are found (off in the sanitizer and fuzz builds: an extension under ASan needs libasan preloaded into python)"
+  ON)
 
 # A missing dependency stops the configure step with the Debian package that provides it.
 # scripts/install-deps installs all of them.
@@ -60,12 +63,37 @@ if(LONGHAUL_MARCH)
   add_compile_options(-march=${LONGHAUL_MARCH})
 endif()
 
+# The Python module: Debian's /usr/bin/python3, whose packages python3-pybind11, python3-numpy,
+# python3-pandas, python3-pytest and python3-matplotlib scripts/install-deps installs (a python3
+# found first on the PATH, e.g. a pyenv shim, lacks them). -DPython3_EXECUTABLE=... picks another.
+set(LONGHAUL_WITH_PYTHON OFF)
+if(LONGHAUL_PYTHON AND "${CMAKE_CXX_FLAGS}" MATCHES "-fsanitize")
+  message(STATUS "longhaul: the Python module is not built under -fsanitize (it would need libasan preloaded into python)")
+elseif(LONGHAUL_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python of the longhaul module")
+  endif()
+  find_package(Python3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    message(STATUS "longhaul: the Python module is built for ${Python3_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+    set(LONGHAUL_WITH_PYTHON ON)
+  else()
+    message(WARNING "longhaul: Python 3 with its headers (python3-dev) or pybind11 (pybind11-dev, python3-pybind11) not found: the Python module is not built (scripts/install-deps installs them)")
+  endif()
+endif()
+
 add_subdirectory(models)
 add_subdirectory(formats)
 add_subdirectory(problems)
 add_subdirectory(estimation)
 add_subdirectory(prediction)
 add_subdirectory(apps)
+if(LONGHAUL_WITH_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(LONGHAUL_BUILD_TESTS)
   find_package(GTest QUIET)

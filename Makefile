@@ -41,7 +41,10 @@ clean:
 # build dir; any report stops the test that made it; .ci/run runs it after `make test`.
 # SANITIZE_EXCLUDE (a ctest -E pattern) leaves out the end-to-end demo test, the slowest (45 s of
 # the suite's ~90 s in Release, 14 min under the sanitizers on a loaded machine; everything it runs
-# is tested piece by piece), to keep CI within its time; `make test` runs it. -g1 (line tables:
+# is tested piece by piece), to keep CI within its time; `make test` runs it. The Python module and
+# its pytest suite are not built there (-DLONGHAUL_PYTHON=OFF; CMake also turns it off for any
+# -fsanitize build): an extension under ASan needs libasan preloaded into the python interpreter,
+# and the module's code is the library's, which the GoogleTest suite covers under the sanitizers. -g1 (line tables:
 # the reports keep file and line) compiles the heaviest translation units in half the time of -g.
 SANITIZE_DIR ?= build-sanitize
 SANITIZE_EXCLUDE ?= ^Cli\.DemoWritesTheReportAndItsFigures$$
@@ -51,7 +54,7 @@ $(SANITIZE_DIR)/build.ninja: | deps
 	cmake -S . -B $(SANITIZE_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS="$(SANITIZE_FLAGS)" \
 	  -DCMAKE_EXE_LINKER_FLAGS="$(SANITIZE_FLAGS)" -DCMAKE_SHARED_LINKER_FLAGS="$(SANITIZE_FLAGS)" \
-	  -DLONGHAUL_BUILD_BENCHMARKS=OFF
+	  -DLONGHAUL_BUILD_BENCHMARKS=OFF -DLONGHAUL_PYTHON=OFF
 
 test-sanitize: deps $(SANITIZE_DIR)/build.ninja
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
@@ -85,7 +88,7 @@ $(FUZZ_DIR)/build.ninja: | deps
 	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g -DNDEBUG" -DCMAKE_CXX_FLAGS="$(FUZZ_FLAGS)" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
-	  -DLONGHAUL_FUZZ=ON -DLONGHAUL_BUILD_TESTS=OFF -DLONGHAUL_BUILD_BENCHMARKS=OFF
+	  -DLONGHAUL_FUZZ=ON -DLONGHAUL_BUILD_TESTS=OFF -DLONGHAUL_BUILD_BENCHMARKS=OFF -DLONGHAUL_PYTHON=OFF
 
 fuzz: deps $(FUZZ_DIR)/build.ninja
 	cmake --build $(FUZZ_DIR) -j $(JOBS) --target longhaul_fuzzers

@@ -31,6 +31,10 @@
 namespace longhaul::apps {
 namespace {
 
+// est.csv holds finite numbers only (it reads back as a log): where the covariance could not be
+// computed, std_<name> is -1 and every cov_<a>_<b> this.
+constexpr double kUnavailableCovariance = 0.0;
+
 // Options shared by both commands.
 struct WindowArguments {
   std::string data;
@@ -186,6 +190,20 @@ nlohmann::json NamedValues(const std::vector<TruckParameter>& estimated, const P
   return NamedNumbers(estimated, v, [](TruckParameter p) { return ParameterName(p); });
 }
 
+// {"cov_<a>_<b>": value} for a <= b (null where unavailable).
+nlohmann::json CovarianceObject(const std::vector<TruckParameter>& estimated,
+                                const ParameterMatrix& covariance) {
+  nlohmann::json object = nlohmann::json::object();
+  const int np = static_cast<int>(estimated.size());
+  for (int a = 0; a < np; ++a) {
+    for (int b = a; b < np; ++b) {
+      object[CovarianceColumnName(estimated[a], estimated[b])] =
+          covariance.rows() == np ? JsonNumber(covariance(a, b)) : nlohmann::json(nullptr);
+    }
+  }
+  return object;
+}
+
 void WriteJson(const std::string& path, const nlohmann::json& object) {
   WriteFileAtomically(path, [&](std::ostream& out) { out << object.dump(2) << "\n"; });
 }
@@ -222,6 +240,18 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
       table.AddColumn(ParameterName(setup.estimated[j]), estimate);
       table.AddColumn(std::string("std_") + ParameterName(setup.estimated[j]), deviation);
     }
+    // The whole covariance, cov_<a>_<b> for a <= b (NaN where unavailable, as -1 marks σ).
+    for (int a = 0; a < np; ++a) {
+      for (int b = a; b < np; ++b) {
+        std::vector<double> covariance;
+        for (const MheSample& sample : result.samples) {
+          const bool has = sample.covariance.rows() == np && sample.covariance.cols() == np &&
+                           std::isfinite(sample.covariance(a, b));
+          covariance.push_back(has ? sample.covariance(a, b) : kUnavailableCovariance);
+        }
+        table.AddColumn(CovarianceColumnName(setup.estimated[a], setup.estimated[b]), covariance);
+      }
+    }
     std::vector<double> status;
     for (const MheSample& sample : result.samples)
       status.push_back(sample.status == SolverStatus::kConverged ||
@@ -231,8 +261,9 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     table.AddColumn("failed", status);
     WriteLog(out, table,
              {provenance,
-              "std_<name> = -1 where the covariance could not be computed; failed = 1 where the "
-              "step failed and the last good estimate was kept"});
+              "std_<name> = -1 and cov_<a>_<b> = 0 where the covariance could not be computed; "
+              "cov_<a>_<b> (a <= b) is the covariance of the estimates a and b; failed = 1 where "
+              "the step failed and the last good estimate was kept"});
   }
   if (!summary_path.empty()) {
     const MheSample& last = result.samples.back();
@@ -240,6 +271,7 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     nlohmann::json summary = {
         {"estimates", NamedValues(setup.estimated, last.estimate)},
         {"std", NamedValues(setup.estimated, last.deviation)},
+        {"covariance", CovarianceObject(setup.estimated, last.covariance)},
         {"steps", result.samples.size()},
         {"failed_steps", result.failed_steps},
         {"failed_arrival_updates", result.failed_arrival},

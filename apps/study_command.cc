@@ -3,9 +3,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -32,7 +34,34 @@ struct StudyArguments {
   std::string out;
   int threads = 0;  // 0: one per core
   bool no_figures = false;
+  std::string seeds;       // A..B: override the spec's seeds
+  std::string estimators;  // a,b: only these of the spec's estimators
 };
+
+// "A..B" (or one seed "A") → A, B; OptionError otherwise.
+void ParseSeeds(const std::string& text, long long* from, long long* to) {
+  const std::size_t dots = text.find("..");
+  const std::string first = text.substr(0, dots);
+  const std::string last = dots == std::string::npos ? first : text.substr(dots + 2);
+  const auto integer = [&](const std::string& part, long long* value) {
+    char* end = nullptr;
+    errno = 0;
+    *value = std::strtoll(part.c_str(), &end, 10);
+    return !part.empty() && *end == '\0' && errno == 0;
+  };
+  if (!integer(first, from) || !integer(last, to)) {
+    throw OptionError("--seeds '" + text + "' is not A..B (two non-negative integers, A <= B)");
+  }
+}
+
+std::vector<std::string> SplitNames(const std::string& list) {
+  std::vector<std::string> names;
+  std::stringstream in(list);
+  for (std::string name; std::getline(in, name, ',');) {
+    if (!name.empty()) names.push_back(name);
+  }
+  return names;
+}
 
 std::string Number(double value) {
   if (!std::isfinite(value)) return "nan";
@@ -46,105 +75,6 @@ std::string Clean(std::string text) {
     if (c == ',' || c == '\n' || c == '"') c = ';';
   }
   return text;
-}
-
-// runs.csv: one row per run; the time columns last (they are the only ones that differ between
-// repeated runs of the same spec).
-std::string FormatRuns(const StudySpec& spec, const std::vector<RunScore>& scores) {
-  std::ostringstream csv;
-  csv << "run,estimator,data,status";
-  const std::vector<std::string> per = {"final_error_", "final_std_", "mean_error_last_third_",
-                                        "rmse_last_third_"};
-  for (const std::string& prefix : per) {
-    for (TruckParameter p : spec.estimated) csv << ',' << prefix << ParameterName(p);
-  }
-  csv << ",nees_last_third,coverage_2sigma,within_3sigma,steps,failed_steps,message,"
-         "step_time_median_us,step_time_p90_us,step_time_max_us,total_time_us\n";
-  for (const RunScore& s : scores) {
-    csv << s.index << ',' << Clean(s.estimator) << ',' << Clean(s.data) << ',' << s.status;
-    for (const auto* values :
-         {&s.final_error, &s.final_std, &s.mean_error_last_third, &s.rmse_last_third}) {
-      for (double v : *values) csv << ',' << Number(v);
-    }
-    csv << ',' << Number(s.nees_last_third) << ',' << Number(s.coverage_2sigma) << ','
-        << (s.within_3sigma ? 1 : 0) << ',' << s.steps << ',' << s.failed_steps << ','
-        << Clean(s.message) << ',' << Number(s.step_time_median_us) << ','
-        << Number(s.step_time_p90_us) << ',' << Number(s.step_time_max_us) << ','
-        << Number(s.total_time_us) << '\n';
-  }
-  return csv.str();
-}
-
-nlohmann::json MeanObject(const std::vector<double>& values) {
-  double mean, half;
-  MeanWithInterval(values, &mean, &half);
-  return {{"mean", JsonNumber(mean)}, {"ci95", JsonNumber(half)}};
-}
-
-struct EstimatorDigest {
-  std::vector<const RunScore*> ok;  // runs with status ok
-  double nees_average = NAN, band_low = NAN, band_high = NAN;
-  double within_fraction = NAN;
-};
-
-nlohmann::json Summarize(const StudySpec& spec, const std::vector<RunScore>& scores,
-                         std::vector<EstimatorDigest>* digests) {
-  nlohmann::json estimators = nlohmann::json::object();
-  const int np = static_cast<int>(spec.estimated.size());
-  digests->assign(spec.estimators.size(), {});
-  for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
-    EstimatorDigest& d = (*digests)[e];
-    int runs = 0, within = 0;
-    std::vector<double> nees, coverage, time;
-    std::vector<std::vector<double>> final_error(np), abs_error(np), final_std(np), rmse(np);
-    for (const RunScore& s : scores) {
-      if (s.estimator != spec.estimators[e].name) continue;
-      ++runs;
-      if (s.status != "ok") continue;
-      d.ok.push_back(&s);
-      within += s.within_3sigma ? 1 : 0;
-      nees.push_back(s.nees_last_third);
-      coverage.push_back(s.coverage_2sigma);
-      time.push_back(s.step_time_median_us);
-      for (int j = 0; j < np; ++j) {
-        final_error[j].push_back(s.final_error[j]);
-        abs_error[j].push_back(std::abs(s.final_error[j]));
-        final_std[j].push_back(s.final_std[j]);
-        rmse[j].push_back(s.rmse_last_third[j]);
-      }
-    }
-    nlohmann::json object = {
-        {"method", spec.estimators[e].method}, {"runs", runs}, {"ok_runs", d.ok.size()}};
-    for (const auto& [key, values] : {std::pair{"final_error", &final_error},
-                                      {"abs_final_error", &abs_error},
-                                      {"final_std", &final_std},
-                                      {"rmse_last_third", &rmse}}) {
-      nlohmann::json per = nlohmann::json::object();
-      for (int j = 0; j < np; ++j) per[ParameterName(spec.estimated[j])] = MeanObject((*values)[j]);
-      object[key] = per;
-    }
-    object["nees_last_third"] = MeanObject(nees);
-    object["coverage_2sigma"] = MeanObject(coverage);
-    object["step_time_median_us"] = MeanObject(time);
-    double mean, half;
-    MeanWithInterval(nees, &mean, &half);
-    const int count = static_cast<int>(nees.size());
-    if (count > 0) {
-      AverageNeesBand(np, count, &d.band_low, &d.band_high);
-      d.nees_average = mean;
-    }
-    d.within_fraction = d.ok.empty() ? NAN : static_cast<double>(within) / d.ok.size();
-    object["nees_band"] = {
-        {"dof", np},
-        {"runs", count},
-        {"low", JsonNumber(d.band_low)},
-        {"high", JsonNumber(d.band_high)},
-        {"average_nees_last_third", JsonNumber(d.nees_average)},
-        {"inside", d.nees_average >= d.band_low && d.nees_average <= d.band_high}};
-    object["within_3sigma_fraction"] = JsonNumber(d.within_fraction);
-    estimators[spec.estimators[e].name] = object;
-  }
-  return estimators;
 }
 
 // The figures' data files and the report; figures drawn by gnuplot (a missing gnuplot is said
@@ -263,7 +193,13 @@ std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest
 
 void RunStudyCommand(const StudyArguments& a) {
   // Everything is checked before any run and before anything is written.
-  const StudySpec spec = ReadStudySpec(a.spec);
+  StudySpec spec = ReadStudySpec(a.spec);
+  if (!a.seeds.empty()) {
+    long long from = 0, to = 0;
+    ParseSeeds(a.seeds, &from, &to);
+    SelectStudySeeds(&spec, from, to);
+  }
+  if (!a.estimators.empty()) SelectStudyEstimators(&spec, SplitNames(a.estimators));
   const fs::path dir = fs::absolute(a.out);
   std::error_code error;
   if (fs::exists(dir, error) && !fs::is_directory(dir, error)) {
@@ -308,7 +244,14 @@ void RunStudyCommand(const StudyArguments& a) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
   fs::create_directories(dir);
   WriteFileAtomically(dir / "runs.csv",
-                      [&](std::ostream& out) { out << FormatRuns(spec, scores); });
+                      [&](std::ostream& out) { out << FormatStudyRuns(spec, scores); });
+  // Each run's standard error (a command's) or failure details (a traceback), DIR/runs/<n>.stderr.
+  for (const RunScore& s : scores) {
+    if (s.stderr_text.empty()) continue;
+    fs::create_directories(dir / "runs");
+    WriteFileAtomically(dir / "runs" / (std::to_string(s.index) + ".stderr"),
+                        [&](std::ostream& out) { out << s.stderr_text; });
+  }
   std::vector<EstimatorDigest> digests;
   nlohmann::json summary = {{"spec", a.spec},
                             {"runs", scores.size()},
@@ -316,10 +259,11 @@ void RunStudyCommand(const StudyArguments& a) {
                             {"mpi_ranks", StudyMpiSize()},
                             {"wall_time_s", wall_s},
                             {"estimate", nlohmann::json::array()},
-                            {"estimators", Summarize(spec, scores, &digests)}};
+                            {"estimators", SummarizeStudy(spec, scores, &digests)}};
   for (TruckParameter p : spec.estimated) summary["estimate"].push_back(ParameterName(p));
-  WriteFileAtomically(dir / "summary.json",
-                      [&](std::ostream& out) { out << summary.dump(2) << "\n"; });
+  WriteFileAtomically(dir / "summary.json", [&](std::ostream& out) {
+    out << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+  });
   const std::string report = WriteReport(spec, digests, dir, !a.no_figures, wall_s,
                                          StudyMpiSize() > 1 ? StudyMpiSize() : threads);
   WriteFileAtomically(dir / "report.md", [&](std::ostream& out) { out << report; });
@@ -328,6 +272,17 @@ void RunStudyCommand(const StudyArguments& a) {
   Progress("study", "wrote " + (dir / "runs.csv").string() + ", summary.json, report.md (" +
                         FormatNumber(wall_s, 4) + " s" +
                         (failed > 0 ? ", " + std::to_string(failed) + " runs not ok" : "") + ")");
+  // Exit 1 (everything written) when an estimator has no successful run.
+  std::string none;
+  for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
+    if (!digests[e].ok.empty()) continue;
+    none += (none.empty() ? "" : "; ") + spec.estimators[e].name + " (" +
+            std::to_string(digests[e].runs) + " runs, first " + digests[e].first_message + ")";
+  }
+  if (!none.empty()) {
+    throw std::runtime_error("study: no successful run of " + none + "; see " +
+                             (dir / "runs.csv").string());
+  }
 }
 
 }  // namespace
@@ -349,6 +304,10 @@ void AddStudyCommand(CLI::App& app) {
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
   command->add_flag("--no-figures", a->no_figures, "skip the gnuplot figures");
+  command->add_option("--seeds", a->seeds,
+                      "A..B: the constructed data's seeds A to B instead of the spec's");
+  command->add_option("--estimators", a->estimators,
+                      "a,b: only these of the spec's estimators (in the spec's order)");
   command->callback([a] { RunStudyCommand(*a); });
 }
 

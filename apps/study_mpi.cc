@@ -92,6 +92,7 @@ nlohmann::json ToJson(const RunScore& s) {
           {"data", s.data},
           {"status", s.status},
           {"message", s.message},
+          {"stderr", s.stderr_text},
           {"final_error", Numbers(s.final_error)},
           {"final_std", Numbers(s.final_std)},
           {"mean_error_last_third", Numbers(s.mean_error_last_third)},
@@ -115,6 +116,7 @@ RunScore FromJsonScore(const nlohmann::json& j) {
   s.data = j["data"];
   s.status = j["status"];
   s.message = j["message"];
+  s.stderr_text = j["stderr"];
   s.final_error = FromJsonArray(j["final_error"]);
   s.final_std = FromJsonArray(j["final_std"]);
   s.mean_error_last_third = FromJsonArray(j["mean_error_last_third"]);
@@ -212,7 +214,8 @@ std::vector<RunScore> RunStudyMpi(
     MPI_Win_free(&window);
   }
   // Gather the serialized scores on rank 0.
-  const std::string text = mine.dump();
+  // A command's stderr need not be UTF-8: replaced, not thrown on.
+  const std::string text = mine.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   int length = static_cast<int>(text.size());
   int size = ranks;
   std::vector<int> lengths(rank == 0 ? size : 0), offsets(rank == 0 ? size : 0);

@@ -1,5 +1,7 @@
 #include "estimation/study.h"
 
+#include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
@@ -8,9 +10,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "formats/atomic_file.h"
@@ -110,6 +116,21 @@ class SpecReader {
     const std::filesystem::path p(given);
     return p.is_absolute() ? p : source_.parent_path() / p;
   }
+  // A command's program: a path with a '/' from the spec's folder (it must exist); a bare name
+  // is the spec folder's file of that name if there is one, else left to the PATH.
+  std::string Program(const std::string& given) const {
+    std::error_code error;
+    if (given.find('/') == std::string::npos) {
+      const std::filesystem::path beside = source_.parent_path() / given;
+      return std::filesystem::is_regular_file(beside, error) ? beside.string() : given;
+    }
+    const std::filesystem::path path = Path(given);
+    if (!std::filesystem::exists(path, error)) {
+      Fail(Quoted(given), "the program '" + given + "' does not exist (" + path.string() +
+                              ": a relative path is taken from the spec's folder)");
+    }
+    return path.string();
+  }
 
  private:
   const std::string& text_;
@@ -143,12 +164,19 @@ StudyEstimator ParseEstimator(const SpecReader& r, const json& e, const StudySpe
   } else {
     keys = {"name", "method", "command"};
   }
+  keys.push_back("timeout");
   r.AllowOnly(e, keys, where);
+  if (e.contains("timeout")) {
+    out.timeout = r.Number(e["timeout"], "timeout");
+    if (!(out.timeout > 0.0))
+      r.Fail("\"timeout\"", "'timeout' must be a positive number of seconds");
+  }
   if (out.method == "command") {
     if (!e.contains("command") || !e["command"].is_array() || e["command"].empty()) {
       r.Fail(SpecReader::Quoted(out.name), where + " needs 'command': [program, arguments...]");
     }
     for (const json& a : e["command"]) out.command.push_back(r.String(a, "command"));
+    out.command.front() = r.Program(out.command.front());
     return out;
   }
   const ParameterVector weight =
@@ -247,7 +275,7 @@ StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& s
       }
     }
   }
-  NoiseDeviations sigma;
+  NoiseDeviations& sigma = spec.sigma;
   if (root.contains("sigma")) {
     const json& s = root["sigma"];
     if (!s.is_object()) r.Fail("\"sigma\"", "'sigma' must be {s, v, tau, theta}");
@@ -356,6 +384,113 @@ StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& s
   return spec;
 }
 
+StudyEstimator ParseStudyEstimator(const nlohmann::json& estimator,
+                                   const std::vector<TruckParameter>& estimated,
+                                   const ParameterVector& initial, const NoiseDeviations& sigma) {
+  const std::string text = estimator.dump();
+  const SpecReader r(text, "estimator");
+  StudySpec spec;
+  spec.estimated = estimated;
+  spec.initial = initial;
+  spec.sigma = sigma;
+  try {
+    return ParseEstimator(r, estimator, spec, sigma);
+  } catch (const InputError& error) {
+    throw OptionError(error.message());
+  }
+}
+
+void SelectStudySeeds(StudySpec* spec, long long from, long long to) {
+  if (spec->data.empty() || !spec->data.front().constructed) {
+    throw OptionError("--seeds applies to a spec of constructed data, not to one of logs");
+  }
+  if (from < 0 || to < from) {
+    throw OptionError("--seeds A..B needs 0 <= A <= B, not " + std::to_string(from) + ".." +
+                      std::to_string(to));
+  }
+  if (static_cast<double>(to - from + 1) * static_cast<double>(spec->estimators.size()) >
+      static_cast<double>(kMaxRuns)) {
+    throw OptionError("--seeds " + std::to_string(from) + ".." + std::to_string(to) +
+                      " asks for more than 1e6 runs");
+  }
+  spec->data.clear();
+  for (long long s = from; s <= to; ++s) {
+    StudyData d;
+    d.constructed = true;
+    d.seed = static_cast<std::uint64_t>(s);
+    d.label = "seed=" + std::to_string(s);
+    spec->data.push_back(d);
+  }
+}
+
+void SelectStudyEstimators(StudySpec* spec, const std::vector<std::string>& names) {
+  std::string known;
+  for (const StudyEstimator& e : spec->estimators) known += (known.empty() ? "" : ", ") + e.name;
+  for (const std::string& name : names) {
+    const bool found = std::any_of(spec->estimators.begin(), spec->estimators.end(),
+                                   [&](const StudyEstimator& e) { return e.name == name; });
+    if (!found) {
+      throw OptionError("--estimators names '" + name + "', which the spec does not have (" +
+                        known + ")");
+    }
+  }
+  if (names.empty()) throw OptionError("--estimators is empty");
+  std::vector<StudyEstimator> kept;
+  for (StudyEstimator& e : spec->estimators) {
+    if (std::find(names.begin(), names.end(), e.name) != names.end()) kept.push_back(std::move(e));
+  }
+  spec->estimators = std::move(kept);
+}
+
+void CheckStudySize(const StudySpec& spec) {
+  if (spec.runs() > kMaxRuns) throw OptionError("the study has more than 1e6 runs");
+  if (spec.runs() == 0) throw OptionError("the study has no run");
+}
+
+MeasurementLog WithoutTruth(const MeasurementLog& log) {
+  MeasurementLog out;
+  const std::string suffix = "_true";
+  for (const std::string& name : log.names()) {
+    const bool truth = name.size() > suffix.size() &&
+                       name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+    if (!truth) out.AddColumn(name, log.Column(name));
+  }
+  out.set_source(log.source());
+  return out;
+}
+
+bool CheckReportedCovariance(const ParameterMatrix& covariance, std::string* why) {
+  if (covariance.rows() != covariance.cols()) {
+    if (why) *why = "the covariance is not square";
+    return false;
+  }
+  double largest = 0.0;
+  for (int a = 0; a < covariance.rows(); ++a) {
+    for (int b = 0; b < covariance.cols(); ++b) {
+      const double x = covariance(a, b);
+      if (std::isinf(x)) {
+        if (why) *why = "an entry is infinite (NaN marks an unavailable covariance)";
+        return false;
+      }
+      if (std::isfinite(x)) largest = std::max(largest, std::abs(x));
+    }
+  }
+  for (int a = 0; a < covariance.rows(); ++a) {
+    for (int b = a + 1; b < covariance.cols(); ++b) {
+      const double d = std::abs(covariance(a, b) - covariance(b, a));
+      if (d > kCovarianceSymmetryTolerance * largest) {
+        if (why) {
+          *why = "the covariance is not symmetric (entries (" + std::to_string(a) + ", " +
+                 std::to_string(b) + ") and (" + std::to_string(b) + ", " + std::to_string(a) +
+                 ") differ)";
+        }
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 StudySpec ReadStudySpec(const std::filesystem::path& path) {
   return ParseStudySpec(ReadWholeFile(path), path);
 }
@@ -442,25 +577,158 @@ RunScore ScoreRun(const MheResult& result, const ParameterVector& truth) {
 
 namespace {
 
-// Runs an external estimator: writes the log if it is constructed, spawns the program (no shell)
-// and reads its CSV (t, each name, std_<name>).
-MheResult RunCommand(const StudyEstimator& estimator, const StudySpec& spec,
-                     const MeasurementLog& log, const std::filesystem::path& log_path,
-                     const std::filesystem::path& scratch, std::size_t index) {
-  std::filesystem::path data = log_path;
-  if (data.empty()) {
-    data = scratch / ("run" + std::to_string(index) + "_data.csv");
-    WriteLog(data, log);
+// "NAME=VAL,..." of the estimated parameters' values, 17 significant digits (they read back to the
+// same bits).
+std::string NamedList(const std::vector<std::pair<std::string, double>>& values) {
+  std::string out;
+  for (const auto& [name, value] : values) {
+    char buffer[40];
+    std::snprintf(buffer, sizeof buffer, "%.17g", value);
+    out += (out.empty() ? "" : ",") + name + "=" + buffer;
   }
-  const std::filesystem::path out = scratch / ("run" + std::to_string(index) + "_estimates.csv");
+  return out;
+}
+
+std::string ReadText(const std::filesystem::path& path, std::size_t limit) {
+  std::ifstream in(path, std::ios::binary);
+  std::string text(limit, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(limit));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return text;
+}
+
+// A command's standard error kept per run, at most this much (the start of it).
+constexpr std::size_t kMaxStderrBytes = 1 << 20;
+
+// Spawns argv (no shell; stderr into `stderr_path`) and waits for it, killing it past `timeout`
+// seconds (0: none). Returns the wait status; throws if it cannot start or timed out.
+int Spawn(std::vector<std::string> args, const std::filesystem::path& stderr_path, double timeout) {
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 2, stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
+  pid_t pid;
+  const int started = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (started != 0) {
+    throw std::runtime_error("cannot start '" + args[0] + "' (" + std::strerror(started) +
+                             "; a bare name is looked up in the spec's folder, then on the PATH)");
+  }
+  int status = 0;
+  if (timeout <= 0.0) {
+    waitpid(pid, &status, 0);
+    return status;
+  }
+  // Polled every millisecond at most (the wait adds no more than that to the measured time).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  auto pause = std::chrono::microseconds(50);
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      throw std::runtime_error("'" + args[0] + "' was killed after the timeout of " +
+                               std::to_string(timeout) + " s");
+    }
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, std::chrono::microseconds(1000));
+  }
+  return status;
+}
+
+// Reads a command's estimates CSV: t, each name, std_<name>, and cov_<a>_<b> for a ≤ b (all or
+// none; without them the covariance is diag(std²)).
+MheResult ReadCommandEstimates(const std::filesystem::path& out, const StudySpec& spec) {
+  const int np = static_cast<int>(spec.estimated.size());
+  std::vector<std::string> columns = {"t"};
+  for (TruckParameter p : spec.estimated) {
+    columns.push_back(ParameterName(p));
+    columns.push_back(std::string("std_") + ParameterName(p));
+  }
+  const MeasurementLog estimates = ReadLog(out, columns);
+  std::vector<std::string> missing;
+  int present = 0;
+  for (int a = 0; a < np; ++a) {
+    for (int b = a; b < np; ++b) {
+      const std::string name = CovarianceColumnName(spec.estimated[a], spec.estimated[b]);
+      if (estimates.Has(name)) {
+        ++present;
+      } else {
+        missing.push_back(name);
+      }
+    }
+  }
+  if (present > 0 && !missing.empty()) {
+    throw InputError(out.string(), 0, 0,
+                     "the estimates have some covariance columns but not " + missing.front() +
+                         " (write every cov_<a>_<b>, a <= b in the order of {estimate}, or none)");
+  }
+  MheResult result;
+  for (std::size_t k = 0; k < estimates.rows(); ++k) {
+    MheSample s;
+    s.t = estimates.Column("t")[k];
+    s.estimate.resize(np);
+    s.deviation.resize(np);
+    s.covariance.resize(np, np);
+    for (int a = 0; a < np; ++a) {
+      s.estimate(a) = estimates.Column(ParameterName(spec.estimated[a]))[k];
+      s.deviation(a) = estimates.Column(std::string("std_") + ParameterName(spec.estimated[a]))[k];
+    }
+    if (present > 0) {
+      for (int a = 0; a < np; ++a) {
+        for (int b = a; b < np; ++b) {
+          s.covariance(a, b) = s.covariance(b, a) =
+              estimates.Column(CovarianceColumnName(spec.estimated[a], spec.estimated[b]))[k];
+        }
+      }
+      s.deviation = s.covariance.diagonal().cwiseSqrt();
+    } else {
+      s.covariance = s.deviation.cwiseAbs2().asDiagonal();
+    }
+    s.status = SolverStatus::kConverged;
+    result.samples.push_back(s);
+  }
+  return result;
+}
+
+// Runs an external estimator: writes the run's log (without the truth) and truck, spawns the
+// program (no shell) with its standard error into a file, and reads its CSV. The time of every
+// sample is the process's wall time (start-up included) over the rows it wrote.
+MheResult RunCommand(const StudyEstimator& estimator, const StudyRunInput& input,
+                     const std::filesystem::path& scratch, std::string* stderr_text) {
+  const StudySpec& spec = *input.spec;
+  const std::string run = "run" + std::to_string(input.index);
+  const std::filesystem::path data = scratch / (run + "_data.csv");
+  const std::filesystem::path truck = scratch / (run + "_truck.json");
+  const std::filesystem::path out = scratch / (run + "_estimates.csv");
+  const std::filesystem::path errors = scratch / (run + ".stderr");
+  WriteLog(data, input.log,
+           {"the data set of study run " + std::to_string(input.index) +
+            " (without its truth columns)"});
+  WriteTruck(truck, spec.truck);
   std::string names;
-  for (TruckParameter p : spec.estimated)
-    names += (names.empty() ? "" : ",") + std::string(ParameterName(p));
+  std::vector<std::pair<std::string, double>> initial;
+  for (std::size_t j = 0; j < spec.estimated.size(); ++j) {
+    names += (names.empty() ? "" : ",") + std::string(ParameterName(spec.estimated[j]));
+    initial.emplace_back(ParameterName(spec.estimated[j]), spec.initial(static_cast<int>(j)));
+  }
+  const std::string sigma = NamedList({{"s", spec.sigma.s},
+                                       {"v", spec.sigma.v},
+                                       {"tau", spec.sigma.tau},
+                                       {"theta", spec.sigma.theta}});
+  const std::vector<std::pair<std::string, std::string>> fields = {
+      {"{data}", data.string()},
+      {"{out}", out.string()},
+      {"{estimate}", names},
+      {"{init}", NamedList(initial)},
+      {"{truck}", truck.string()},
+      {"{sigma}", sigma},
+      {"{seed}", input.seed ? std::to_string(*input.seed) : std::string("none")}};
   std::vector<std::string> args;
   for (std::string a : estimator.command) {
-    for (const auto& [key, value] : {std::pair<std::string, std::string>{"{data}", data.string()},
-                                     {"{out}", out.string()},
-                                     {"{estimate}", names}}) {
+    for (const auto& [key, value] : fields) {
       for (std::size_t at = a.find(key); at != std::string::npos;
            at = a.find(key, at + value.size())) {
         a.replace(at, key.size(), value);
@@ -468,47 +736,35 @@ MheResult RunCommand(const StudyEstimator& estimator, const StudySpec& spec,
     }
     args.push_back(a);
   }
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
   const auto begin = std::chrono::steady_clock::now();
-  pid_t pid;
-  if (posix_spawnp(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) {
-    throw std::runtime_error("cannot start '" + args[0] + "'");
-  }
   int status = 0;
-  waitpid(pid, &status, 0);
+  try {
+    status = Spawn(args, errors, estimator.timeout);
+  } catch (...) {
+    *stderr_text = ReadText(errors, kMaxStderrBytes);
+    throw;
+  }
   const double elapsed =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
+  *stderr_text = ReadText(errors, kMaxStderrBytes);
+  std::error_code ignored;
+  std::filesystem::remove(errors, ignored);
+  std::filesystem::remove(data, ignored);
+  std::filesystem::remove(truck, ignored);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    throw std::runtime_error("'" + args[0] + "' exited with status " +
-                             std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1));
+    std::filesystem::remove(out, ignored);
+    const std::string how = WIFSIGNALED(status)
+                                ? "was killed by signal " + std::to_string(WTERMSIG(status))
+                                : "exited with status " + std::to_string(WEXITSTATUS(status));
+    throw std::runtime_error("'" + args[0] + "' " + how +
+                             (stderr_text->empty() ? "" : " (its stderr: runs/<n>.stderr)"));
   }
-  std::vector<std::string> columns = {"t"};
-  for (TruckParameter p : spec.estimated) {
-    columns.push_back(ParameterName(p));
-    columns.push_back(std::string("std_") + ParameterName(p));
-  }
-  const MeasurementLog estimates = ReadLog(out, columns);
-  const int np = static_cast<int>(spec.estimated.size());
-  MheResult result;
+  MheResult result = ReadCommandEstimates(out, spec);
+  std::filesystem::remove(out, ignored);
   result.total_time_us = elapsed;
-  for (std::size_t k = 0; k < estimates.rows(); ++k) {
-    MheSample s;
-    s.t = estimates.Column("t")[k];
-    s.estimate.resize(np);
-    s.deviation.resize(np);
-    for (int j = 0; j < np; ++j) {
-      s.estimate(j) = estimates.Column(ParameterName(spec.estimated[j]))[k];
-      s.deviation(j) = estimates.Column(std::string("std_") + ParameterName(spec.estimated[j]))[k];
-    }
-    s.covariance = s.deviation.cwiseAbs2().asDiagonal();
-    s.status = SolverStatus::kConverged;
-    s.step_time_us = elapsed / static_cast<double>(estimates.rows());
-    result.samples.push_back(s);
+  for (MheSample& s : result.samples) {
+    s.step_time_us = elapsed / static_cast<double>(result.samples.size());
   }
-  std::filesystem::remove(out);
-  if (log_path.empty()) std::filesystem::remove(data);
   return result;
 }
 
@@ -523,6 +779,7 @@ RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
   ParameterVector truth(np);
   for (int j = 0; j < np; ++j) truth(j) = ParameterField(spec.truck.params, spec.estimated[j]);
   RunScore score;
+  std::string stderr_text;
   try {
     MeasurementLog log;
     if (data.constructed) {
@@ -532,16 +789,34 @@ RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
     } else {
       log = ReadLog(data.log, kTruckEstimationColumns);
     }
-    const MheResult result =
-        estimator.method == "command"
-            ? RunCommand(estimator, spec, log,
-                         data.constructed ? std::filesystem::path() : data.log, scratch, index)
-            : RunEstimator(estimator.config, log, spec.truck.params);
+    const auto begin = std::chrono::steady_clock::now();
+    MheResult result;
+    if (estimator.method == "command" || estimator.in_process) {
+      StudyRunInput input;
+      input.index = index;
+      input.spec = &spec;
+      input.log = WithoutTruth(log);
+      if (data.constructed) input.seed = data.seed;
+      result = estimator.in_process ? estimator.in_process(input)
+                                    : RunCommand(estimator, input, scratch, &stderr_text);
+    } else {
+      result = RunEstimator(estimator.config, log, spec.truck.params);
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    if (estimator.timeout > 0.0 && seconds > estimator.timeout) {
+      throw std::runtime_error("the run took " + std::to_string(seconds) +
+                               " s, past the timeout of " + std::to_string(estimator.timeout) +
+                               " s");
+    }
     score = ScoreRun(result, truth);
   } catch (const std::exception& error) {
     score = RunScore();
     score.status = "error";
     score.message = error.what();
+    if (const auto* failure = dynamic_cast<const EstimatorFailure*>(&error)) {
+      stderr_text = failure->details();
+    }
     score.final_error.assign(np, kNaN);
     score.final_std.assign(np, kNaN);
     score.mean_error_last_third.assign(np, kNaN);
@@ -551,6 +826,7 @@ RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
   score.index = index;
   score.estimator = estimator.name;
   score.data = data.label;
+  score.stderr_text = std::move(stderr_text);
   return score;
 }
 
@@ -577,6 +853,123 @@ std::vector<RunScore> RunStudy(
   worker();
   for (std::thread& t : pool) t.join();
   return scores;
+}
+
+namespace {
+
+std::string CsvNumber(double value) {
+  if (!std::isfinite(value)) return "nan";
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.17g", value);
+  return buffer;
+}
+
+// A text field of runs.csv: no separator, line break or quote.
+std::string CsvText(std::string text) {
+  for (char& c : text) {
+    if (c == ',' || c == '\n' || c == '\r' || c == '"') c = ';';
+  }
+  return text;
+}
+
+json JsonValue(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+json MeanObject(const std::vector<double>& values) {
+  double mean, half;
+  MeanWithInterval(values, &mean, &half);
+  return {{"mean", JsonValue(mean)}, {"ci95", JsonValue(half)}};
+}
+
+}  // namespace
+
+std::string FormatStudyRuns(const StudySpec& spec, const std::vector<RunScore>& scores) {
+  std::ostringstream csv;
+  csv << "run,estimator,data,status";
+  const std::vector<std::string> per = {"final_error_", "final_std_", "mean_error_last_third_",
+                                        "rmse_last_third_"};
+  for (const std::string& prefix : per) {
+    for (TruckParameter p : spec.estimated) csv << ',' << prefix << ParameterName(p);
+  }
+  csv << ",nees_last_third,coverage_2sigma,within_3sigma,steps,failed_steps,message,"
+         "step_time_median_us,step_time_p90_us,step_time_max_us,total_time_us\n";
+  for (const RunScore& s : scores) {
+    csv << s.index << ',' << CsvText(s.estimator) << ',' << CsvText(s.data) << ',' << s.status;
+    for (const auto* values :
+         {&s.final_error, &s.final_std, &s.mean_error_last_third, &s.rmse_last_third}) {
+      for (double v : *values) csv << ',' << CsvNumber(v);
+    }
+    csv << ',' << CsvNumber(s.nees_last_third) << ',' << CsvNumber(s.coverage_2sigma) << ','
+        << (s.within_3sigma ? 1 : 0) << ',' << s.steps << ',' << s.failed_steps << ','
+        << CsvText(s.message) << ',' << CsvNumber(s.step_time_median_us) << ','
+        << CsvNumber(s.step_time_p90_us) << ',' << CsvNumber(s.step_time_max_us) << ','
+        << CsvNumber(s.total_time_us) << '\n';
+  }
+  return csv.str();
+}
+
+nlohmann::json SummarizeStudy(const StudySpec& spec, const std::vector<RunScore>& scores,
+                              std::vector<EstimatorDigest>* digests_out) {
+  json estimators = json::object();
+  const int np = static_cast<int>(spec.estimated.size());
+  std::vector<EstimatorDigest> digests(spec.estimators.size());
+  for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
+    EstimatorDigest& d = digests[e];
+    int within = 0;
+    std::vector<double> nees, coverage, time;
+    std::vector<std::vector<double>> final_error(np), abs_error(np), final_std(np), rmse(np);
+    for (const RunScore& s : scores) {
+      if (s.estimator != spec.estimators[e].name) continue;
+      ++d.runs;
+      if (s.status != "ok") {
+        if (d.first_message.empty()) d.first_message = s.status + ": " + s.message;
+        continue;
+      }
+      d.ok.push_back(&s);
+      within += s.within_3sigma ? 1 : 0;
+      nees.push_back(s.nees_last_third);
+      coverage.push_back(s.coverage_2sigma);
+      time.push_back(s.step_time_median_us);
+      for (int j = 0; j < np; ++j) {
+        final_error[j].push_back(s.final_error[j]);
+        abs_error[j].push_back(std::abs(s.final_error[j]));
+        final_std[j].push_back(s.final_std[j]);
+        rmse[j].push_back(s.rmse_last_third[j]);
+      }
+    }
+    json object = {
+        {"method", spec.estimators[e].method}, {"runs", d.runs}, {"ok_runs", d.ok.size()}};
+    for (const auto& [key, values] : {std::pair{"final_error", &final_error},
+                                      {"abs_final_error", &abs_error},
+                                      {"final_std", &final_std},
+                                      {"rmse_last_third", &rmse}}) {
+      json per = json::object();
+      for (int j = 0; j < np; ++j) per[ParameterName(spec.estimated[j])] = MeanObject((*values)[j]);
+      object[key] = per;
+    }
+    object["nees_last_third"] = MeanObject(nees);
+    object["coverage_2sigma"] = MeanObject(coverage);
+    object["step_time_median_us"] = MeanObject(time);
+    double mean, half;
+    MeanWithInterval(nees, &mean, &half);
+    const int count = static_cast<int>(nees.size());
+    if (count > 0) {
+      AverageNeesBand(np, count, &d.band_low, &d.band_high);
+      d.nees_average = mean;
+    }
+    d.within_fraction = d.ok.empty() ? kNaN : static_cast<double>(within) / d.ok.size();
+    object["nees_band"] = {
+        {"dof", np},
+        {"runs", count},
+        {"low", JsonValue(d.band_low)},
+        {"high", JsonValue(d.band_high)},
+        {"average_nees_last_third", JsonValue(d.nees_average)},
+        {"inside", d.nees_average >= d.band_low && d.nees_average <= d.band_high}};
+    object["within_3sigma_fraction"] = JsonValue(d.within_fraction);
+    if (!d.first_message.empty()) object["first_failure"] = d.first_message;
+    estimators[spec.estimators[e].name] = object;
+  }
+  if (digests_out != nullptr) *digests_out = std::move(digests);
+  return estimators;
 }
 
 double ChiSquareQuantile(double dof, double z) {

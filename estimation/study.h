@@ -11,12 +11,22 @@
 //   its mean there, coverage_2sigma: the fraction of (k, p) there with |e_k(p)| ≤ 2√P_k(p,p),
 //   within_3sigma: |e_K(p)| ≤ 3√P_K(p,p) for every p, step times (median, p90, max).
 // A run that throws or fails every step is a row with its status and message, never a lost study.
+//
+// Every estimator gets the same inputs: the log without its truth columns (every column whose name
+// ends in `_true`), the spec's estimated names, ρ̄ (`init`), truck, σ and the data's seed; a
+// `command` gets them as {data}, {estimate}, {init}, {truck}, {sigma}, {seed} (StudyRunInput) and
+// an in-process estimator (the Python module's) as arguments. Every result is scored by ScoreRun
+// with the covariance it reports (a command's `cov_<a>_<b>` columns; diag(std²) without them).
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -26,14 +36,47 @@
 
 namespace longhaul {
 
+struct StudySpec;
+
+// What an estimator of a run is given.
+struct StudyRunInput {
+  std::size_t index = 0;              // the run's number
+  const StudySpec* spec = nullptr;    // estimated names, ρ̄, truck, σ
+  MeasurementLog log;                 // the data set without its truth columns (*_true)
+  std::optional<std::uint64_t> seed;  // the constructed data's seed (none for a given log)
+};
+
+// An estimator that runs in the study's process (the Python module's callables): returns per
+// output sample t, ρ̂ and its covariance. Throws to fail the run (EstimatorFailure to add details).
+using InProcessEstimator = std::function<MheResult(const StudyRunInput&)>;
+
+// A run's failure with details kept beside the one-line message (a traceback), stored in the
+// run's `stderr_text`.
+class EstimatorFailure : public std::runtime_error {
+ public:
+  EstimatorFailure(const std::string& message, std::string details)
+      : std::runtime_error(message), details_(std::move(details)) {}
+  const std::string& details() const { return details_; }
+
+ private:
+  std::string details_;
+};
+
 // One named estimator of the spec.
 struct StudyEstimator {
   std::string name;
-  std::string method;      // mhe, ekf, ukf, rls, batch or command
+  std::string method;      // mhe, ekf, ukf, rls, batch, command (or "python": in_process)
   EstimatorConfig config;  // the built-in methods
-  // method "command": the program and its arguments; {data}, {out} and {estimate} are replaced
-  // per run by the log's path, the estimates CSV to write and the comma-separated names.
+  // method "command": the program and its arguments; {data}, {out}, {estimate}, {init},
+  // {truck}, {sigma} and {seed} are replaced per run (docs/formats.md, "Study spec"). The
+  // program: a path with a '/' is taken from the spec's folder when relative; a bare name is the
+  // spec folder's file of that name if there is one, else found on the PATH.
   std::vector<std::string> command;
+  // Set by the caller instead of a method the spec names (the Python module).
+  InProcessEstimator in_process;
+  // Seconds per run (0: none). A command is killed past it; a built-in or in-process estimator
+  // cannot be interrupted, and its run is an error row when it took longer.
+  double timeout = 0.0;
 };
 
 // One data set: a constructed log (by seed) or a given log file.
@@ -51,6 +94,7 @@ struct StudySpec {
   ConstructOptions construct;  // kind, duration, dt (seed set per data set)
   std::vector<StudyData> data;
   std::vector<StudyEstimator> estimators;
+  NoiseDeviations sigma;         // the deviations every estimator assumes (Table 6.3 by default)
   std::filesystem::path source;  // the spec file, for messages
 
   std::size_t runs() const { return data.size() * estimators.size(); }
@@ -63,6 +107,30 @@ struct StudySpec {
 StudySpec ParseStudySpec(const std::string& text, const std::filesystem::path& source);
 StudySpec ReadStudySpec(const std::filesystem::path& path);
 
+// One estimator object of a spec ({"name", "method", options...}) as ParseStudySpec reads it,
+// for `estimated`, ρ̄ and σ (the Python module's `estimate`); OptionError with the spec reader's
+// message (without a location) otherwise.
+StudyEstimator ParseStudyEstimator(const nlohmann::json& estimator,
+                                   const std::vector<TruckParameter>& estimated,
+                                   const ParameterVector& initial, const NoiseDeviations& sigma);
+
+// `study --seeds A..B`: the constructed data's seeds A..B instead of the spec's (OptionError for a
+// spec of logs, A > B, a negative A or more than the limit of runs).
+void SelectStudySeeds(StudySpec* spec, long long from, long long to);
+// `study --estimators a,b`: only the named estimators, in the spec's order (OptionError for a name
+// the spec does not have).
+void SelectStudyEstimators(StudySpec* spec, const std::vector<std::string>& names);
+// OptionError if the spec asks for more than the limit of runs (1e6).
+void CheckStudySize(const StudySpec& spec);
+
+// The run's log as its estimators see it: the data set without its truth columns.
+MeasurementLog WithoutTruth(const MeasurementLog& log);
+
+// True if `covariance` is a usable report: square, every entry finite or NaN (unavailable), and
+// symmetric to within kCovarianceSymmetryTolerance of its largest entry; else says why.
+inline constexpr double kCovarianceSymmetryTolerance = 1e-9;
+bool CheckReportedCovariance(const ParameterMatrix& covariance, std::string* why);
+
 // The scores of one run.
 struct RunScore {
   std::size_t index = 0;
@@ -70,6 +138,7 @@ struct RunScore {
   std::string data;
   std::string status = "ok";  // ok, failed (every step failed) or error
   std::string message;
+  std::string stderr_text;  // a command's standard error, an in-process failure's details
   std::vector<double> final_error, final_std, mean_error_last_third, rmse_last_third;
   double nees_last_third = 0.0;
   double coverage_2sigma = 0.0;
@@ -100,6 +169,24 @@ RunScore RunOneStudyRun(const StudySpec& spec, std::size_t index,
 std::vector<RunScore> RunStudy(
     const StudySpec& spec, int threads, const std::filesystem::path& scratch,
     const std::function<void(std::size_t, std::size_t, const RunScore&)>& progress = {});
+
+// runs.csv: one row per run (docs/formats.md, "runs.csv"); the time columns last, the only ones
+// that differ between repeated runs of the same spec.
+std::string FormatStudyRuns(const StudySpec& spec, const std::vector<RunScore>& scores);
+
+// What summary.json says of each estimator (docs/formats.md, "summary.json"), and for the report
+// the ok runs and the NEES band of each (in the spec's order).
+struct EstimatorDigest {
+  std::vector<const RunScore*> ok;  // runs with status ok
+  int runs = 0;
+  double nees_average = std::numeric_limits<double>::quiet_NaN();
+  double band_low = std::numeric_limits<double>::quiet_NaN();
+  double band_high = std::numeric_limits<double>::quiet_NaN();
+  double within_fraction = std::numeric_limits<double>::quiet_NaN();
+  std::string first_message;  // of the first run that was not ok
+};
+nlohmann::json SummarizeStudy(const StudySpec& spec, const std::vector<RunScore>& scores,
+                              std::vector<EstimatorDigest>* digests = nullptr);
 
 // The χ² quantile (Wilson–Hilferty), and the two-sided 95 % band of an average of `count`
 // independent χ²(dof) variables: [χ²_{0.025}(count·dof), χ²_{0.975}(count·dof)]/count.

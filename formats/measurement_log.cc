@@ -312,6 +312,71 @@ std::string FormatLog(const MeasurementLog& log, const std::vector<std::string>&
   return out;
 }
 
+void ValidateLog(const MeasurementLog& log, const std::vector<std::string>& required) {
+  const std::string& source = log.source();
+  for (const std::string& name : required) {
+    if (!log.Has(name)) {
+      throw InputError(source, 0, 0,
+                       "column '" + name + "' is missing (the log needs " + Join(required) + ")");
+    }
+  }
+  for (const std::string& name : log.names()) {
+    if (name.empty() || BadNameCharacter(name) != std::string_view::npos) {
+      throw InputError(source, 0, 0,
+                       "column name '" + name +
+                           "' cannot be written to a log (empty, or a control character, ',', "
+                           "'\"' or '#'); name the column with plain text");
+    }
+  }
+  if (log.rows() < 2) {
+    throw InputError(
+        source, 0, 0,
+        "the log has " + std::to_string(log.rows()) + " row(s); it needs at least two");
+  }
+  const auto where = [](std::size_t row, const std::string& name) {
+    return "row " + std::to_string(row + 1) + ", column '" + name + "': ";
+  };
+  for (const std::string& name : log.names()) {
+    const std::vector<double>& column = log.Column(name);
+    for (std::size_t row = 0; row < column.size(); ++row) {
+      const double value = column[row];
+      if (!std::isfinite(value)) {
+        throw InputError(source, 0, 0, where(row, name) + "the value is not a finite number");
+      }
+      if (name == "theta" && std::abs(value) > kMaxAbsSlope) {
+        throw InputError(source, 0, 0,
+                         where(row, name) +
+                             "theta is out of range (|theta| <= 0.5 rad); theta is the road slope "
+                             "in radians: was it written in degrees or percent?");
+      }
+      if (name == "v" && (value < kMinSpeed || value > kMaxSpeed)) {
+        throw InputError(source, 0, 0,
+                         where(row, name) +
+                             "v is out of range (-5 <= v <= 70 m/s); v is the speed in m/s: was it "
+                             "written in km/h?");
+      }
+    }
+  }
+  if (!log.Has("t")) return;
+  const std::vector<double>& t = log.Column("t");
+  const double first_step = t[1] - t[0];
+  for (std::size_t row = 1; row < t.size(); ++row) {
+    const double step = t[row] - t[row - 1];
+    if (!(step > 0.0)) {
+      throw InputError(source, 0, 0,
+                       where(row, "t") +
+                           "t is not strictly increasing; the rows must be in time "
+                           "order without repeats");
+    }
+    if (std::abs(step - first_step) > kUniformStepTolerance * first_step) {
+      throw InputError(source, 0, 0,
+                       where(row, "t") + "time step " + FormatStep(step) +
+                           " differs from the first step " + FormatStep(first_step) +
+                           " (the log must be sampled uniformly; resample it)");
+    }
+  }
+}
+
 void WriteLog(const std::filesystem::path& path, const MeasurementLog& log,
               const std::vector<std::string>& comments) {
   const std::string text = FormatLog(log, comments);

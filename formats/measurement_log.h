@@ -61,6 +61,12 @@ MeasurementLog ParseLog(std::string_view text, const std::string& source,
 MeasurementLog ReadLog(const std::filesystem::path& path,
                        const std::vector<std::string>& required = kTruckEstimationColumns);
 
+// Checks a log built in memory (from arrays: the Python module) as ParseLog checks a file: the
+// `required` columns, column names a file can hold, at least two rows, every value finite, t
+// strictly increasing with a uniform step, and the same sane ranges. Throws InputError naming the
+// log's source and "row R (of the data, 1-based), column 'NAME'" otherwise.
+void ValidateLog(const MeasurementLog& log, const std::vector<std::string>& required = {});
+
 // Writes the log as CSV (columns in their order, numbers with 17 significant digits so they read
 // back exactly), with optional '#' comment lines first; written beside and renamed.
 void WriteLog(const std::filesystem::path& path, const MeasurementLog& log,

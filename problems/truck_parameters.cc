@@ -50,6 +50,10 @@ const char* ParameterName(TruckParameter parameter) {
   return "W";
 }
 
+std::string CovarianceColumnName(TruckParameter a, TruckParameter b) {
+  return std::string("cov_") + ParameterName(a) + "_" + ParameterName(b);
+}
+
 std::vector<TruckParameter> ParseParameterList(std::string_view list) {
   std::vector<std::string> allowed;
   for (TruckParameter p : kAll) allowed.push_back(ParameterName(p));

@@ -38,6 +38,10 @@ const T& ParameterField(const models::BasicTruckParams<T>& truck, TruckParameter
   return ParameterField(const_cast<models::BasicTruckParams<T>&>(truck), parameter);
 }
 
+// "cov_<a>_<b>": the column of the covariance of parameters a and b in an estimates CSV (and the
+// key in a summary), written for a ≤ b in the order of --estimate (docs/formats.md).
+std::string CovarianceColumnName(TruckParameter a, TruckParameter b);
+
 // "C_roll,CdAf" → {kRollingResistance, kDragArea}, in the order given. Throws OptionError on an
 // empty list, an unknown name (listing the allowed ones) or a name given twice.
 std::vector<TruckParameter> ParseParameterList(std::string_view list);
