@@ -1,5 +1,7 @@
 #include "apps/plot.h"
 
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -108,6 +110,135 @@ PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const 
   series.style = style;
   series.color = color;
   return series;
+}
+
+namespace {
+
+// A single-quoted gnuplot string: gnuplot substitutes nothing inside one (no backquote command,
+// no macro, no escape); a quote is doubled, control characters (line breaks) become spaces.
+std::string GnuplotText(const std::string& text) {
+  std::string quoted = "'";
+  for (char c : text) {
+    if (c == '\'') {
+      quoted += "''";
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      quoted += ' ';
+    } else {
+      quoted += c;
+    }
+  }
+  return quoted + "'";
+}
+
+std::string PrintColumn(const std::string& column) {
+  if (!column.empty() && column.front() == '(') return column;
+  return "(column(" + GnuplotText(column) + "))";
+}
+
+std::string PrintNumber(double value) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.6g", value);
+  return buffer;
+}
+
+// The plot commands of every panel (the same for each format).
+std::string PrintBody(const PlotFigure& figure) {
+  std::ostringstream gp;
+  const int panels = static_cast<int>(figure.panels.size());
+  gp << "set grid lc rgb '#d0d0d0'\nset key top right inside samplen 2 spacing 1.0 font ',"
+     << figure.print_font_pt - 1 << "' opaque\nset lmargin 10\nset rmargin 2\n"
+     << (figure.logscale_x ? "set logscale x\n" : "unset logscale x\n") << "set multiplot layout "
+     << panels << ",1 title " << GnuplotText(figure.title) << "\n";
+  for (int i = 0; i < panels; ++i) {
+    const PlotPanel& panel = figure.panels[i];
+    gp << "set ylabel " << GnuplotText(panel.ylabel) << "\n";
+    gp << "set xlabel " << GnuplotText(i + 1 == panels ? figure.xlabel : std::string()) << "\n";
+    gp << (panel.logscale_y ? "set logscale y\n" : "unset logscale y\n");
+    if (std::isfinite(panel.ymin) && std::isfinite(panel.ymax) && panel.ymax > panel.ymin) {
+      gp << "set yrange [" << PrintNumber(panel.ymin) << ":" << PrintNumber(panel.ymax) << "]\n";
+    } else {
+      gp << "set autoscale y\n";
+    }
+    gp << "plot ";
+    for (std::size_t j = 0; j < panel.series.size(); ++j) {
+      const PlotSeries& s = panel.series[j];
+      if (j > 0) gp << ", \\\n     ";
+      gp << GnuplotText(s.data) << " using " << PrintColumn(s.x) << ':' << PrintColumn(s.y);
+      if (!s.y2.empty()) gp << ':' << PrintColumn(s.y2);
+      gp << " with " << s.style;
+      if (!s.color.empty()) gp << " lc rgb " << GnuplotText(s.color);
+      gp << (s.title.empty() ? std::string(" notitle") : " title " + GnuplotText(s.title));
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\nunset output\n";
+  return gp.str();
+}
+
+}  // namespace
+
+std::string GnuplotPrintScript(const PlotFigure& figure, const std::string& stem) {
+  // 300 dpi for the PNG: 72-dpi points scaled by 300/72, lines too.
+  constexpr double kDpi = 300.0, kPerInch = 2.54, kScale = kDpi / 72.0;
+  const double width = figure.print_width_cm;
+  const double height =
+      figure.print_panel_height_cm * static_cast<double>(figure.panels.size()) + 0.8;
+  const std::string font = GnuplotText("Sans," + std::to_string(figure.print_font_pt));
+  std::ostringstream gp;
+  gp << "# Drawn by longhaul: `gnuplot " << stem << ".gp` in this folder redraws " << stem
+     << ".png, " << stem << ".pdf and " << stem << ".svg (" << PrintNumber(width) << " cm wide, "
+     << figure.print_font_pt << " pt text).\n"
+     << "set datafile separator ','\n";
+  const std::string body = PrintBody(figure);
+  gp << "set terminal pngcairo size " << static_cast<int>(std::lround(width / kPerInch * kDpi))
+     << ',' << static_cast<int>(std::lround(height / kPerInch * kDpi)) << " font " << font
+     << " fontscale " << PrintNumber(kScale) << " linewidth " << PrintNumber(kScale)
+     << " noenhanced\nset output " << GnuplotText(stem + ".png") << "\n"
+     << body;
+  gp << "set terminal pdfcairo size " << PrintNumber(width) << "cm," << PrintNumber(height)
+     << "cm font " << font << " noenhanced\nset output " << GnuplotText(stem + ".pdf") << "\n"
+     << body;
+  gp << "set terminal svg size " << static_cast<int>(std::lround(width / kPerInch * 72.0)) << ','
+     << static_cast<int>(std::lround(height / kPerInch * 72.0)) << " font " << font
+     << " noenhanced\nset output " << GnuplotText(stem + ".svg") << "\n"
+     << body;
+  return gp.str();
+}
+
+void RenderFigureFormats(const PlotFigure& figure, const std::filesystem::path& png) {
+  namespace fs = std::filesystem;
+  const fs::path folder = png.has_parent_path() ? png.parent_path() : fs::path(".");
+  const std::string stem = png.stem().string();
+  const std::string temporary = "." + stem + ".tmp";
+  const std::string log_name = stem + ".gnuplot.log";
+  // Drawn under temporary names by a temporary script, renamed once all three exist; the kept
+  // script names the final files.
+  WriteFileAtomically(folder / (temporary + ".gp"),
+                      [&](std::ostream& out) { out << GnuplotPrintScript(figure, temporary); });
+  const std::string command = "cd " + ShellQuote(folder.string()) + " && gnuplot " +
+                              ShellQuote(temporary + ".gp") + " > " + ShellQuote(log_name) +
+                              " 2>&1";
+  const int status = std::system(command.c_str());
+  std::error_code ec;
+  fs::remove(folder / (temporary + ".gp"), ec);
+  const char* extensions[] = {".png", ".pdf", ".svg"};
+  if (status != 0) {
+    for (const char* e : extensions) fs::remove(folder / (temporary + e), ec);
+    if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+      throw std::runtime_error(
+          "gnuplot is not installed, so figures cannot be drawn (install the Debian package "
+          "gnuplot-nox, or run scripts/install-deps)");
+    }
+    throw std::runtime_error("gnuplot failed drawing " + png.string() + "; see " +
+                             (folder / log_name).string());
+  }
+  for (const char* e : extensions) {
+    fs::rename(folder / (temporary + e), folder / (stem + e), ec);
+    if (ec) throw std::runtime_error("cannot write " + (folder / (stem + e)).string());
+  }
+  WriteFileAtomically(folder / (stem + ".gp"),
+                      [&](std::ostream& out) { out << GnuplotPrintScript(figure, stem); });
+  fs::remove(folder / log_name, ec);
 }
 
 }  // namespace longhaul::apps

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,11 @@ struct PlotSeries {
 struct PlotPanel {
   std::string ylabel;
   std::vector<PlotSeries> series;
+  // The print form (RenderFigureFormats): the y range (NaN: gnuplot's autoscale) and a
+  // logarithmic y axis.
+  double ymin = std::numeric_limits<double>::quiet_NaN();
+  double ymax = std::numeric_limits<double>::quiet_NaN();
+  bool logscale_y = false;
 };
 
 struct PlotFigure {
@@ -32,6 +38,11 @@ struct PlotFigure {
   std::vector<PlotPanel> panels;
   int width = 1100;        // [px]
   int panel_height = 280;  // [px]
+  // The print form (RenderFigureFormats): one journal column, text at its printed size.
+  double print_width_cm = 8.5;         // [cm]
+  double print_panel_height_cm = 4.0;  // [cm]
+  int print_font_pt = 8;               // [pt]
+  bool logscale_x = false;             // a logarithmic x axis
 };
 
 // A series of `data` against the position column s in km: x = s/1000, the rest as given.
@@ -41,6 +52,16 @@ PlotSeries SeriesAlongRoad(const std::string& data, const std::string& y, const 
 // Draws `figure` into `png` (its folder must exist and hold the data files). Throws
 // std::runtime_error naming the log file if gnuplot is missing or fails.
 void RenderFigure(const PlotFigure& figure, const std::filesystem::path& png);
+
+// The figure for print, in three formats: NAME.png (300 dpi), NAME.pdf (pdfcairo) and NAME.svg,
+// each print_width_cm wide with text of print_font_pt, from one script NAME.gp kept beside them
+// (`gnuplot NAME.gp` in that folder redraws all three). Every text a user gave (titles, labels,
+// names) is written as a single-quoted gnuplot string with control characters dropped, so that
+// gnuplot substitutes nothing in it. Throws as RenderFigure.
+void RenderFigureFormats(const PlotFigure& figure, const std::filesystem::path& png);
+
+// The script of RenderFigureFormats drawing into `stem`.png, .pdf and .svg.
+std::string GnuplotPrintScript(const PlotFigure& figure, const std::string& stem);
 
 // The gnuplot script RenderFigure runs (drawing into `output_name`), for tests and reuse.
 std::string GnuplotScript(const PlotFigure& figure, const std::string& output_name);

@@ -70,68 +70,158 @@ std::string Number(double value) {
   return buffer;
 }
 
-std::string Clean(std::string text) {
-  for (char& c : text) {
-    if (c == ',' || c == '\n' || c == '"') c = ';';
-  }
-  return text;
+// "mean ± half" of a 95 % interval, 3 significant digits.
+std::string WithInterval(const std::vector<double>& values) {
+  double mean, half;
+  MeanWithInterval(values, &mean, &half);
+  if (!std::isfinite(mean)) return "–";
+  return FormatNumber(mean, 3) + (std::isfinite(half) ? " ± " + FormatNumber(half, 2) : "");
 }
 
-// The figures' data files and the report; figures drawn by gnuplot (a missing gnuplot is said
-// in the report, not an error).
-std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest>& digests,
-                        const fs::path& dir, bool draw, double wall_s, int threads) {
+std::string Unit(TruckParameter p) { return ParameterUnit(p); }
+
+// The tables of docs/results.md: final error with its 95 % interval, σ, within 3σ, NEES with
+// its χ² band, 2σ coverage, RMSE and cost, with units.
+std::string ReportTables(const StudySpec& spec, const std::vector<EstimatorDigest>& digests) {
   const int np = static_cast<int>(spec.estimated.size());
   std::ostringstream md;
-  md << "# Study report\n\nSpec: `" << spec.source.string() << "`; " << spec.data.size()
-     << " data sets × " << spec.estimators.size() << " estimators = " << spec.runs() << " runs on "
-     << threads << " thread(s), " << FormatNumber(wall_s, 4) << " s.\n\n";
-  md << "| estimator | method | ok runs | final error within 3σ | average NEES (last third) | "
-        "χ² 95 % band | inside |";
-  for (TruckParameter p : spec.estimated) md << " RMSE " << ParameterName(p) << " |";
-  md << " step time median [µs] |\n|---|---|---|---|---|---|---|";
-  for (int j = 0; j < np; ++j) md << "---|";
-  md << "---|\n";
-  PlotFigure error_figure{"Error against time: median over data sets, quartile band", "t [s]", {}};
-  for (int j = 0; j < np; ++j)
-    error_figure.panels.push_back({std::string("error ") + ParameterName(spec.estimated[j]), {}});
-  PlotFigure nees_figure{
-      "Average NEES over data sets against its chi-square 95 % band", "t [s]", {{"NEES", {}}}};
-  std::ostringstream cost_csv;
-  cost_csv << "name,step_time_us,relative_rmse\n";
-  PlotFigure cost{"Accuracy against cost (one point per estimator)",
-                  "log10 of the median step time [us]",
-                  {{"RMS over parameters of RMSE/truth, last third", {}}}};
-  static const char* kColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
-                                  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  md << "## Accuracy\n\nFinal error ρ̂ − ρ at the last sample: mean over the ok runs ± the half "
+        "width of its 95 % interval (Student t); mean reported σ at the last sample.\n\n"
+        "| estimator | method | ok runs |";
+  for (TruckParameter p : spec.estimated) {
+    md << " final error " << ParameterName(p) << " [" << Unit(p) << "] |";
+  }
+  for (TruckParameter p : spec.estimated) md << " mean σ " << ParameterName(p) << " |";
+  md << "\n|---|---|---|";
+  for (int j = 0; j < 2 * np; ++j) md << "---|";
+  md << "\n";
   for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
     const EstimatorDigest& d = digests[e];
-    const std::string& name = spec.estimators[e].name;
-    std::vector<double> rmse_mean(np, NAN), times;
+    md << "| " << spec.estimators[e].name << " | " << spec.estimators[e].method << " | "
+       << d.ok.size() << " of " << d.runs << " |";
+    for (int j = 0; j < np; ++j) {
+      std::vector<double> values;
+      for (const RunScore* s : d.ok) values.push_back(s->final_error[j]);
+      md << ' ' << WithInterval(values) << " |";
+    }
+    for (int j = 0; j < np; ++j) {
+      std::vector<double> values;
+      for (const RunScore* s : d.ok) values.push_back(s->final_std[j]);
+      double mean, half;
+      MeanWithInterval(values, &mean, &half);
+      md << ' ' << FormatNumber(mean, 3) << " |";
+    }
+    md << "\n";
+  }
+  md << "\n## Consistency and cost\n\nNEES ε = (ρ̂ − ρ)ᵀ P⁻¹ (ρ̂ − ρ) with the full reported "
+        "covariance P, averaged over the last third of each run, then over the runs, against the "
+        "two-sided 95 % band of an average of as many χ²("
+     << np
+     << ") variables; 2σ coverage: the fraction of (sample, parameter) in the last third with "
+        "|error| ≤ 2σ; RMSE over the last third; step time: the median per sample (a "
+        "`command`'s includes its process start-up: its wall time over its rows).\n\n"
+        "| estimator | final error within 3σ | average NEES (last third) [-] | χ² 95 % band | "
+        "inside | 2σ coverage |";
+  for (TruckParameter p : spec.estimated) {
+    md << " RMSE " << ParameterName(p) << " [" << Unit(p) << "] |";
+  }
+  md << " step time median [µs] |\n|---|---|---|---|---|---|";
+  for (int j = 0; j < np; ++j) md << "---|";
+  md << "---|\n";
+  for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
+    const EstimatorDigest& d = digests[e];
+    std::vector<double> coverage, times;
+    for (const RunScore* s : d.ok) {
+      coverage.push_back(100.0 * s->coverage_2sigma);
+      times.push_back(s->step_time_median_us);
+    }
+    md << "| " << spec.estimators[e].name << " | " << FormatNumber(100.0 * d.within_fraction, 3)
+       << " % | " << FormatNumber(d.nees_average, 4) << " | [" << FormatNumber(d.band_low, 3)
+       << ", " << FormatNumber(d.band_high, 3) << "] | "
+       << (d.nees_average >= d.band_low && d.nees_average <= d.band_high ? "yes" : "no") << " | "
+       << WithInterval(coverage) << " % |";
     for (int j = 0; j < np; ++j) {
       std::vector<double> values;
       for (const RunScore* s : d.ok) values.push_back(s->rmse_last_third[j]);
-      double half;
-      MeanWithInterval(values, &rmse_mean[j], &half);
+      md << ' ' << WithInterval(values) << " |";
     }
-    for (const RunScore* s : d.ok) times.push_back(s->step_time_median_us);
-    double time_mean, time_half;
-    MeanWithInterval(times, &time_mean, &time_half);
-    md << "| " << name << " | " << spec.estimators[e].method << " | " << d.ok.size() << " | "
-       << FormatNumber(100.0 * d.within_fraction, 3) << " % | " << FormatNumber(d.nees_average, 4)
-       << " | [" << FormatNumber(d.band_low, 4) << ", " << FormatNumber(d.band_high, 4) << "] | "
-       << (d.nees_average >= d.band_low && d.nees_average <= d.band_high ? "yes" : "no") << " |";
-    double relative = 0.0;
-    for (int j = 0; j < np; ++j) {
-      md << ' ' << FormatNumber(rmse_mean[j], 3) << " |";
-      const double truth = ParameterField(spec.truck.params, spec.estimated[j]);
-      relative += std::pow(rmse_mean[j] / truth, 2);
-    }
-    md << ' ' << FormatNumber(time_mean, 4) << " |\n";
-    cost_csv << "\"" << Clean(name) << "\"," << Number(time_mean) << ','
-             << Number(std::sqrt(relative / np)) << '\n';
+    md << ' ' << WithInterval(times) << " |\n";
+  }
+  return md.str();
+}
+
+// Line styles that tell the estimators apart in print (colour, dash, point).
+const char* Color(std::size_t e) {
+  static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
+                                  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+  return kColors[e % 10];
+}
+std::string Dash(std::size_t e) { return " dt " + std::to_string(1 + e % 5); }
+std::string PointType(std::size_t e) {
+  static const int kPoints[] = {7, 5, 9, 11, 13, 15, 4, 6, 8, 10};
+  return std::to_string(kPoints[e % 10]);
+}
+
+// A range [low, high] padded by 8 % (NaN, NaN if no finite value).
+void Padded(const std::vector<double>& values, double* low, double* high) {
+  *low = *high = NAN;
+  for (double v : values) {
+    if (!std::isfinite(v)) continue;
+    *low = std::isfinite(*low) ? std::min(*low, v) : v;
+    *high = std::isfinite(*high) ? std::max(*high, v) : v;
+  }
+  if (!std::isfinite(*low)) return;
+  const double pad = *high > *low ? 0.08 * (*high - *low) : 0.1 * std::abs(*low) + 1e-12;
+  *low -= pad;
+  *high += pad;
+}
+
+// The share of the log's first samples left out of the figures' y ranges (the estimators'
+// start-up transient: the first sample of the UKF can be 1e3 times the final error).
+constexpr double kTransientShare = 0.1;
+
+struct StudyFigures {
+  PlotFigure error, nees, cost;
+};
+
+// The traces' CSV of each estimator (median and quartiles of the error over the data sets, the
+// mean NEES) and the three figures drawn from them.
+StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDigest>& digests,
+                         const fs::path& dir) {
+  const int np = static_cast<int>(spec.estimated.size());
+  StudyFigures f;
+  double t0 = NAN, t1 = NAN;
+  for (const EstimatorDigest& d : digests) {
     if (d.ok.empty()) continue;
-    // Median and quartiles over data sets at each trace point.
+    t0 = d.ok.front()->trace_t.front();
+    t1 = d.ok.front()->trace_t.back();
+    break;
+  }
+  const double from = t0 + kTransientShare * (t1 - t0);
+  f.error = {"Error: median over data sets (line), quartiles (band)",
+             "t [s]  (y ranges from t >= " + FormatNumber(from, 3) + " s)",
+             {}};
+  for (int j = 0; j < np; ++j) {
+    const TruckParameter p = spec.estimated[j];
+    f.error.panels.push_back(
+        {std::string("error ") + ParameterName(p) + " [" + ParameterUnit(p) + "]", {}});
+  }
+  f.nees = {"Average NEES over data sets, chi-square 95 % band",
+            "t [s]",
+            {{"average NEES [-] (log scale)", {}}}};
+  f.nees.panels[0].logscale_y = true;
+  f.cost = {"Accuracy against cost",
+            "median step time [us] (log scale)",
+            {{"relative RMSE, last third [-]", {}}}};
+  f.cost.logscale_x = true;
+  f.cost.print_panel_height_cm = 5.5;
+  std::vector<std::vector<double>> error_range(np);
+  std::vector<double> nees_range;
+  std::vector<std::pair<double, double>> bands;
+  for (std::size_t e = 0; e < spec.estimators.size(); ++e) {
+    const EstimatorDigest& d = digests[e];
+    const std::string& name = spec.estimators[e].name;
+    if (d.ok.empty()) continue;
     const std::string csv = "fig_" + std::to_string(e) + "_traces.csv";
     std::ostringstream traces;
     traces << "t,nees";
@@ -142,48 +232,104 @@ std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest
       for (const RunScore* s : d.ok) nees.push_back(s->trace_nees[i]);
       double nees_mean, half;
       MeanWithInterval(nees, &nees_mean, &half);
-      traces << Number(d.ok.front()->trace_t[i]) << ',' << Number(nees_mean);
+      const double t = d.ok.front()->trace_t[i];
+      traces << Number(t) << ',' << Number(nees_mean);
+      if (t >= from) nees_range.push_back(nees_mean);
       for (int j = 0; j < np; ++j) {
         std::vector<double> values;
         for (const RunScore* s : d.ok) values.push_back(s->trace_error[j][i]);
-        traces << ',' << Number(Quantile(values, 0.25)) << ',' << Number(Quantile(values, 0.5))
-               << ',' << Number(Quantile(values, 0.75));
+        const double q[] = {Quantile(values, 0.25), Quantile(values, 0.5), Quantile(values, 0.75)};
+        traces << ',' << Number(q[0]) << ',' << Number(q[1]) << ',' << Number(q[2]);
+        if (t >= from) error_range[j].insert(error_range[j].end(), q, q + 3);
       }
       traces << '\n';
     }
     WriteFileAtomically(dir / csv, [&](std::ostream& out) { out << traces.str(); });
-    const std::string color = kColors[e % 10];
     for (int j = 0; j < np; ++j) {
       const std::string q = std::to_string(j);
-      error_figure.panels[j].series.push_back(
-          {csv, "t", "q1_" + q, "",
-           "filledcurves fs transparent solid 0.2 noborder lc rgb '" + color + "'", "", "q3_" + q});
-      error_figure.panels[j].series.push_back({csv, "t", "median_" + q, name, "lines lw 2", color});
+      f.error.panels[j].series.push_back({csv, "t", "q1_" + q, "",
+                                          "filledcurves fs transparent solid 0.15 noborder",
+                                          Color(e), "q3_" + q});
+      f.error.panels[j].series.push_back(
+          {csv, "t", "median_" + q, j == 0 ? name : "", "lines lw 1.2" + Dash(e), Color(e)});
     }
-    nees_figure.panels[0].series.push_back({csv, "t", "nees", name, "lines lw 2", color});
-    const std::string band = "(" + Number(d.band_high) + ")";
-    nees_figure.panels[0].series.push_back({csv, "t", band, "", "lines dt 2 lw 1", color});
-    nees_figure.panels[0].series.push_back(
-        {csv, "t", "(" + Number(d.band_low) + ")", "", "lines dt 2 lw 1", color});
-    // One point per estimator: log10 of its median step time against its relative RMSE.
+    f.nees.panels[0].series.push_back({csv, "t", "nees", name, "lines lw 1.2" + Dash(e), Color(e)});
+    if (std::isfinite(d.band_low) &&
+        std::find(bands.begin(), bands.end(), std::pair{d.band_low, d.band_high}) == bands.end()) {
+      bands.push_back({d.band_low, d.band_high});
+      const std::string label =
+          "chi2(" + std::to_string(np) + ") 95 % band, " + std::to_string(d.ok.size()) + " runs";
+      f.nees.panels[0].series.push_back({csv, "t", "(" + Number(d.band_low) + ")", "",
+                                         "filledcurves fs transparent solid 0.12 noborder",
+                                         "#404040", "(" + Number(d.band_high) + ")"});
+      f.nees.panels[0].series.push_back(
+          {csv, "t", "(" + Number(d.band_low) + ")", label, "lines lw 0.8 dt 3", "#404040"});
+      f.nees.panels[0].series.push_back(
+          {csv, "t", "(" + Number(d.band_high) + ")", "", "lines lw 0.8 dt 3", "#404040"});
+      nees_range.push_back(d.band_low);
+      nees_range.push_back(d.band_high);
+    }
+    // One point per estimator: its median step time [µs] against its relative RMSE.
     const std::string point = "fig_cost_" + std::to_string(e) + ".csv";
+    double time_mean, half, relative = 0.0;
+    std::vector<double> times;
+    for (const RunScore* s : d.ok) times.push_back(s->step_time_median_us);
+    MeanWithInterval(times, &time_mean, &half);
+    for (int j = 0; j < np; ++j) {
+      std::vector<double> values;
+      for (const RunScore* s : d.ok) values.push_back(s->rmse_last_third[j]);
+      double mean;
+      MeanWithInterval(values, &mean, &half);
+      relative += std::pow(mean / ParameterField(spec.truck.params, spec.estimated[j]), 2);
+    }
     WriteFileAtomically(dir / point, [&](std::ostream& out) {
-      out << "log10_step_time_us,relative_rmse\n"
-          << Number(std::log10(time_mean)) << ',' << Number(std::sqrt(relative / np)) << '\n';
+      out << "step_time_us,relative_rmse,log10_step_time_us\n"
+          << Number(time_mean) << ',' << Number(std::sqrt(relative / np)) << ','
+          << Number(std::log10(time_mean)) << '\n';
     });
-    cost.panels[0].series.push_back(
-        {point, "log10_step_time_us", "relative_rmse", name, "points pt 7 ps 2", color});
+    f.cost.panels[0].series.push_back({point, "step_time_us", "relative_rmse", name,
+                                       "points pt " + PointType(e) + " ps 1.2", Color(e)});
   }
-  WriteFileAtomically(dir / "fig_cost.csv", [&](std::ostream& out) { out << cost_csv.str(); });
-  md << "\nNEES: ε = (ρ̂ − ρ)ᵀ P⁻¹ (ρ̂ − ρ), averaged over the last third of each run, then over "
-        "the runs; the band is that of an average of as many χ²("
-     << np << ") variables (two-sided 95 %).\n\n";
+  for (int j = 0; j < np; ++j) {
+    Padded(error_range[j], &f.error.panels[j].ymin, &f.error.panels[j].ymax);
+  }
+  double low, high;
+  Padded(nees_range, &low, &high);
+  std::vector<double> positive;
+  for (double v : nees_range) {
+    if (std::isfinite(v) && v > 0.0) positive.push_back(v);
+  }
+  if (!positive.empty()) {
+    f.nees.panels[0].ymin = *std::min_element(positive.begin(), positive.end()) / 1.5;
+    f.nees.panels[0].ymax = *std::max_element(positive.begin(), positive.end()) * 1.5;
+  }
+  return f;
+}
+
+// The figures' data files and the report; figures drawn by gnuplot (a missing gnuplot is said
+// in the report, not an error).
+std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest>& digests,
+                        const fs::path& dir, bool draw, double wall_s, int threads) {
+  std::ostringstream md;
+  md << "# Study report\n\nSpec: `" << spec.source.string() << "`; " << spec.data.size()
+     << " data sets × " << spec.estimators.size() << " estimators = " << spec.runs() << " runs on "
+     << threads << " thread(s), " << FormatNumber(wall_s, 4) << " s. Units: C_roll [-], CdAf "
+     << "[m²], W [m/s].\n\n"
+     << ReportTables(spec, digests) << "\n";
+  const StudyFigures figures = MakeFigures(spec, digests, dir);
   if (draw) {
     try {
-      RenderFigure(error_figure, dir / "fig_error.png");
-      RenderFigure(nees_figure, dir / "fig_nees.png");
-      RenderFigure(cost, dir / "fig_cost.png");
-      md << "![error](fig_error.png)\n\n![NEES](fig_nees.png)\n\n![cost](fig_cost.png)\n";
+      for (const auto& [figure, name] : {std::pair{&figures.error, "fig_error"},
+                                         {&figures.nees, "fig_nees"},
+                                         {&figures.cost, "fig_cost"}}) {
+        RenderFigureFormats(*figure, dir / (std::string(name) + ".png"));
+      }
+      md << "## Figures\n\nEach as PNG (300 dpi), PDF and SVG, 8.5 cm wide (one column) with 8 pt "
+            "text; `gnuplot fig_error.gp` (and so on) in this folder redraws all three from the "
+            "`fig_*.csv` files beside them. The error panels' y ranges leave out the first "
+         << FormatNumber(100 * kTransientShare, 2)
+         << " % of the log (the start-up transient).\n\n"
+            "![error](fig_error.png)\n\n![NEES](fig_nees.png)\n\n![cost](fig_cost.png)\n";
     } catch (const std::exception& error) {
       md << "Figures not drawn: " << error.what() << "\n";
     }

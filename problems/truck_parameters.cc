@@ -50,6 +50,18 @@ const char* ParameterName(TruckParameter parameter) {
   return "W";
 }
 
+const char* ParameterUnit(TruckParameter parameter) {
+  switch (parameter) {
+    case TruckParameter::kRollingResistance:
+      return "-";
+    case TruckParameter::kDragArea:
+      return "m^2";
+    case TruckParameter::kWind:
+      break;
+  }
+  return "m/s";
+}
+
 std::string CovarianceColumnName(TruckParameter a, TruckParameter b) {
   return std::string("cov_") + ParameterName(a) + "_" + ParameterName(b);
 }

@@ -38,6 +38,9 @@ const T& ParameterField(const models::BasicTruckParams<T>& truck, TruckParameter
   return ParameterField(const_cast<models::BasicTruckParams<T>&>(truck), parameter);
 }
 
+// The parameter's unit for axes and tables: "-" (C_roll), "m^2" (CdAf), "m/s" (W).
+const char* ParameterUnit(TruckParameter parameter);
+
 // "cov_<a>_<b>": the column of the covariance of parameters a and b in an estimates CSV (and the
 // key in a summary), written for a ≤ b in the order of --estimate (docs/formats.md).
 std::string CovarianceColumnName(TruckParameter a, TruckParameter b);
