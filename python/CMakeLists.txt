@@ -6,7 +6,7 @@
 # executables that link them do not mind).
 set_target_properties(longhaul_formats longhaul_problems longhaul_estimation longhaul_prediction
   PROPERTIES POSITION_INDEPENDENT_CODE ON)
-pybind11_add_module(_longhaul MODULE
+pybind11_add_module(_longhaul MODULE NO_EXTRAS
   module.cc
   common.cc
   formats_py.cc

@@ -149,6 +149,16 @@ MeasurementLog AsLog(const py::handle& log, const std::vector<std::string>& requ
   return out;
 }
 
+LogArgument::LogArgument(const py::handle& log, const std::vector<std::string>& required) {
+  if (py::isinstance<MeasurementLog>(log)) {
+    log_ = &log.cast<const MeasurementLog&>();
+    for (const std::string& name : required) log_->Column(name);  // InputError if missing
+    return;
+  }
+  owned_ = AsLog(log, required);
+  log_ = &owned_;
+}
+
 std::vector<TruckParameter> AsEstimated(const py::handle& estimate) {
   std::string list;
   if (py::isinstance<py::str>(estimate)) {

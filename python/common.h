@@ -18,6 +18,7 @@
 #include "formats/road.h"
 #include "formats/truck_file.h"
 #include "problems/measurement_noise.h"
+#include "problems/mhe_window.h"
 #include "problems/truck_parameters.h"
 
 namespace longhaul::python {
@@ -48,6 +49,17 @@ prediction::DriverFile AsDriverFile(const py::handle& driver_file, int driver);
 // `log`: a longhaul.Log, a dict of arrays or anything with `columns` and `__getitem__` (a pandas
 // DataFrame); built logs are checked as the log reader checks a file (ValidateLog).
 MeasurementLog AsLog(const py::handle& log, const std::vector<std::string>& required);
+
+// The same without a copy where `log` is a longhaul.Log (kept alive by the caller's argument).
+class LogArgument {
+ public:
+  LogArgument(const py::handle& log, const std::vector<std::string>& required);
+  const MeasurementLog& get() const { return *log_; }
+
+ private:
+  MeasurementLog owned_;
+  const MeasurementLog* log_ = nullptr;
+};
 
 // A path argument (str or os.PathLike) as a string; TypeError otherwise.
 std::string PathString(const py::handle& path, const std::string& what);

@@ -103,7 +103,8 @@ py::dict Estimate(const py::object& log_argument, const std::string& method,
     throw OptionError("method '" + method + "' runs in a study only (longhaul.study)");
   }
   const StudyEstimator estimator = ParseStudyEstimator(object, estimated, initial, deviations);
-  const MeasurementLog log = AsLog(log_argument, kTruckEstimationColumns);
+  const LogArgument argument(log_argument, kTruckEstimationColumns);
+  const MeasurementLog& log = argument.get();
   MheResult result;
   {
     py::gil_scoped_release release;

@@ -70,11 +70,16 @@ TEST_F(StudyCli, WritesRunsSummaryAndReportTheSameForAnyThreadCount) {
   const fs::path one = *folder_ / "one", three = *folder_ / "three";
   CliResult r = RunCli("study --no-figures --spec " + Q(*folder_ / "spec.json") + " --out " +
                        Q(one) + " --threads 1");
-  ASSERT_EQ(r.code, 0) << r.err;
+  // "broken" has no successful run: everything is written, then one line and exit 1.
+  ASSERT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("21/21"), std::string::npos) << r.err;  // progress on stderr
+  EXPECT_NE(r.err.find("longhaul: error: study: no successful run of broken (3 runs, first error: "
+                       "'false' exited with status 1"),
+            std::string::npos)
+      << r.err;
   r = RunCli("study --no-figures --spec " + Q(*folder_ / "spec.json") + " --out " + Q(three) +
              " --threads 3");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 1) << r.err;
   const std::string runs = ReadWholeFile(one / "runs.csv");
   EXPECT_EQ(WithoutTimes(runs), WithoutTimes(ReadWholeFile(three / "runs.csv")));
   const std::vector<std::string> lines = Lines(runs);
@@ -167,7 +172,7 @@ TEST_F(StudyCli, MpiRunEqualsTheThreadedRun) {
   ASSERT_EQ(RunCli("study --no-figures --spec " + Q(*folder_ / "spec.json") + " --out " +
                    Q(threaded) + " --threads 2")
                 .code,
-            0);
+            1);  // "broken" has no successful run (everything is written)
   // Under the sanitizers (make test-sanitize) the ranks' leak check is off: OpenMPI's components,
   // loaded at MPI_Init and unloaded at MPI_Finalize, keep allocations until exit by design, and
   // their stacks end in unloaded modules that no suppression can name. Every other check stays on,
@@ -179,7 +184,10 @@ TEST_F(StudyCli, MpiRunEqualsTheThreadedRun) {
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 '" + LONGHAUL_MPIEXEC +
       "' --oversubscribe -n 2 '" + LONGHAUL_CLI + "' study --no-figures --spec " +
       Q(*folder_ / "spec.json") + " --out " + Q(mpi) + " > /dev/null 2> " + Q(*folder_ / "mpi.err");
-  ASSERT_EQ(std::system(command.c_str()), 0) << ReadWholeFile(*folder_ / "mpi.err");
+  // Rank 0 exits 1 ("broken" has no successful run) after writing everything.
+  ASSERT_NE(std::system(command.c_str()), 0) << ReadWholeFile(*folder_ / "mpi.err");
+  EXPECT_NE(ReadWholeFile(*folder_ / "mpi.err").find("no successful run of broken"),
+            std::string::npos);
   EXPECT_EQ(WithoutTimes(ReadWholeFile(mpi / "runs.csv")),
             WithoutTimes(ReadWholeFile(threaded / "runs.csv")));
   const nlohmann::json summary = nlohmann::json::parse(ReadWholeFile(mpi / "summary.json"));

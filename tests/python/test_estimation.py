@@ -67,7 +67,7 @@ def test_inputs_as_arrays_and_dataframe_give_the_same_result(rich):
 
 def test_bad_input_raises_with_the_message(rich):
     log = longhaul.read_log(rich)
-    with pytest.raises(longhaul.OptionError, match="unknown parameter|not one of|unknown"):
+    with pytest.raises(longhaul.OptionError, match="unknown parameter 'C_rol'"):
         longhaul.estimate(log, "ekf", estimate=["C_rol"])
     with pytest.raises(longhaul.OptionError, match="unknown method 'kalman'"):
         longhaul.estimate(log, "kalman")
@@ -76,7 +76,7 @@ def test_bad_input_raises_with_the_message(rich):
     with pytest.raises(longhaul.OptionError, match="'horizon' must be an integer"):
         longhaul.estimate(log, "mhe", horizon=0)
     with pytest.raises(longhaul.OptionError, match="init names W, which is not estimated"):
-        longhaul.estimate(log, "ekf", init={"W": 3.0})
+        longhaul.estimate(log, "ekf", estimate=["C_roll"], init={"W": 3.0})
     with pytest.raises(longhaul.OptionError, match="sigma v must be positive"):
         longhaul.estimate(log, "ekf", sigma={"v": -1.0})
     with pytest.raises(longhaul.InputError, match="column 'tau' is missing"):
