@@ -145,10 +145,14 @@ std::string PrintNumber(double value) {
 std::string PrintBody(const PlotFigure& figure) {
   std::ostringstream gp;
   const int panels = static_cast<int>(figure.panels.size());
-  gp << "set grid lc rgb '#d0d0d0'\nset key top right inside samplen 2 spacing 1.0 font ',"
-     << figure.print_font_pt - 1 << "' opaque\nset lmargin 10\nset rmargin 2\n"
-     << (figure.logscale_x ? "set logscale x\n" : "unset logscale x\n") << "set multiplot layout "
-     << panels << ",1 title " << GnuplotText(figure.title) << "\n";
+  // The key below the plot (it never hides data), in the panels whose series have titles.
+  gp << "set grid lc rgb '#d0d0d0'\nset key below horizontal maxcols 3 samplen 2.5 spacing 1.0 "
+        "font ',"
+     << figure.print_font_pt - 1 << "'\nset lmargin 12\nset rmargin 3\n"
+     << (figure.logscale_x ? "set logscale x\nset offsets graph 0.06, graph 0.06, graph 0.06, "
+                             "graph 0.06\n"
+                           : "unset logscale x\n")
+     << "set multiplot layout " << panels << ",1 title " << GnuplotText(figure.title) << "\n";
   for (int i = 0; i < panels; ++i) {
     const PlotPanel& panel = figure.panels[i];
     gp << "set ylabel " << GnuplotText(panel.ylabel) << "\n";

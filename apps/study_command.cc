@@ -198,9 +198,10 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
     break;
   }
   const double from = t0 + kTransientShare * (t1 - t0);
-  f.error = {"Error: median over data sets (line), quartiles (band)",
+  f.error = {"Error: median over data sets, quartile band",
              "t [s]  (y ranges from t >= " + FormatNumber(from, 3) + " s)",
              {}};
+  f.error.print_panel_height_cm = 4.3;
   for (int j = 0; j < np; ++j) {
     const TruckParameter p = spec.estimated[j];
     f.error.panels.push_back(
@@ -251,7 +252,7 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
                                           "filledcurves fs transparent solid 0.15 noborder",
                                           Color(e), "q3_" + q});
       f.error.panels[j].series.push_back(
-          {csv, "t", "median_" + q, j == 0 ? name : "", "lines lw 1.2" + Dash(e), Color(e)});
+          {csv, "t", "median_" + q, j + 1 == np ? name : "", "lines lw 1.2" + Dash(e), Color(e)});
     }
     f.nees.panels[0].series.push_back({csv, "t", "nees", name, "lines lw 1.2" + Dash(e), Color(e)});
     if (std::isfinite(d.band_low) &&

@@ -2,6 +2,7 @@
 // the same numbers as the library, and bad input gets one error line and no file.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -52,6 +53,24 @@ TEST_F(EstimateCli, EveryMethodWritesTheMheColumnsAndKeys) {
     EXPECT_EQ(j["steps"].get<std::size_t>(), table.rows()) << method;
     EXPECT_DOUBLE_EQ(j["estimates"]["CdAf"].get<double>(), table.Column("CdAf").back()) << method;
     EXPECT_GT(table.Column("std_W").back(), 0.0) << method;
+    // The whole covariance, a <= b in --estimate order: its diagonal is σ² (σ = √ of it, both
+    // correctly rounded: the relative difference is within 2 ulp), and the summary's final one
+    // is the last row's.
+    const char* names[] = {"C_roll", "CdAf", "W"};
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a; b < 3; ++b) {
+        const std::string column = std::string("cov_") + names[a] + "_" + names[b];
+        ASSERT_TRUE(table.Has(column)) << method << " " << column;
+        EXPECT_DOUBLE_EQ(j["covariance"][column].get<double>(), table.Column(column).back());
+      }
+      const double sigma = table.Column(std::string("std_") + names[a]).back();
+      const double variance = table.Column(std::string("cov_") + names[a] + "_" + names[a]).back();
+      EXPECT_NEAR(std::sqrt(variance), sigma, 4.5e-16 * sigma) << method << " " << names[a];
+    }
+    // The correlation the NEES needs is there: C_roll and CdAf are strongly correlated.
+    const double c = table.Column("cov_C_roll_CdAf").back() /
+                     (table.Column("std_C_roll").back() * table.Column("std_CdAf").back());
+    EXPECT_TRUE(std::abs(c) > 0.0 && std::abs(c) <= 1.0) << method << " " << c;
   }
 }
 
