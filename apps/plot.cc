@@ -141,22 +141,52 @@ std::string PrintNumber(double value) {
   return buffer;
 }
 
+// The print layout [cm]: panels of equal size in fixed margins, the title above, the x label
+// and the key (three entries a row) below the last panel, so that the key never hides data.
+struct PrintLayout {
+  double width = 0, height = 0;
+  double left = 2.1, right = 0.35, top = 0.75, bottom = 0, spacing = 0.3;
+  int key_rows = 0;
+};
+
+PrintLayout Layout(const PlotFigure& figure) {
+  PrintLayout l;
+  int entries = 0;
+  for (const PlotPanel& panel : figure.panels) {
+    for (const PlotSeries& s : panel.series) entries += s.title.empty() ? 0 : 1;
+  }
+  l.key_rows = (entries + 2) / 3;
+  const double line = 0.042 * figure.print_font_pt;  // a text line [cm] (8 pt: 0.34 cm)
+  l.bottom = 2.6 * line + 1.15 * line * l.key_rows + 0.15;
+  l.width = figure.print_width_cm;
+  const double panels = static_cast<double>(figure.panels.size());
+  l.height = l.top + l.bottom + panels * figure.print_panel_height_cm + (panels - 1) * l.spacing;
+  return l;
+}
+
 // The plot commands of every panel (the same for each format).
 std::string PrintBody(const PlotFigure& figure) {
   std::ostringstream gp;
   const int panels = static_cast<int>(figure.panels.size());
-  // The key below the plot (it never hides data), in the panels whose series have titles.
-  gp << "set grid lc rgb '#d0d0d0'\nset key below horizontal maxcols 3 samplen 2.5 spacing 1.0 "
-        "font ',"
-     << figure.print_font_pt - 1 << "'\nset lmargin 12\nset rmargin 3\n"
+  const PrintLayout l = Layout(figure);
+  gp << "set grid lc rgb '#d0d0d0'\n"
+     << "set key at screen 0.5, screen 0.01 center bottom horizontal maxcols 3 samplen 2.5 "
+        "spacing 1.0 font ',"
+     << figure.print_font_pt - 1 << "'\n"
      << (figure.logscale_x ? "set logscale x\nset offsets graph 0.06, graph 0.06, graph 0.06, "
                              "graph 0.06\n"
                            : "unset logscale x\n")
-     << "set multiplot layout " << panels << ",1 title " << GnuplotText(figure.title) << "\n";
+     << "set multiplot layout " << panels << ",1 title " << GnuplotText(figure.title)
+     << " margins screen " << PrintNumber(l.left / l.width) << ", screen "
+     << PrintNumber(1.0 - l.right / l.width) << ", screen " << PrintNumber(l.bottom / l.height)
+     << ", screen " << PrintNumber(1.0 - l.top / l.height) << " spacing screen 0, screen "
+     << PrintNumber(l.spacing / l.height) << "\n";
   for (int i = 0; i < panels; ++i) {
     const PlotPanel& panel = figure.panels[i];
+    const bool last = i + 1 == panels;
     gp << "set ylabel " << GnuplotText(panel.ylabel) << "\n";
-    gp << "set xlabel " << GnuplotText(i + 1 == panels ? figure.xlabel : std::string()) << "\n";
+    gp << "set xlabel " << GnuplotText(last ? figure.xlabel : std::string()) << "\n";
+    gp << (last ? "set format x '% h'\n" : "set format x ''\n");
     gp << (panel.logscale_y ? "set logscale y\n" : "unset logscale y\n");
     if (std::isfinite(panel.ymin) && std::isfinite(panel.ymax) && panel.ymax > panel.ymin) {
       gp << "set yrange [" << PrintNumber(panel.ymin) << ":" << PrintNumber(panel.ymax) << "]\n";
@@ -184,9 +214,8 @@ std::string PrintBody(const PlotFigure& figure) {
 std::string GnuplotPrintScript(const PlotFigure& figure, const std::string& stem) {
   // 300 dpi for the PNG: 72-dpi points scaled by 300/72, lines too.
   constexpr double kDpi = 300.0, kPerInch = 2.54, kScale = kDpi / 72.0;
-  const double width = figure.print_width_cm;
-  const double height =
-      figure.print_panel_height_cm * static_cast<double>(figure.panels.size()) + 0.8;
+  const PrintLayout layout = Layout(figure);
+  const double width = layout.width, height = layout.height;
   const std::string font = GnuplotText("Sans," + std::to_string(figure.print_font_pt));
   std::ostringstream gp;
   gp << "# Drawn by longhaul: `gnuplot " << stem << ".gp` in this folder redraws " << stem

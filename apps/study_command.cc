@@ -201,21 +201,20 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
   f.error = {"Error: median over data sets, quartile band",
              "t [s]  (y ranges from t >= " + FormatNumber(from, 3) + " s)",
              {}};
-  f.error.print_panel_height_cm = 4.3;
+  f.error.print_panel_height_cm = 3.6;
   for (int j = 0; j < np; ++j) {
     const TruckParameter p = spec.estimated[j];
     f.error.panels.push_back(
         {std::string("error ") + ParameterName(p) + " [" + ParameterUnit(p) + "]", {}});
   }
-  f.nees = {"Average NEES over data sets, chi-square 95 % band",
-            "t [s]",
-            {{"average NEES [-] (log scale)", {}}}};
+  f.nees = {"Average NEES over data sets (log axis)", "t [s]", {{"average NEES [-]", {}}}};
+  f.nees.print_panel_height_cm = 5.0;
   f.nees.panels[0].logscale_y = true;
   f.cost = {"Accuracy against cost",
-            "median step time [us] (log scale)",
+            "median step time [us] (log axis)",
             {{"relative RMSE, last third [-]", {}}}};
   f.cost.logscale_x = true;
-  f.cost.print_panel_height_cm = 5.5;
+  f.cost.print_panel_height_cm = 5.0;
   std::vector<std::vector<double>> error_range(np);
   std::vector<double> nees_range;
   std::vector<std::pair<double, double>> bands;

@@ -337,7 +337,14 @@ py::dict Study(const std::string& text, const std::string& source, const py::dic
   }
   py::dict out;
   out["runs_csv"] = Text(FormatStudyRuns(spec, scores));
-  out["summary"] = ToPython(SummarizeStudy(spec, scores));
+  // summary.json's object, as `longhaul study` writes it (but its wall time and spec path).
+  nlohmann::json summary = {{"runs", scores.size()},
+                            {"threads", threads},
+                            {"mpi_ranks", 1},
+                            {"estimate", nlohmann::json::array()},
+                            {"estimators", SummarizeStudy(spec, scores)}};
+  for (TruckParameter p : spec.estimated) summary["estimate"].push_back(ParameterName(p));
+  out["summary"] = ToPython(summary);
   out["stderr"] = stderr_texts;
   out["estimate"] = Names(spec.estimated);
   return out;

@@ -143,8 +143,12 @@ def study(spec, estimators=None, threads=0, seeds=None, select=None, base=None):
     out = _longhaul._study(text, source, dict(estimators or {}), int(threads),
                            None if seeds is None else (int(seeds[0]), int(seeds[1])),
                            None if select is None else list(select))
-    runs = pandas.read_csv(io.StringIO(out["runs_csv"]), keep_default_na=False,
-                           na_values=["nan"], dtype={"message": str, "data": str})
+    text = out["runs_csv"]
+    columns = text.split("\n", 1)[0].split(",")
+    names = ["estimator", "data", "status", "message"]  # text: a name may be "nan"
+    runs = pandas.read_csv(io.StringIO(text), keep_default_na=False,
+                           na_values={c: ["nan"] for c in columns if c not in names},
+                           dtype={c: str for c in names}, float_precision="round_trip")
     return Result(runs=runs, summary=_wrap(out["summary"]), stderr=out["stderr"],
                   estimate=out["estimate"])
 

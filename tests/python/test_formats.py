@@ -60,7 +60,7 @@ def test_read_log_errors_name_file_line_and_column(tmp_path):
     path.write_text("t,s,v,tau,theta\n0,0,20,100,0\n0.1,2,abc,100,0\n")
     with pytest.raises(longhaul.InputError) as error:
         longhaul.read_log(path)
-    assert str(error.value).startswith(str(path) + ":3:5: ")
+    assert str(error.value) == str(path) + ":3:3: 'abc' is not a number (column 'v')"
 
 
 def test_log_message_equals_the_cli_message(tmp_path, cli):

@@ -4,6 +4,7 @@ import json
 import os
 
 import numpy as np
+import pandas
 import pytest
 
 import longhaul
@@ -21,9 +22,10 @@ def test_predict_equals_the_cli(tmp_path, cli, road, driver, integrator):
         "--driver", driver, "--integrator", integrator, "--out", out)
     r = longhaul.predict(road, v0=19.0, s0=10000.0, p0=60000.0, horizon=3000.0, driver=driver,
                          integrator=integrator)
-    csv = longhaul.read_log(out, [])
+    # Not a time log (its t is not uniform): read as plain CSV, exactly (17 digits round trip).
+    csv = pandas.read_csv(out, comment="#", float_precision="round_trip")
     for name in ["s", "t", "v", "tau", "p", "I"] + (["gear"] if driver == 3 else []):
-        assert np.array_equal(csv[name], r[name]), name
+        assert np.array_equal(csv[name].to_numpy(), r[name]), name
 
 
 def test_predict_driver_parameters_and_errors(road):
@@ -73,10 +75,10 @@ def drive(tmp_path_factory):
 def test_evaluate_equals_the_cli(drive, cli):
     summary = drive / "e.json"
     cli("evaluate", "--data", drive / "log.csv", "--road", drive / "road.csv", "--driver", 2,
-        "--every", 1000, "--horizon", 2000, "--summary", summary)
+        "--every", 1000, "--horizon", 2000, "--to-s", 7900, "--summary", summary)
     expected = json.loads(summary.read_text())
     r = longhaul.evaluate(drive / "log.csv", drive / "road.csv", driver=2, every=1000.0,
-                          horizon=2000.0)
+                          horizon=2000.0, to_s=7900.0)
     assert r.starts == expected["starts"] > 0
     for key in ["v_rmse", "tau_rmse", "tau100_rmse", "work_error_rms"]:
         assert r[key] == expected[key], key
@@ -86,10 +88,10 @@ def test_evaluate_equals_the_cli(drive, cli):
 def test_fit_predictor_equals_the_cli(drive, cli):
     out = drive / "d.json"
     cli("fit-predictor", "--data", drive / "log.csv", "--road", drive / "road.csv", "--driver", 1,
-        "--every", 2000, "--horizon", 2000, "--max-evaluations", 30, "--summary", out)
+        "--every", 2000, "--horizon", 2000, "--to-s", 7900, "--max-evaluations", 30, "--summary", out)
     expected = longhaul.read_driver_file(out).to_dict()
     r = longhaul.fit_predictor(drive / "log.csv", drive / "road.csv", driver=1, every=2000.0,
-                               horizon=2000.0, max_evaluations=30)
+                               horizon=2000.0, to_s=7900.0, max_evaluations=30)
     got = r.driver_file.to_dict()
     for key in ["Kp", "Ki", "pmax"]:
         assert got[key] == expected[key], key

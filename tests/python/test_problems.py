@@ -25,7 +25,7 @@ def test_construct_options_are_checked():
     with pytest.raises(longhaul.OptionError):
         longhaul.construct(duration=-1.0)
     with pytest.raises(longhaul.OptionError, match="1e7 rows"):
-        longhaul.construct(duration=1e9)
+        longhaul.construct(duration=5e5, dt=0.01)
     with pytest.raises(TypeError):
         longhaul.construct(seed="one")
 

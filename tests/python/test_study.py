@@ -40,7 +40,11 @@ def write_spec(folder, content):
 
 
 def without_times(text):
-    frame = pandas.read_csv(io.StringIO(text), keep_default_na=False, na_values=["nan"])
+    names = ["estimator", "data", "status", "message"]
+    columns = text.split("\n", 1)[0].split(",")
+    frame = pandas.read_csv(io.StringIO(text), keep_default_na=False,
+                            na_values={c: ["nan"] for c in columns if c not in names},
+                            dtype={c: str for c in names}, float_precision="round_trip")
     return frame.drop(columns=TIME_COLUMNS)
 
 
@@ -100,7 +104,9 @@ def test_in_process_nees_equals_the_nees_of_its_full_covariance():
     result = longhaul.study(spec(seeds=(4, 5)), estimators={"wls": window_least_squares})
     truck = longhaul.default_truck()
     truth = np.array([truck.C_roll, truck.CdAf])
-    for _, row in result.runs.iterrows():
+    runs = result.runs[result.runs.estimator == "wls"]
+    assert len(runs) == 2 and (runs.status == "ok").all()
+    for _, row in runs.iterrows():
         seed = int(row.data.split("=")[1])
         log = longhaul.construct(kind="rich", duration=120, seed=seed)
         columns = {k: v for k, v in log.to_dict().items() if not k.endswith("_true")}
@@ -157,8 +163,9 @@ def test_bad_estimators_are_error_rows_and_the_study_goes_on():
                                         "nan": not_a_number, "dtype": string_dtype})
     runs = result.runs.set_index(["estimator", "data"])
     assert (runs.loc["ekf"].status == "ok").all()
+    # runs.csv has no ',' in a message (it becomes ';'); the DataFrame is read from it.
     for name, message in [("raises", "the estimator raised ValueError: no estimate today"),
-                          ("shape", "estimates has shape (1201, 3), expected (1201, 2)"),
+                          ("shape", "estimates has shape (1201; 3); expected (1201; 2)"),
                           ("nan", "is not finite"), ("dtype", "not a real number type")]:
         rows = runs.loc[name]
         assert (rows.status == "error").all()
@@ -226,7 +233,7 @@ with open(sys.argv[2], "w") as f:
     assert "exited with status 3" in runs.message[3]
     first = (out / "runs" / "0.stderr").read_text()
     assert first.startswith("args C_roll C_roll=0.0071999999999999998 ")
-    assert " s=7,v=0.5,tau=40,theta=0.0017000000000000001 1" in first
+    assert " s=7,v=0.5,tau=40,theta=0.0016999999999999999 1" in first  # 17 digits of 1.7e-3
     assert "seed 2 is not for me" in (out / "runs" / "3.stderr").read_text()
     assert (out / "summary.json").exists() and (out / "report.md").exists()
     # --seeds and --estimators override the spec.
