@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """The overhead of calling an estimator from Python (issue 23: <= 5 % of the estimator's own
 time on a 600 s log), measured against its baseline in the same run: the estimator's own wall
-time, which the library measures around its run (summary total_time_us).
+time: the wall time of the library call RunEstimator, measured around it in the binding (summary
+run_time_us; total_time_us is the estimator's own timer, which for the batch leaves out building
+the result and freeing its solver).
 
     PYTHONPATH=build/python /usr/bin/python3 benchmarks/bench_python_estimate.py [--repetitions 21]
 
@@ -27,7 +29,7 @@ def measure(log, method, options, repetitions):
         r = longhaul.estimate(log, method, estimate=["C_roll", "CdAf", "W"],
                               init={"C_roll": 0.0072, "CdAf": 7.155, "W": 2.5}, **options)
         walls.append((time.perf_counter() - begin) * 1e6)
-        owns.append(r.summary.total_time_us)
+        owns.append(r.summary.run_time_us)
     overheads = [w - o for w, o in zip(walls, owns)]
     return statistics.median(walls), statistics.median(owns), statistics.median(overheads)
 

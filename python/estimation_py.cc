@@ -106,9 +106,13 @@ py::dict Estimate(const py::object& log_argument, const std::string& method,
   const LogArgument argument(log_argument, kTruckEstimationColumns);
   const MeasurementLog& log = argument.get();
   MheResult result;
+  double run_time_us = 0.0;
   {
     py::gil_scoped_release release;
+    const auto begin = std::chrono::steady_clock::now();
     result = RunEstimator(estimator.config, log, truck.params);
+    run_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - begin).count();
   }
   py::dict out = ResultArrays(result, estimated);
   py::dict summary;
@@ -118,6 +122,9 @@ py::dict Estimate(const py::object& log_argument, const std::string& method,
   summary["failed_steps"] = result.failed_steps;
   summary["failed_arrival_updates"] = result.failed_arrival;
   summary["total_time_us"] = result.total_time_us;
+  // The library call's wall time (total_time_us and what the estimator does outside its own
+  // timer: building the result, freeing its solver): the baseline of the binding's overhead.
+  summary["run_time_us"] = run_time_us;
   const TimeStatistics times = StepTimeStatistics(result);
   summary["step_time_us"] =
       py::dict("median"_a = times.median, "p90"_a = times.p90, "max"_a = times.max);
