@@ -149,7 +149,7 @@ std::string PrintNumber(double value) {
 }
 
 // The print layout [cm]: panels of equal size in fixed margins, the title above, the x label
-// and the key (three entries a row) below the last panel, so that the key never hides data.
+// and the key (two entries a row) below the last panel, so that the key never hides data.
 struct PrintLayout {
   double width = 0, height = 0;
   double left = 2.1, right = 0.35, top = 0.75, bottom = 0, spacing = 0.3;
@@ -162,9 +162,10 @@ PrintLayout Layout(const PlotFigure& figure) {
   for (const PlotPanel& panel : figure.panels) {
     for (const PlotSeries& s : panel.series) entries += s.title.empty() ? 0 : 1;
   }
-  l.key_rows = (entries + 2) / 3;
-  const double line = 0.042 * figure.print_font_pt;  // a text line [cm] (8 pt: 0.34 cm)
-  l.bottom = 2.6 * line + 1.15 * line * l.key_rows + 0.15;
+  l.key_rows = (entries + 1) / 2;                    // two entries a row
+  const double line = 0.045 * figure.print_font_pt;  // a text line [cm] (8 pt: 0.36 cm)
+  // The x tick labels and the x label, then the key's rows (at 1 pt less).
+  l.bottom = 3.3 * line + 1.25 * line * l.key_rows + 0.2;
   l.width = figure.print_width_cm;
   const double panels = static_cast<double>(figure.panels.size());
   l.height = l.top + l.bottom + panels * figure.print_panel_height_cm + (panels - 1) * l.spacing;
@@ -177,7 +178,7 @@ std::string PrintBody(const PlotFigure& figure) {
   const int panels = static_cast<int>(figure.panels.size());
   const PrintLayout l = Layout(figure);
   gp << "set grid lc rgb '#d0d0d0'\n"
-     << "set key at screen 0.5, screen 0.01 center bottom horizontal maxcols 3 samplen 2.5 "
+     << "set key at screen 0.5, screen 0.01 center bottom horizontal maxcols 2 samplen 2.5 "
         "spacing 1.0 font ',"
      << figure.print_font_pt - 1 << "'\n"
      << (figure.logscale_x ? "set logscale x\nset offsets graph 0.06, graph 0.06, graph 0.06, "

@@ -259,7 +259,7 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
         std::find(bands.begin(), bands.end(), std::pair{d.band_low, d.band_high}) == bands.end()) {
       bands.push_back({d.band_low, d.band_high});
       const std::string label =
-          "chi2(" + std::to_string(np) + ") 95 % band, " + std::to_string(d.ok.size()) + " runs";
+          "chi2(" + std::to_string(np) + ") 95 % band (" + std::to_string(d.ok.size()) + " runs)";
       f.nees.panels[0].series.push_back({csv, "t", "(" + Number(d.band_low) + ")", "",
                                          "filledcurves fs transparent solid 0.12 noborder",
                                          "#404040", "(" + Number(d.band_high) + ")"});
