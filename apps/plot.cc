@@ -152,7 +152,7 @@ std::string PrintNumber(double value) {
 // and the key (two entries a row) below the last panel, so that the key never hides data.
 struct PrintLayout {
   double width = 0, height = 0;
-  double left = 2.1, right = 0.35, top = 0.75, bottom = 0, spacing = 0.3;
+  double left = 2.1, right = 0.55, top = 0.75, bottom = 0, spacing = 0.3;
   int key_rows = 0;
 };
 

@@ -208,7 +208,9 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
     f.error.panels.push_back(
         {std::string("error ") + ParameterName(p) + " [" + ParameterUnit(p) + "]", {}});
   }
-  f.nees = {"Average NEES over data sets (log axis)", "t [s]", {{"average NEES [-]", {}}}};
+  f.nees = {"Average NEES (log axis), chi2(" + std::to_string(np) + ") band",
+            "t [s]",
+            {{"average NEES [-]", {}}}};
   f.nees.print_panel_height_cm = 5.0;
   f.nees.panels[0].logscale_y = true;
   f.cost = {"Accuracy against cost",
@@ -258,8 +260,7 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
     if (std::isfinite(d.band_low) &&
         std::find(bands.begin(), bands.end(), std::pair{d.band_low, d.band_high}) == bands.end()) {
       bands.push_back({d.band_low, d.band_high});
-      const std::string label =
-          "chi2(" + std::to_string(np) + ") 95 % band (" + std::to_string(d.ok.size()) + " runs)";
+      const std::string label = "95 % band, " + std::to_string(d.ok.size()) + " runs";
       f.nees.panels[0].series.push_back({csv, "t", "(" + Number(d.band_low) + ")", "",
                                          "filledcurves fs transparent solid 0.12 noborder",
                                          "#404040", "(" + Number(d.band_high) + ")"});

@@ -244,3 +244,25 @@ with open(sys.argv[2], "w") as f:
     done = cli("study", "--spec", path, "--out", tmp_path / "o3", "--estimators", "nope",
                check=False)
     assert done.returncode == 2 and "names 'nope'" in done.stderr
+
+
+def test_cli_figures_in_three_formats_and_redraw(tmp_path, cli):
+    import shutil
+    import subprocess
+    if shutil.which("gnuplot") is None:
+        pytest.skip("gnuplot is not installed")
+    estimators = [{"name": "ekf", "method": "ekf"}, {"name": "rls", "method": "rls"}]
+    path = write_spec(tmp_path, spec(seeds=(1, 2), estimators=estimators, duration=60))
+    out = tmp_path / "out"
+    cli("study", "--spec", path, "--out", out, "--threads", 1)
+    for figure in ["fig_error", "fig_nees", "fig_cost"]:
+        for extension in ["png", "pdf", "svg"]:
+            (out / (figure + "." + extension)).unlink()
+        # The redraw line of the kept script works: it draws all three again.
+        script = (out / (figure + ".gp")).read_text()
+        assert script.startswith("# Drawn by longhaul: `gnuplot %s.gp` in this folder" % figure)
+        subprocess.run(["gnuplot", figure + ".gp"], cwd=out, check=True)
+        for extension in ["png", "pdf", "svg"]:
+            assert (out / (figure + "." + extension)).stat().st_size > 1000, (figure, extension)
+    report = (out / "report.md").read_text()
+    assert "final error CdAf [m^2]" in report and " ± " in report and "2σ coverage" in report
