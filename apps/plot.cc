@@ -154,15 +154,25 @@ struct PrintLayout {
   double width = 0, height = 0;
   double left = 2.1, right = 0.55, top = 0.75, bottom = 0, spacing = 0.3;
   int key_rows = 0;
+  int key_columns = 2;
 };
 
 PrintLayout Layout(const PlotFigure& figure) {
   PrintLayout l;
   int entries = 0;
+  std::size_t longest = 0;
   for (const PlotPanel& panel : figure.panels) {
-    for (const PlotSeries& s : panel.series) entries += s.title.empty() ? 0 : 1;
+    for (const PlotSeries& s : panel.series) {
+      entries += s.title.empty() ? 0 : 1;
+      longest = std::max(longest, s.title.size());
+    }
   }
-  l.key_rows = (entries + 1) / 2;                    // two entries a row
+  // Two entries a row where two fit across the figure (a character at the key's size about
+  // 0.6 em wide, the line sample and gaps 1.5 cm), one otherwise.
+  const double column =
+      0.6 * 0.0353 * (figure.print_font_pt - 1) * static_cast<double>(longest) + 1.5;
+  l.key_columns = 2.0 * column <= figure.print_width_cm ? 2 : 1;
+  l.key_rows = (entries + l.key_columns - 1) / l.key_columns;
   const double line = 0.045 * figure.print_font_pt;  // a text line [cm] (8 pt: 0.36 cm)
   // The x tick labels and the x label, then the key's rows (at 1 pt less).
   l.bottom = 3.3 * line + 1.25 * line * l.key_rows + 0.2;
@@ -178,9 +188,8 @@ std::string PrintBody(const PlotFigure& figure) {
   const int panels = static_cast<int>(figure.panels.size());
   const PrintLayout l = Layout(figure);
   gp << "set grid lc rgb '#d0d0d0'\n"
-     << "set key at screen 0.5, screen 0.01 center bottom horizontal maxcols 2 samplen 2.5 "
-        "spacing 1.0 font ',"
-     << figure.print_font_pt - 1 << "'\n"
+     << "set key at screen 0.5, screen 0.01 center bottom horizontal maxcols " << l.key_columns
+     << " samplen 2.5 spacing 1.0 font '," << figure.print_font_pt - 1 << "'\n"
      << (figure.logscale_x ? "set logscale x\nset offsets graph 0.06, graph 0.06, graph 0.06, "
                              "graph 0.06\n"
                            : "unset logscale x\n")
