@@ -54,6 +54,7 @@ struct WindowArguments {
 };
 
 struct MheArguments : WindowArguments {
+  std::string truck_out;  // the truck file with the final estimates in place (issue 21)
   int iterations = 1;
   std::string arrival = "updated";
   std::string kkt = "riccati";
@@ -78,7 +79,8 @@ void AddWindowOptions(CLI::App* command, WindowArguments* a) {
       ->required()
       ->check(CLI::ExistingFile);
   command
-      ->add_option("--estimate", a->estimate, "parameters to estimate, any subset of C_roll,CdAf,W")
+      ->add_option("--estimate", a->estimate,
+                   "parameters to estimate, any subset of m,C_roll,CdAf,W (m: the mass [kg])")
       ->capture_default_str();
   command->add_option("--truck", a->truck, "truck JSON (default: the Table 6.1 truck)")
       ->check(CLI::ExistingFile);
@@ -138,8 +140,7 @@ Setup Resolve(const WindowArguments& a) {
   const int np = static_cast<int>(setup.estimated.size());
   setup.truck = a.truck.empty() ? DefaultTruck() : ReadTruck(a.truck);
   // --init: only estimated parameters.
-  std::vector<std::string> all = {"C_roll", "CdAf", "W"};
-  const auto init = ParseNamedValues(a.init, all, "--init");
+  const auto init = ParseNamedValues(a.init, AllParameterNames(), "--init");
   setup.initial.resize(np);
   for (int j = 0; j < np; ++j) {
     setup.initial(j) = ParameterField(setup.truck.params, setup.estimated[j]);
@@ -148,6 +149,9 @@ Setup Resolve(const WindowArguments& a) {
     bool found = false;
     for (int j = 0; j < np; ++j) {
       if (names[j] == name) {
+        if (setup.estimated[j] == TruckParameter::kMass && !(value > 0.0)) {
+          throw OptionError("--init: the mass m must be positive [kg], not " + FormatNumber(value));
+        }
         setup.initial(j) = value;
         found = true;
       }
@@ -216,9 +220,34 @@ void WriteJson(const std::string& path, const nlohmann::json& object) {
 // And the check of the stated σ against the log's noise (estimation/innovation_check.h), with the
 // final estimates: its ratios in the summary (`innovation_rms_over_sigma`) and a warning on
 // stderr for a channel far from 1.
+// The truck file of --truck-out: the given one with the final estimates in place (every other
+// key, the powertrain included, as given), readable by every --truck.
+void WriteEstimatedTruck(const std::string& path, const Setup& setup, const MheResult& result,
+                         const models::TruckParams& estimated_truck, const char* command) {
+  const MheSample& last = result.samples.back();
+  std::string what;
+  for (std::size_t j = 0; j < setup.estimated.size(); ++j) {
+    const int i = static_cast<int>(j);
+    if (!std::isfinite(last.estimate(i))) {
+      throw std::runtime_error(std::string("--truck-out: the final estimate of ") +
+                               ParameterName(setup.estimated[j]) +
+                               " is not finite; nothing was written");
+    }
+    what += std::string(what.empty() ? "" : ", ") + ParameterName(setup.estimated[j]) + " " +
+            FormatNumber(last.estimate(i), 6) + " (std " + FormatNumber(last.deviation(i), 3) + ")";
+  }
+  TruckFile truck = setup.truck;
+  truck.params = estimated_truck;
+  truck.description = "longhaul " + std::string(command) + " estimated " + what +
+                      (setup.truck.source.empty() ? "" : " from " + setup.truck.source) +
+                      (setup.truck.description.empty() ? "" : "; " + setup.truck.description);
+  WriteTruck(path, truck);
+}
+
 void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResult& result,
                           const std::string& out, const std::string& summary_path,
-                          const std::string& provenance, const nlohmann::json& keys) {
+                          const std::string& provenance, const nlohmann::json& keys,
+                          const std::string& truck_out) {
   // A run whose every step failed has no estimate (it exited 0 with null deviations).
   if (!result.samples.empty() && result.failed_steps == static_cast<int>(result.samples.size())) {
     throw std::runtime_error("every one of the " + std::to_string(result.samples.size()) +
@@ -233,6 +262,9 @@ void WriteEstimateOutputs(const char* command, const Setup& setup, const MheResu
     }
   }
   const InnovationCheck innovations = CheckInnovations(setup.log, estimated_truck, setup.sigma);
+  if (!truck_out.empty() && !result.samples.empty()) {
+    WriteEstimatedTruck(truck_out, setup, result, estimated_truck, command);
+  }
   // Can the data support the estimate? Its information against the prior's.
   const InformationCheck information =
       result.samples.empty()
@@ -314,11 +346,12 @@ ParameterVector PerParameter(const std::string& list, const std::vector<TruckPar
                              double fallback, const std::string& option);
 
 void RunMheCommand(const MheArguments& a) {
-  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}, {"--truck-out", a.truck_out}},
+               {a.data, a.truck});
   if (a.kkt == "dense" && a.horizon > 0) {
     // The dense KKT matrix of (3.11) and its factors: about four n x n matrices of doubles, n =
-    // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 3.
-    const double n = static_cast<double>(a.horizon) * (6.0 + 2.0 * 3.0) + 2.0;
+    // N(4 + np) + 2 variables and 2N + np(N - 1) constraints (estimation/kkt_layout.cc), np <= 4.
+    const double n = static_cast<double>(a.horizon) * (6.0 + 2.0 * kMaxEstimated) + 2.0;
     CheckMemory(4.0 * n * n * 8.0, "--horizon " + std::to_string(a.horizon) + " with --kkt dense",
                 "use --kkt riccati or sparse (memory linear in N) or a shorter --horizon");
   }
@@ -355,7 +388,7 @@ void RunMheCommand(const MheArguments& a) {
     keys["random_walk"] = NamedValues(setup.estimated, options.random_walk);
     provenance += " --random-walk " + a.random_walk;
   }
-  WriteEstimateOutputs("mhe", setup, result, a.out, a.summary, provenance, keys);
+  WriteEstimateOutputs("mhe", setup, result, a.out, a.summary, provenance, keys, a.truck_out);
   if (result.failed_steps > 0) {
     Progress("mhe",
              std::to_string(result.failed_steps) +
@@ -365,9 +398,10 @@ void RunMheCommand(const MheArguments& a) {
 
 // One window solved by one back end, `repeat` times from the same initial guess.
 struct WindowResult {
-  SolverSummary summary;  // of the last solve
-  MheVariables solution;
-  ParameterVector deviation;    // σ from (3.33) at the solution (NaN if unavailable)
+  SolverSummary summary;        // of the last solve
+  MheVariables solution;        // in the window's units (m / kMassUnit)
+  ParameterVector estimate;     // the solution's ρ in physical units (kg for m)
+  ParameterVector deviation;    // σ from (3.33) at the solution (NaN if unavailable), physical
   double median_time_us = 0.0;  // over the solves
 };
 
@@ -401,6 +435,8 @@ WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
       covariance_solver.Covariance(window, result.solution, &covariance) == KktStatus::kOk) {
     result.deviation = covariance.diagonal().cwiseSqrt();
   }
+  result.estimate = ToPhysicalUnits(window.estimated(), result.solution.rho);
+  result.deviation = ToPhysicalUnits(window.estimated(), result.deviation);
   return result;
 }
 
@@ -408,7 +444,7 @@ WindowResult SolveWindow(const MheWindow& window, WindowSolverKind kind,
 nlohmann::json WindowObject(const Setup& setup, const SolveWindowArguments& a,
                             WindowSolverKind kind, const WindowResult& r) {
   const SolverSummary& s = r.summary;
-  return {{"estimates", NamedValues(setup.estimated, r.solution.rho)},
+  return {{"estimates", NamedValues(setup.estimated, r.estimate)},
           {"std", NamedValues(setup.estimated, r.deviation)},
           {"objective", s.final_cost},
           {"initial_objective", s.initial_cost},
@@ -432,8 +468,9 @@ nlohmann::json WindowObject(const Setup& setup, const SolveWindowArguments& a,
 MheWindow MakeCommandWindow(const Setup& setup, const SolveWindowArguments& a) {
   if (a.start < 0) throw OptionError("--start must be non-negative");
   MheWindow window(setup.truck.params, setup.estimated, a.horizon, setup.log.dt(), setup.sigma);
-  window.SetMeasurements(setup.log, static_cast<std::size_t>(a.start));
-  window.SetArrival(ArrivalCost::OnParameters(setup.initial, setup.arrival_weight));
+  window.SetMeasurements(ModelSamples(setup.log), static_cast<std::size_t>(a.start));
+  window.SetArrival(ArrivalCost::OnParameters(ToWindowUnits(setup.estimated, setup.initial),
+                                              setup.arrival_weight));
   return window;
 }
 
@@ -589,7 +626,8 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     throw OptionError(
         "--solver rti does not apply to --method batch (sqp, ceres, ceres-ms, ipopt)");
   }
-  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}}, {a.data, a.truck});
+  CheckOutputs({{"--out", a.out}, {"--summary", a.summary}, {"--truck-out", a.truck_out}},
+               {a.data, a.truck});
   if (mhe) {
     RunMheCommand(a);
     return;
@@ -634,7 +672,7 @@ void RunEstimateCommand(const EstimateArguments& a, const CLI::App& command) {
     keys["forgetting"] = NamedValues(setup.estimated, config.rls.forgetting);
   }
   if (kalman) keys["random_walk"] = NamedValues(setup.estimated, config.kalman.random_walk);
-  WriteEstimateOutputs("estimate", setup, result, a.out, a.summary, provenance, keys);
+  WriteEstimateOutputs("estimate", setup, result, a.out, a.summary, provenance, keys, a.truck_out);
   if (result.failed_steps > 0) {
     Progress("estimate",
              std::to_string(result.failed_steps) +
@@ -671,6 +709,8 @@ void AddMheCommand(CLI::App& app) {
       ->check(CLI::IsMember({"dense", "sparse", "riccati"}))
       ->capture_default_str();
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->add_option("--truck-out", a->truck_out,
+                      "the truck file with the final estimates in place (JSON, for any --truck)");
   command->add_option("--random-walk", a->random_walk,
                       "random-walk deviations of the parameters NAME=VAL,... per sqrt(s) on the "
                       "updated arrival (default 0: constant)");
@@ -762,6 +802,8 @@ void AddEstimateCommand(CLI::App& app) {
   command->add_option("--forgetting", a->forgetting,
                       "rls: forgetting factors NAME=VAL,... in (0, 1] (default 1)");
   command->add_option("--out", a->out, "CSV of t, each estimate and std_<name>");
+  command->add_option("--truck-out", a->truck_out,
+                      "the truck file with the final estimates in place (JSON, for any --truck)");
   command->callback([a, command] { RunEstimateCommand(*a, *command); });
 }
 

@@ -282,7 +282,7 @@ StudyFigures MakeFigures(const StudySpec& spec, const std::vector<EstimatorDiges
       for (const RunScore* s : d.ok) values.push_back(s->rmse_last_third[j]);
       double mean;
       MeanWithInterval(values, &mean, &half);
-      relative += std::pow(mean / ParameterField(spec.truck.params, spec.estimated[j]), 2);
+      relative += std::pow(mean / ParameterField(spec.TruthTruck(), spec.estimated[j]), 2);
     }
     WriteFileAtomically(dir / point, [&](std::ostream& out) {
       out << "step_time_us,relative_rmse,log10_step_time_us\n"
@@ -315,8 +315,8 @@ std::string WriteReport(const StudySpec& spec, const std::vector<EstimatorDigest
   std::ostringstream md;
   md << "# Study report\n\nSpec: `" << spec.source.string() << "`; " << spec.data.size()
      << " data sets × " << spec.estimators.size() << " estimators = " << spec.runs() << " runs on "
-     << threads << " thread(s), " << FormatNumber(wall_s, 4) << " s. Units: C_roll [-], CdAf "
-     << "[m²], W [m/s].\n\n"
+     << threads << " thread(s), " << FormatNumber(wall_s, 4) << " s. Units: m [kg], C_roll [-], "
+     << "CdAf [m²], W [m/s].\n\n"
      << ReportTables(spec, digests) << "\n";
   const StudyFigures figures = MakeFigures(spec, digests, dir);
   if (draw) {

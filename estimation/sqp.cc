@@ -15,11 +15,13 @@ double Microseconds(Clock::time_point start) {
   return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
 }
 
-// Typical magnitude of each parameter, the unit of its step in the convergence test.
+// Typical magnitude of each parameter in the window's units, the unit of its step in the
+// convergence test (m: one window unit, 10⁴ kg).
 double ParameterScale(TruckParameter parameter) {
   switch (parameter) {
     case TruckParameter::kRollingResistance:
       return 1e-3;
+    case TruckParameter::kMass:
     case TruckParameter::kDragArea:
     case TruckParameter::kWind:
       break;
@@ -168,7 +170,8 @@ SolverSummary SqpSolver::Run(const MheWindow& window, MheVariables* z, int max_s
         double defects = 0.0;
         for (int k = 0; k < horizon_; ++k) {
           defects +=
-              (window.Transition<double>(v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) - v.x[k + 1])
+              (window.StageTransition<double>(k, v.x[k], v.u[k](0), v.u[k](1), v.rho.data()) -
+               v.x[k + 1])
                   .lpNorm<1>();
         }
         return 0.5 * window.Objective(v) + merit_penalty_ * defects;

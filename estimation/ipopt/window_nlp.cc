@@ -116,7 +116,10 @@ bool WindowNlp::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Numb
   if (bound_parameters_) {
     for (int j = 0; j < num_parameters_; ++j) {
       const TruckParameter p = window_->estimated()[j];
-      if (p != TruckParameter::kRollingResistance && p != TruckParameter::kDragArea) continue;
+      if (p != TruckParameter::kRollingResistance && p != TruckParameter::kDragArea &&
+          p != TruckParameter::kMass) {
+        continue;
+      }
       for (int k = 0; k < horizon_; ++k) x_l[parameter_index(k) + j] = 0.0;
     }
   }
@@ -136,7 +139,8 @@ bool WindowNlp::get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling,
                                        Number* g_scaling) {
   // Every variable and constraint in units of its own deviation: σ of the noise for the states
   // and inputs (and the dynamics rows), a typical magnitude for each parameter (C_roll 1e-3,
-  // CdAf 1 m², W 1 m/s, as the SQP's convergence test). J is already dimensionless.
+  // CdAf 1 m², W 1 m/s, m one window unit of 10⁴ kg, as the SQP's convergence test). J is already
+  // dimensionless.
   const NoiseDeviations& sigma = window_->sigma();
   obj_scaling = 1.0;
   use_x_scaling = use_g_scaling = true;
@@ -212,8 +216,8 @@ bool WindowNlp::UpdateFirstOrder(const Number* x, bool new_x) {
     const double* w = x + state_index(k);  // (s, v, τ, θ, ρ) of stage k, contiguous
     FirstOrderJet jets[kMaxStage];
     for (int b = 0; b < ns; ++b) jets[b] = FirstOrderJet(w[b], b);
-    const models::TruckState<FirstOrderJet> next = window_->Transition<FirstOrderJet>(
-        models::TruckState<FirstOrderJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
+    const models::TruckState<FirstOrderJet> next = window_->StageTransition<FirstOrderJet>(
+        k, models::TruckState<FirstOrderJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
     for (int i = 0; i < 2; ++i) {
       predicted_[k](i) = next(i).a;
       jacobian_[k].row(i) = next(i).v.transpose();
@@ -232,8 +236,8 @@ bool WindowNlp::UpdateSecondOrder(const Number* x, bool new_x) {
     const double* w = x + state_index(k);
     HessianJet jets[kMaxStage];
     for (int b = 0; b < ns; ++b) jets[b] = HessianJet::Variable(w[b], b);
-    const models::TruckState<HessianJet> next = window_->Transition<HessianJet>(
-        models::TruckState<HessianJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
+    const models::TruckState<HessianJet> next = window_->StageTransition<HessianJet>(
+        k, models::TruckState<HessianJet>(jets[0], jets[1]), jets[2], jets[3], jets + 4);
     for (int r = 0; r < kMaxStage; ++r) {
       for (int c = 0; c < kMaxStage; ++c) {
         hessian_s_[k](r, c) = next(0).v(r).v(c);
