@@ -168,14 +168,14 @@ PrintLayout Layout(const PlotFigure& figure) {
     }
   }
   // Two entries a row where two fit across the figure (a character at the key's size about
-  // 0.6 em wide, the line sample and gaps 1.5 cm), one otherwise.
+  // 0.7 em wide, the line sample and gaps 2 cm), one otherwise.
   const double column =
-      0.6 * 0.0353 * (figure.print_font_pt - 1) * static_cast<double>(longest) + 1.5;
+      0.7 * 0.0353 * (figure.print_font_pt - 1) * static_cast<double>(longest) + 2.0;
   l.key_columns = 2.0 * column <= figure.print_width_cm ? 2 : 1;
   l.key_rows = (entries + l.key_columns - 1) / l.key_columns;
   const double line = 0.045 * figure.print_font_pt;  // a text line [cm] (8 pt: 0.36 cm)
   // The x tick labels and the x label, then the key's rows (at 1 pt less).
-  l.bottom = 3.3 * line + 1.25 * line * l.key_rows + 0.2;
+  l.bottom = 3.3 * line + 1.5 * line * l.key_rows + 0.2;
   l.width = figure.print_width_cm;
   const double panels = static_cast<double>(figure.panels.size());
   l.height = l.top + l.bottom + panels * figure.print_panel_height_cm + (panels - 1) * l.spacing;
