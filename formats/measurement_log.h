@@ -117,6 +117,11 @@ MeasurementLog ParseLog(std::string_view text, const std::string& source,
 MeasurementLog ReadLog(const std::filesystem::path& path,
                        const std::vector<std::string>& required = kTruckEstimationColumns);
 
+// Checks a log built in memory (from arrays: the Python module) as ParseLog checks a file: the
+// `required` columns, column names a file can hold, at least two rows, every value finite, t
+// strictly increasing with a uniform step, and the same sane ranges. Throws InputError naming the
+// log's source and "row R (of the data, 1-based), column 'NAME'" otherwise.
+void ValidateLog(const MeasurementLog& log, const std::vector<std::string>& required = {});
 // How much larger the stated reading's residual must be than another's to contradict it: by
 // a factor 2 the stated one is off by more than √3 times the other's noise and bias together,
 // which noise alone does not do over more than a handful of steps.

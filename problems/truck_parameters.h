@@ -64,6 +64,13 @@ const T& ParameterField(const models::BasicTruckParams<T>& truck, TruckParameter
   return ParameterField(const_cast<models::BasicTruckParams<T>&>(truck), parameter);
 }
 
+// The parameter's unit for axes and tables: "kg" (m), "-" (C_roll), "m^2" (CdAf), "m/s" (W).
+const char* ParameterUnit(TruckParameter parameter);
+
+// "cov_<a>_<b>": the column of the covariance of parameters a and b in an estimates CSV (and the
+// key in a summary), written for a ≤ b in the order of --estimate (docs/formats.md).
+std::string CovarianceColumnName(TruckParameter a, TruckParameter b);
+
 // "m,C_roll,CdAf" → {kMass, kRollingResistance, kDragArea}, in the order given. Throws OptionError
 // on an empty list, an unknown name (listing the allowed ones) or a name given twice.
 std::vector<TruckParameter> ParseParameterList(std::string_view list);
