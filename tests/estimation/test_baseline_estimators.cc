@@ -156,17 +156,18 @@ TEST(BaselineEstimators, DefaultOptionsAreValid) {
 template <typename Options>
 void ExpectTheSharedChecks() {
   const std::vector<TruckParameter> all = {TruckParameter::kRollingResistance,
-                                           TruckParameter::kDragArea, TruckParameter::kWind};
+                                           TruckParameter::kDragArea, TruckParameter::kWind,
+                                           TruckParameter::kMass};
   std::string why;
   Options none;
   none.estimated.clear();
   EXPECT_FALSE(none.IsValid(&why));
-  EXPECT_NE(why.find("estimate between 1 and 3"), std::string::npos) << why;
-  Options four;
-  four.estimated = all;
-  four.estimated.push_back(TruckParameter::kWind);
-  EXPECT_FALSE(four.IsValid(&why));
-  EXPECT_NE(why.find("estimate between 1 and 3"), std::string::npos) << why;
+  EXPECT_NE(why.find("estimate between 1 and 4"), std::string::npos) << why;
+  Options five;
+  five.estimated = all;
+  five.estimated.push_back(TruckParameter::kWind);
+  EXPECT_FALSE(five.IsValid(&why));
+  EXPECT_NE(why.find("estimate between 1 and 4"), std::string::npos) << why;
   for (const ParameterVector& initial :
        {ParameterVector(ParameterVector::Constant(2, 0.005)),
         ParameterVector(ParameterVector::Constant(1, std::nan("")))}) {
