@@ -65,65 +65,68 @@ const char* ParameterUnit(TruckParameter parameter) {
 
 std::string CovarianceColumnName(TruckParameter a, TruckParameter b) {
   return std::string("cov_") + ParameterName(a) + "_" + ParameterName(b);
-  std::vector<std::string> AllParameterNames() {
-    std::vector<std::string> names;
-    for (TruckParameter p : kAllTruckParameters) names.push_back(ParameterName(p));
-    return names;
-  }
+}
 
-  std::vector<TruckParameter> ParseParameterList(std::string_view list) {
-    const std::vector<std::string> allowed = AllParameterNames();
-    if (Trim(list).empty()) {
-      throw OptionError("--estimate is empty: name at least one of " + JoinAllowed(allowed));
-    }
-    std::vector<TruckParameter> parameters;
-    for (const std::string& item : SplitCommas(list)) {
-      bool found = false;
-      for (TruckParameter p : kAllTruckParameters) {
-        if (item == ParameterName(p)) {
-          for (TruckParameter q : parameters) {
-            if (q == p) throw OptionError("--estimate names '" + item + "' twice");
-          }
-          parameters.push_back(p);
-          found = true;
+std::vector<std::string> AllParameterNames() {
+  std::vector<std::string> names;
+  for (TruckParameter p : kAllTruckParameters) names.push_back(ParameterName(p));
+  return names;
+}
+
+std::vector<TruckParameter> ParseParameterList(std::string_view list) {
+  const std::vector<std::string> allowed = AllParameterNames();
+  if (Trim(list).empty()) {
+    throw OptionError("--estimate is empty: name at least one of " + JoinAllowed(allowed));
+  }
+  std::vector<TruckParameter> parameters;
+  for (const std::string& item : SplitCommas(list)) {
+    bool found = false;
+    for (TruckParameter p : kAllTruckParameters) {
+      if (item == ParameterName(p)) {
+        for (TruckParameter q : parameters) {
+          if (q == p) throw OptionError("--estimate names '" + item + "' twice");
         }
-      }
-      if (!found) {
-        throw OptionError("--estimate: unknown parameter '" + item +
-                          "' (allowed: " + JoinAllowed(allowed) + ")");
+        parameters.push_back(p);
+        found = true;
       }
     }
-    return parameters;
+    if (!found) {
+      throw OptionError("--estimate: unknown parameter '" + item +
+                        "' (allowed: " + JoinAllowed(allowed) + ")");
+    }
   }
+  return parameters;
+}
 
-  std::map<std::string, double> ParseNamedValues(
-      std::string_view list, const std::vector<std::string>& allowed, const std::string& what) {
-    std::map<std::string, double> values;
-    if (Trim(list).empty()) return values;
-    for (const std::string& item : SplitCommas(list)) {
-      const std::size_t equals = item.find('=');
-      if (equals == std::string::npos) {
-        throw OptionError(what + ": '" + item + "' is not NAME=VALUE");
-      }
-      const std::string name = Trim(std::string_view(item).substr(0, equals));
-      const std::string text = Trim(std::string_view(item).substr(equals + 1));
-      bool known = false;
-      for (const std::string& a : allowed) known = known || a == name;
-      if (!known) {
-        throw OptionError(what + ": unknown name '" + name + "' (allowed: " + JoinAllowed(allowed) +
-                          ")");
-      }
-      char* end = nullptr;
-      const double value = std::strtod(text.c_str(), &end);
-      if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value)) {
-        throw OptionError(what + ": the value of " + name + ", '" + text +
-                          "', is not a finite number");
-      }
-      if (!values.emplace(name, value).second) {
-        throw OptionError(what + ": '" + name + "' is given twice");
-      }
+std::map<std::string, double> ParseNamedValues(std::string_view list,
+                                               const std::vector<std::string>& allowed,
+                                               const std::string& what) {
+  std::map<std::string, double> values;
+  if (Trim(list).empty()) return values;
+  for (const std::string& item : SplitCommas(list)) {
+    const std::size_t equals = item.find('=');
+    if (equals == std::string::npos) {
+      throw OptionError(what + ": '" + item + "' is not NAME=VALUE");
     }
-    return values;
+    const std::string name = Trim(std::string_view(item).substr(0, equals));
+    const std::string text = Trim(std::string_view(item).substr(equals + 1));
+    bool known = false;
+    for (const std::string& a : allowed) known = known || a == name;
+    if (!known) {
+      throw OptionError(what + ": unknown name '" + name + "' (allowed: " + JoinAllowed(allowed) +
+                        ")");
+    }
+    char* end = nullptr;
+    const double value = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value)) {
+      throw OptionError(what + ": the value of " + name + ", '" + text +
+                        "', is not a finite number");
+    }
+    if (!values.emplace(name, value).second) {
+      throw OptionError(what + ": '" + name + "' is given twice");
+    }
   }
+  return values;
+}
 
 }  // namespace longhaul
